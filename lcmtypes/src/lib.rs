@@ -1,0 +1,107 @@
+//! bound's LCM message types.
+//!
+//! The `.lcm` files in `lcmtypes/` are the single source of truth; this
+//! crate's build script turns them into Rust with `lcm-gen-rs`, byte- and
+//! fingerprint-compatible with Debian's `lcm-gen`, so `lcm-spy`,
+//! `lcm-logger` and C, Java or Python programs read the same traffic.
+//!
+//! Every type implements [`lcm_codec::Message`]:
+//!
+//! ```
+//! use bound_types::bound::A1Command;
+//! use lcm_codec::Message;
+//! let cmd = A1Command { mode: A1Command::MODE_DAMPING, ..Default::default() };
+//! let bytes = cmd.encode().unwrap();
+//! assert_eq!(A1Command::decode(&bytes).unwrap(), cmd);
+//! ```
+
+include!(concat!(env!("OUT_DIR"), "/types.rs"));
+
+pub use lcm_codec::{DecodeError, EncodeError, Message, TypeInfo};
+
+/// The channels of the stack and the type each carries (architecture.md).
+pub mod channels {
+    /// `bound.a1_state_t`, from the sim or the A1 driver, each physics step or UDP reply.
+    pub const A1_STATE: &str = "A1_STATE";
+    /// `bound.a1_command_t`, from wbc, one per `A1_STATE`.
+    pub const A1_COMMAND: &str = "A1_COMMAND";
+    /// `bound.state_estimate_t`, from wbc, 1 kHz.
+    pub const STATE_ESTIMATE: &str = "STATE_ESTIMATE";
+    /// `bound.leg_plan_t`, from the planner, 500 Hz.
+    pub const LEG_PLAN: &str = "LEG_PLAN";
+    /// `bound.user_command_t`, from the operator.
+    pub const USER_COMMAND: &str = "USER_COMMAND";
+    /// `bound.sim_truth_t`, from the sim, each physics step.
+    pub const SIM_TRUTH: &str = "SIM_TRUTH";
+    /// `bound.sim_control_t`, to the sim.
+    pub const SIM_CONTROL: &str = "SIM_CONTROL";
+    /// `bound.process_status_t`, every process's heartbeat.
+    pub const BOUND_STATUS: &str = "BOUND_STATUS";
+
+    /// Every channel with the full name of its type.
+    pub const ALL: &[(&str, &str)] = &[
+        (A1_STATE, "bound.a1_state_t"),
+        (A1_COMMAND, "bound.a1_command_t"),
+        (STATE_ESTIMATE, "bound.state_estimate_t"),
+        (LEG_PLAN, "bound.leg_plan_t"),
+        (USER_COMMAND, "bound.user_command_t"),
+        (SIM_TRUTH, "bound.sim_truth_t"),
+        (SIM_CONTROL, "bound.sim_control_t"),
+        (BOUND_STATUS, "bound.process_status_t"),
+    ];
+}
+
+/// The schema parsed at run time, for schema-driven tools (spy, log info),
+/// optionally with a user's own `.lcm` files added.
+pub fn schema_with(extra_files: &[std::path::PathBuf]) -> Result<lcm_gen_rs::Schema, lcm_gen_rs::SchemaError> {
+    let mut texts: Vec<(std::path::PathBuf, String)> = SCHEMA_SOURCES
+        .iter()
+        .map(|(name, text)| (std::path::PathBuf::from(format!("lcmtypes/{name}")), text.to_string()))
+        .collect();
+    for f in extra_files {
+        let text = std::fs::read_to_string(f).map_err(|e| lcm_gen_rs::SchemaError {
+            file: f.clone(),
+            line: 0,
+            col: 0,
+            message: format!("cannot read: {e}"),
+        })?;
+        texts.push((f.clone(), text));
+    }
+    lcm_gen_rs::parse::parse_sources(texts.iter().map(|(p, t)| (p.as_path(), t.as_str())))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn generated_fingerprints_equal_the_runtime_schema_ones() {
+        let schema = schema_with(&[]).unwrap();
+        assert_eq!(TYPES.len(), schema.structs.len());
+        for t in TYPES {
+            assert_eq!(t.fingerprint, lcm_gen_rs::fingerprint::fingerprint(&schema, t.name), "{}", t.name);
+        }
+    }
+
+    #[test]
+    fn every_channel_names_a_generated_type() {
+        for (channel, ty) in channels::ALL {
+            assert!(TYPES.iter().any(|t| t.name == *ty), "{channel}: {ty}");
+        }
+    }
+
+    #[test]
+    fn status_round_trip_with_variable_arrays() {
+        let msg = bound::ProcessStatus {
+            name: "wbc".into(),
+            n_counters: 2,
+            counter_names: vec!["a".into(), "b".into()],
+            counter_values: vec![1, -2],
+            ..Default::default()
+        };
+        let bytes = msg.encode().unwrap();
+        assert_eq!(bound::ProcessStatus::decode(&bytes).unwrap(), msg);
+        let bad = bound::ProcessStatus { n_counters: 3, ..msg };
+        assert!(matches!(bad.encode(), Err(EncodeError::LengthMismatch { .. })));
+    }
+}
