@@ -1,0 +1,302 @@
+//! The `udpm` provider: LCM over UDP multicast, with typed subscriptions.
+
+use crate::wire::{self, Datagram, Reassembler};
+use crate::{now_utime, BusError, LcmUrl};
+use crossbeam_channel::{Receiver, Sender, TrySendError};
+use lcm_codec::Message;
+use regex::Regex;
+use socket2::{Domain, Protocol, Socket, Type};
+use std::collections::BTreeMap;
+use std::net::{Ipv4Addr, SocketAddrV4, UdpSocket};
+use std::sync::atomic::{AtomicBool, AtomicU32, Ordering};
+use std::sync::{Arc, Mutex};
+use std::thread::JoinHandle;
+use std::time::{Duration, Instant};
+
+/// How often the receive thread wakes to see whether it should stop.
+const RECV_POLL: Duration = Duration::from_millis(50);
+/// Receive buffer asked for when the URL names none: upstream LCM's
+/// recommended `rmem_default`, room for a burst of large fragments.
+const DEFAULT_RECV_BUF: usize = 2 << 20;
+/// Largest UDP datagram.
+const DATAGRAM_MAX: usize = 65_536;
+
+/// A decoded message with where and when it arrived.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Received<T> {
+    pub channel: String,
+    /// Receive time, microseconds since the epoch.
+    pub recv_utime: i64,
+    pub msg: T,
+}
+
+/// An undecoded message.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct RawMessage {
+    pub channel: String,
+    pub recv_utime: i64,
+    pub data: Vec<u8>,
+}
+
+/// Traffic counters of one channel.
+#[derive(Debug, Clone, Default, PartialEq, Eq)]
+pub struct ChannelStats {
+    /// Complete messages received.
+    pub messages: u64,
+    /// Payload bytes received.
+    pub bytes: u64,
+    /// Messages a typed subscription could not decode (dropped).
+    pub decode_errors: u64,
+    /// Messages dropped because a subscriber's queue was full (oldest first).
+    pub dropped: u64,
+    /// The most recent decode error, for the operator.
+    pub last_error: Option<String>,
+}
+
+/// Counters of the whole bus connection.
+#[derive(Debug, Clone, Default, PartialEq, Eq)]
+pub struct BusStats {
+    pub channels: BTreeMap<String, ChannelStats>,
+    /// Datagrams that were not valid LCM framing.
+    pub malformed_datagrams: u64,
+    /// Fragmented messages never completed.
+    pub incomplete_messages: u64,
+}
+
+enum Delivery {
+    Delivered,
+    Dropped,
+    DecodeFailed(String),
+    Closed,
+}
+
+type Handler = Box<dyn FnMut(&str, i64, &[u8]) -> Delivery + Send>;
+
+struct Subscription {
+    pattern: Regex,
+    handler: Handler,
+}
+
+struct Shared {
+    subs: Mutex<Vec<Subscription>>,
+    stats: Mutex<BusStats>,
+    stop: AtomicBool,
+}
+
+/// A connection to an LCM bus. Publishing is synchronous; received messages
+/// are decoded on a background thread and handed to crossbeam channels.
+pub struct Lcm {
+    url: LcmUrl,
+    send: UdpSocket,
+    dest: SocketAddrV4,
+    seq: AtomicU32,
+    shared: Arc<Shared>,
+    thread: Option<JoinHandle<()>>,
+}
+
+fn socket_err(url: &LcmUrl, source: std::io::Error) -> BusError {
+    BusError::Socket { url: url.to_string(), source }
+}
+
+/// Fails with [`BusError::NoMulticastRoute`] where the kernel has no route to the group.
+fn check_route(url: &LcmUrl) -> Result<(), BusError> {
+    let probe = UdpSocket::bind((Ipv4Addr::UNSPECIFIED, 0)).map_err(|e| socket_err(url, e))?;
+    match probe.connect((url.group, url.port)) {
+        Ok(()) => Ok(()),
+        Err(e) if e.raw_os_error() == Some(libc::ENETUNREACH) => Err(BusError::NoMulticastRoute { group: url.group }),
+        Err(e) => Err(socket_err(url, e)),
+    }
+}
+
+fn open_receiver(url: &LcmUrl) -> Result<UdpSocket, BusError> {
+    let err = |e| socket_err(url, e);
+    let s = Socket::new(Domain::IPV4, Type::DGRAM, Some(Protocol::UDP)).map_err(err)?;
+    // As liblcm does: several processes on one host share the port.
+    s.set_reuse_address(true).map_err(err)?;
+    // The kernel caps this at net.core.rmem_max without an error.
+    s.set_recv_buffer_size(url.recv_buf_size.unwrap_or(DEFAULT_RECV_BUF)).map_err(err)?;
+    s.bind(&SocketAddrV4::new(Ipv4Addr::UNSPECIFIED, url.port).into()).map_err(err)?;
+    s.join_multicast_v4(&url.group, &Ipv4Addr::UNSPECIFIED).map_err(|e| {
+        if e.raw_os_error() == Some(libc::ENODEV) {
+            BusError::NoMulticastRoute { group: url.group }
+        } else {
+            err(e)
+        }
+    })?;
+    s.set_read_timeout(Some(RECV_POLL)).map_err(err)?;
+    Ok(s.into())
+}
+
+impl Lcm {
+    /// Connects to the bus at `url`.
+    pub fn new(url: &LcmUrl) -> Result<Lcm, BusError> {
+        check_route(url)?;
+        let recv = open_receiver(url)?;
+        let send = UdpSocket::bind((Ipv4Addr::UNSPECIFIED, 0)).map_err(|e| socket_err(url, e))?;
+        send.set_multicast_ttl_v4(url.ttl).map_err(|e| socket_err(url, e))?;
+        send.set_multicast_loop_v4(true).map_err(|e| socket_err(url, e))?;
+        let shared = Arc::new(Shared { subs: Mutex::new(Vec::new()), stats: Mutex::default(), stop: AtomicBool::new(false) });
+        let thread_shared = Arc::clone(&shared);
+        let thread = std::thread::Builder::new()
+            .name("lcm-recv".into())
+            .spawn(move || receive_loop(recv, &thread_shared))
+            .map_err(|e| socket_err(url, e))?;
+        Ok(Lcm {
+            url: url.clone(),
+            send,
+            dest: SocketAddrV4::new(url.group, url.port),
+            seq: AtomicU32::new(0),
+            shared,
+            thread: Some(thread),
+        })
+    }
+
+    /// Connects using `--lcm-url`, `$LCM_DEFAULT_URL` or the default.
+    pub fn from_env(cli_url: Option<&str>) -> Result<Lcm, BusError> {
+        Lcm::new(&LcmUrl::resolve(cli_url)?)
+    }
+
+    pub fn url(&self) -> &LcmUrl {
+        &self.url
+    }
+
+    /// Encodes and publishes a message.
+    pub fn publish<T: Message>(&self, channel: &str, msg: &T) -> Result<(), BusError> {
+        self.publish_raw(channel, &msg.encode()?)
+    }
+
+    /// Publishes already-encoded bytes.
+    pub fn publish_raw(&self, channel: &str, data: &[u8]) -> Result<(), BusError> {
+        if !wire::valid_channel(channel) {
+            return Err(BusError::BadChannel(channel.to_string()));
+        }
+        if data.len() > wire::MESSAGE_MAX {
+            return Err(BusError::TooLarge { channel: channel.into(), len: data.len(), max: wire::MESSAGE_MAX });
+        }
+        let seq = self.seq.fetch_add(1, Ordering::Relaxed);
+        for d in wire::frame(channel, seq, data) {
+            self.send.send_to(&d, self.dest).map_err(|source| match source.raw_os_error() {
+                Some(libc::ENETUNREACH) => BusError::NoMulticastRoute { group: self.url.group },
+                _ => BusError::Send { channel: channel.into(), source },
+            })?;
+        }
+        Ok(())
+    }
+
+    /// Subscribes to channels matching `pattern` (a regex over the whole
+    /// name, as in LCM) with messages decoded as `T`. Messages that do not
+    /// decode are dropped and counted in [`ChannelStats::decode_errors`].
+    /// The queue keeps the newest `capacity` messages.
+    pub fn subscribe<T: Message + Send + 'static>(&self, pattern: &str, capacity: usize) -> Result<Receiver<Received<T>>, BusError> {
+        let (tx, rx) = crossbeam_channel::bounded(capacity.max(1));
+        let drain = rx.clone();
+        self.add(pattern, Box::new(move |channel, recv_utime, data| match T::decode(data) {
+            Ok(msg) => offer(&tx, &drain, Received { channel: channel.to_string(), recv_utime, msg }),
+            Err(e) => Delivery::DecodeFailed(e.to_string()),
+        }))?;
+        Ok(rx)
+    }
+
+    /// Subscribes to channels matching `pattern`, undecoded.
+    pub fn subscribe_raw(&self, pattern: &str, capacity: usize) -> Result<Receiver<RawMessage>, BusError> {
+        let (tx, rx) = crossbeam_channel::bounded(capacity.max(1));
+        let drain = rx.clone();
+        self.add(pattern, Box::new(move |channel, recv_utime, data| {
+            offer(&tx, &drain, RawMessage { channel: channel.to_string(), recv_utime, data: data.to_vec() })
+        }))?;
+        Ok(rx)
+    }
+
+    fn add(&self, pattern: &str, handler: Handler) -> Result<(), BusError> {
+        let anchored = Regex::new(&format!("^(?:{pattern})$"))
+            .map_err(|source| BusError::BadPattern { pattern: pattern.to_string(), source })?;
+        self.shared.subs.lock().expect("subs lock").push(Subscription { pattern: anchored, handler });
+        Ok(())
+    }
+
+    /// A snapshot of the counters.
+    pub fn stats(&self) -> BusStats {
+        self.shared.stats.lock().expect("stats lock").clone()
+    }
+}
+
+impl Drop for Lcm {
+    fn drop(&mut self) {
+        self.shared.stop.store(true, Ordering::Relaxed);
+        if let Some(t) = self.thread.take() {
+            let _ = t.join();
+        }
+    }
+}
+
+/// Queues `item`, dropping the oldest queued message when the queue is full.
+fn offer<T>(tx: &Sender<T>, drain: &Receiver<T>, item: T) -> Delivery {
+    match tx.try_send(item) {
+        Ok(()) => Delivery::Delivered,
+        Err(TrySendError::Full(item)) => {
+            let _ = drain.try_recv();
+            match tx.try_send(item) {
+                Ok(()) | Err(TrySendError::Full(_)) => Delivery::Dropped,
+                Err(TrySendError::Disconnected(_)) => Delivery::Closed,
+            }
+        }
+        Err(TrySendError::Disconnected(_)) => Delivery::Closed,
+    }
+}
+
+fn receive_loop(socket: UdpSocket, shared: &Shared) {
+    let mut buf = vec![0u8; DATAGRAM_MAX];
+    let mut reassembler = Reassembler::default();
+    while !shared.stop.load(Ordering::Relaxed) {
+        let (n, from) = match socket.recv_from(&mut buf) {
+            Ok(r) => r,
+            Err(e) if matches!(e.kind(), std::io::ErrorKind::WouldBlock | std::io::ErrorKind::TimedOut | std::io::ErrorKind::Interrupted) => continue,
+            Err(_) => {
+                std::thread::sleep(RECV_POLL);
+                continue;
+            }
+        };
+        let recv_utime = now_utime();
+        match wire::parse(&buf[..n]) {
+            Ok(Datagram::Short { channel, payload, .. }) => dispatch(shared, channel, recv_utime, payload),
+            Ok(Datagram::Fragment(f)) => match reassembler.push(from, &f, Instant::now()) {
+                Ok(Some((channel, payload))) => dispatch(shared, &channel, recv_utime, &payload),
+                Ok(None) => {}
+                Err(_) => shared.stats.lock().expect("stats lock").malformed_datagrams += 1,
+            },
+            Err(_) => shared.stats.lock().expect("stats lock").malformed_datagrams += 1,
+        }
+        shared.stats.lock().expect("stats lock").incomplete_messages = reassembler.dropped;
+    }
+}
+
+fn dispatch(shared: &Shared, channel: &str, recv_utime: i64, payload: &[u8]) {
+    let mut outcomes = Vec::new();
+    {
+        let mut subs = shared.subs.lock().expect("subs lock");
+        subs.retain_mut(|s| {
+            if !s.pattern.is_match(channel) {
+                return true;
+            }
+            let outcome = (s.handler)(channel, recv_utime, payload);
+            let keep = !matches!(outcome, Delivery::Closed);
+            outcomes.push(outcome);
+            keep
+        });
+    }
+    let mut stats = shared.stats.lock().expect("stats lock");
+    let c = stats.channels.entry(channel.to_string()).or_default();
+    c.messages += 1;
+    c.bytes += payload.len() as u64;
+    for o in outcomes {
+        match o {
+            Delivery::Dropped => c.dropped += 1,
+            Delivery::DecodeFailed(e) => {
+                c.decode_errors += 1;
+                c.last_error = Some(e);
+            }
+            Delivery::Delivered | Delivery::Closed => {}
+        }
+    }
+}
+
