@@ -53,8 +53,5 @@ pub enum BusError {
 
 /// Microseconds since the Unix epoch, LCM's `utime`.
 pub fn now_utime() -> i64 {
-    std::time::SystemTime::now()
-        .duration_since(std::time::UNIX_EPOCH)
-        .map(|d| d.as_micros() as i64)
-        .unwrap_or(0)
+    std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).map(|d| d.as_micros() as i64).unwrap_or(0)
 }

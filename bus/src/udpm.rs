@@ -135,7 +135,8 @@ impl Lcm {
         let send = UdpSocket::bind((Ipv4Addr::UNSPECIFIED, 0)).map_err(|e| socket_err(url, e))?;
         send.set_multicast_ttl_v4(url.ttl).map_err(|e| socket_err(url, e))?;
         send.set_multicast_loop_v4(true).map_err(|e| socket_err(url, e))?;
-        let shared = Arc::new(Shared { subs: Mutex::new(Vec::new()), stats: Mutex::default(), stop: AtomicBool::new(false) });
+        let shared =
+            Arc::new(Shared { subs: Mutex::new(Vec::new()), stats: Mutex::default(), stop: AtomicBool::new(false) });
         let thread_shared = Arc::clone(&shared);
         let thread = std::thread::Builder::new()
             .name("lcm-recv".into())
@@ -187,13 +188,20 @@ impl Lcm {
     /// name, as in LCM) with messages decoded as `T`. Messages that do not
     /// decode are dropped and counted in [`ChannelStats::decode_errors`].
     /// The queue keeps the newest `capacity` messages.
-    pub fn subscribe<T: Message + Send + 'static>(&self, pattern: &str, capacity: usize) -> Result<Receiver<Received<T>>, BusError> {
+    pub fn subscribe<T: Message + Send + 'static>(
+        &self,
+        pattern: &str,
+        capacity: usize,
+    ) -> Result<Receiver<Received<T>>, BusError> {
         let (tx, rx) = crossbeam_channel::bounded(capacity.max(1));
         let drain = rx.clone();
-        self.add(pattern, Box::new(move |channel, recv_utime, data| match T::decode(data) {
-            Ok(msg) => offer(&tx, &drain, Received { channel: channel.to_string(), recv_utime, msg }),
-            Err(e) => Delivery::DecodeFailed(e.to_string()),
-        }))?;
+        self.add(
+            pattern,
+            Box::new(move |channel, recv_utime, data| match T::decode(data) {
+                Ok(msg) => offer(&tx, &drain, Received { channel: channel.to_string(), recv_utime, msg }),
+                Err(e) => Delivery::DecodeFailed(e.to_string()),
+            }),
+        )?;
         Ok(rx)
     }
 
@@ -201,9 +209,12 @@ impl Lcm {
     pub fn subscribe_raw(&self, pattern: &str, capacity: usize) -> Result<Receiver<RawMessage>, BusError> {
         let (tx, rx) = crossbeam_channel::bounded(capacity.max(1));
         let drain = rx.clone();
-        self.add(pattern, Box::new(move |channel, recv_utime, data| {
-            offer(&tx, &drain, RawMessage { channel: channel.to_string(), recv_utime, data: data.to_vec() })
-        }))?;
+        self.add(
+            pattern,
+            Box::new(move |channel, recv_utime, data| {
+                offer(&tx, &drain, RawMessage { channel: channel.to_string(), recv_utime, data: data.to_vec() })
+            }),
+        )?;
         Ok(rx)
     }
 
@@ -250,7 +261,14 @@ fn receive_loop(socket: UdpSocket, shared: &Shared) {
     while !shared.stop.load(Ordering::Relaxed) {
         let (n, from) = match socket.recv_from(&mut buf) {
             Ok(r) => r,
-            Err(e) if matches!(e.kind(), std::io::ErrorKind::WouldBlock | std::io::ErrorKind::TimedOut | std::io::ErrorKind::Interrupted) => continue,
+            Err(e)
+                if matches!(
+                    e.kind(),
+                    std::io::ErrorKind::WouldBlock | std::io::ErrorKind::TimedOut | std::io::ErrorKind::Interrupted
+                ) =>
+            {
+                continue
+            }
             Err(_) => {
                 std::thread::sleep(RECV_POLL);
                 continue;
@@ -299,4 +317,3 @@ fn dispatch(shared: &Shared, channel: &str, recv_utime: i64, payload: &[u8]) {
         }
     }
 }
-

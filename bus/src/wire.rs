@@ -178,7 +178,12 @@ pub struct Reassembler {
 
 impl Reassembler {
     /// Adds a fragment; returns `(channel, payload)` when a message completes.
-    pub fn push(&mut self, from: SocketAddr, f: &Fragment<'_>, now: Instant) -> Result<Option<(String, Vec<u8>)>, WireError> {
+    pub fn push(
+        &mut self,
+        from: SocketAddr,
+        f: &Fragment<'_>,
+        now: Instant,
+    ) -> Result<Option<(String, Vec<u8>)>, WireError> {
         self.expire(now);
         let key = (from, f.seq);
         if !self.partials.contains_key(&key) && self.partials.len() >= MAX_PARTIALS {

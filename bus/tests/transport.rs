@@ -67,10 +67,14 @@ fn malformed_traffic_is_counted_and_never_stops_delivery() {
     lcm.publish_raw("CMD", &good).unwrap();
     let got = rx.recv_timeout(WAIT).expect("the valid message still arrives");
     assert_eq!(got.msg.tick, 7);
-    assert!(eventually(|| {
-        let s = lcm.stats();
-        s.channels["CMD"].decode_errors == 3 && s.malformed_datagrams == 2
-    }), "{:?}", lcm.stats());
+    assert!(
+        eventually(|| {
+            let s = lcm.stats();
+            s.channels["CMD"].decode_errors == 3 && s.malformed_datagrams == 2
+        }),
+        "{:?}",
+        lcm.stats()
+    );
     assert!(lcm.stats().channels["CMD"].last_error.is_some());
 }
 

@@ -137,8 +137,7 @@ impl Encoder {
         if v.as_bytes().contains(&0) {
             return Err(EncodeError::StringHasNul { field });
         }
-        let len = i32::try_from(v.len() + 1)
-            .map_err(|_| EncodeError::StringTooLong { field, len: v.len() })?;
+        let len = i32::try_from(v.len() + 1).map_err(|_| EncodeError::StringTooLong { field, len: v.len() })?;
         self.put_i32(len);
         self.buf.extend_from_slice(v.as_bytes());
         self.buf.push(0);
@@ -184,11 +183,7 @@ impl<'a> Decoder<'a> {
     }
     fn take_slice(&mut self, n: usize) -> Result<&'a [u8], DecodeError> {
         if self.remaining() < n {
-            return Err(DecodeError::Truncated {
-                offset: self.pos,
-                needed: n - self.remaining(),
-                len: self.buf.len(),
-            });
+            return Err(DecodeError::Truncated { offset: self.pos, needed: n - self.remaining(), len: self.buf.len() });
         }
         let s = &self.buf[self.pos..self.pos + n];
         self.pos += n;
@@ -234,21 +229,14 @@ impl<'a> Decoder<'a> {
         if *last != 0 {
             return Err(DecodeError::BadString { offset, why: "not NUL-terminated" });
         }
-        String::from_utf8(text.to_vec())
-            .map_err(|_| DecodeError::BadString { offset, why: "not valid UTF-8" })
+        String::from_utf8(text.to_vec()).map_err(|_| DecodeError::BadString { offset, why: "not valid UTF-8" })
     }
     /// Validates a variable array length: non-negative and, with each element
     /// taking at least `min_elem_bytes`, no larger than what is left. This keeps
     /// a forged length from causing a huge allocation.
-    pub fn array_len(
-        &self,
-        length: i64,
-        min_elem_bytes: usize,
-        field: &'static str,
-    ) -> Result<usize, DecodeError> {
+    pub fn array_len(&self, length: i64, min_elem_bytes: usize, field: &'static str) -> Result<usize, DecodeError> {
         let remaining = self.remaining();
-        let fits = length >= 0
-            && (length as u64).saturating_mul(min_elem_bytes.max(1) as u64) <= remaining as u64;
+        let fits = length >= 0 && (length as u64).saturating_mul(min_elem_bytes.max(1) as u64) <= remaining as u64;
         if fits {
             Ok(length as usize)
         } else {
@@ -268,18 +256,12 @@ mod tests {
         let bytes = e.into_bytes();
         assert_eq!(bytes, [0, 0, 0, 3, b'h', b'i', 0]);
         assert_eq!(Decoder::new(&bytes).string().unwrap(), "hi");
-        assert!(matches!(
-            Decoder::new(&[0, 0, 0, 0]).string(),
-            Err(DecodeError::BadString { .. })
-        ));
+        assert!(matches!(Decoder::new(&[0, 0, 0, 0]).string(), Err(DecodeError::BadString { .. })));
         assert!(matches!(
             Decoder::new(&[0, 0, 0, 2, b'a', b'b']).string(),
             Err(DecodeError::BadString { why: "not NUL-terminated", .. })
         ));
-        assert!(matches!(
-            Decoder::new(&[0x7f, 0, 0, 0, b'a']).string(),
-            Err(DecodeError::Truncated { .. })
-        ));
+        assert!(matches!(Decoder::new(&[0x7f, 0, 0, 0, b'a']).string(), Err(DecodeError::Truncated { .. })));
         let mut e = Encoder::default();
         assert!(e.put_string("a\0b", "s").is_err());
     }

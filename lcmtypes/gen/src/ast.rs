@@ -170,10 +170,7 @@ impl Schema {
 
     /// Fingerprint of every struct, keyed by fingerprint, for recognising traffic.
     pub fn by_fingerprint(&self) -> HashMap<u64, &Struct> {
-        self.structs
-            .iter()
-            .map(|s| (crate::fingerprint::fingerprint(self, &s.full_name()), s))
-            .collect()
+        self.structs.iter().map(|s| (crate::fingerprint::fingerprint(self, &s.full_name()), s)).collect()
     }
 
     /// Smallest encoded size of one value of `ty` (variable arrays empty).
@@ -190,11 +187,7 @@ impl Schema {
                 }
                 let Some(s) = self.get(name) else { return 0 };
                 stack.push(name.clone());
-                let total = s
-                    .members
-                    .iter()
-                    .map(|m| self.member_min_bytes(&m.ty, &m.dims, stack))
-                    .sum();
+                let total = s.members.iter().map(|m| self.member_min_bytes(&m.ty, &m.dims, stack)).sum();
                 stack.pop();
                 total
             }

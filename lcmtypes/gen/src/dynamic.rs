@@ -110,7 +110,10 @@ fn decode_dims(
             let min = schema.min_elem_bytes(&m.ty, rest).max(1) as u64;
             let remaining = (r.buf.len() - r.pos) as u64;
             if len < 0 || (len as u64).saturating_mul(min) > remaining {
-                return Err(field_err(&m.name, format!("length {len} from '{member}' is negative or exceeds the data")));
+                return Err(field_err(
+                    &m.name,
+                    format!("length {len} from '{member}' is negative or exceeds the data"),
+                ));
             }
             len as usize
         }
@@ -140,9 +143,7 @@ impl<'a> Reader<'a> {
 
 fn encode_struct(schema: &Schema, name: &str, value: &Value, out: &mut Vec<u8>) -> Result<(), DynamicError> {
     let s = schema.get(name).ok_or_else(|| DynamicError::UnknownType(name.into()))?;
-    let obj = value
-        .as_object()
-        .ok_or_else(|| field_err(name, "expected a JSON object with one key per member"))?;
+    let obj = value.as_object().ok_or_else(|| field_err(name, "expected a JSON object with one key per member"))?;
     for m in &s.members {
         let v = obj.get(&m.name).ok_or_else(|| field_err(&m.name, "missing"))?;
         encode_dims(schema, m, &m.dims, v, obj, out)?;
@@ -237,7 +238,9 @@ mod primitive_json {
         match p {
             Primitive::Int8 => out.push(json_int(v, i8::MIN.into(), i8::MAX.into())? as i8 as u8),
             Primitive::Byte => out.push(json_int(v, 0, 255)? as u8),
-            Primitive::Boolean => out.push(u8::from(v.as_bool().ok_or_else(|| format!("expected true or false, found {v}"))?)),
+            Primitive::Boolean => {
+                out.push(u8::from(v.as_bool().ok_or_else(|| format!("expected true or false, found {v}"))?))
+            }
             Primitive::Int16 => out.extend((json_int(v, i16::MIN.into(), i16::MAX.into())? as i16).to_be_bytes()),
             Primitive::Int32 => out.extend((json_int(v, i32::MIN.into(), i32::MAX.into())? as i32).to_be_bytes()),
             Primitive::Int64 => out.extend(json_int(v, i64::MIN, i64::MAX)?.to_be_bytes()),

@@ -19,5 +19,5 @@ pub mod fingerprint;
 pub mod parse;
 pub mod rust;
 
-pub use ast::{Constant, ConstValue, Dim, Member, Primitive, Schema, Struct, TypeRef};
+pub use ast::{ConstValue, Constant, Dim, Member, Primitive, Schema, Struct, TypeRef};
 pub use parse::SchemaError;

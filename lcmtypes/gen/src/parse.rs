@@ -129,12 +129,16 @@ impl<'a> Lexer<'a> {
                 self.bump();
             }
             Tok::Ident(String::from_utf8_lossy(&self.src[start..self.pos]).into_owned())
-        } else if c.is_ascii_digit() || (c == b'-' && self.peek(1).is_some_and(|d| d.is_ascii_digit() || d == b'.')) || c == b'.' && self.peek(1).is_some_and(|d| d.is_ascii_digit()) {
+        } else if c.is_ascii_digit()
+            || (c == b'-' && self.peek(1).is_some_and(|d| d.is_ascii_digit() || d == b'.'))
+            || c == b'.' && self.peek(1).is_some_and(|d| d.is_ascii_digit())
+        {
             self.bump();
             loop {
                 let Some(d) = self.peek(0) else { break };
                 let prev = self.src[self.pos - 1];
-                let exponent_sign = (d == b'+' || d == b'-') && matches!(prev, b'e' | b'E') && !is_hex(&self.src[start..self.pos]);
+                let exponent_sign =
+                    (d == b'+' || d == b'-') && matches!(prev, b'e' | b'E') && !is_hex(&self.src[start..self.pos]);
                 if d.is_ascii_alphanumeric() || d == b'.' || exponent_sign {
                     self.bump();
                 } else {
@@ -265,7 +269,9 @@ impl<'a> Parser<'a> {
         let mut structs = Vec::new();
         while self.current.tok != Tok::Eof {
             if self.is_keyword("enum") {
-                return Err(self.error("enums are not supported (lcm-gen 1.3 deprecates them): use a const int8_t per value"));
+                return Err(
+                    self.error("enums are not supported (lcm-gen 1.3 deprecates them): use a const int8_t per value")
+                );
             }
             if !self.is_keyword("struct") {
                 return Err(self.error(format!("expected 'struct', found {}", Self::describe(&self.current.tok))));
@@ -319,7 +325,9 @@ impl<'a> Parser<'a> {
         let (ty_name, ty_tok) = self.expect_ident("a constant's type")?;
         let ty = Primitive::from_lcm_name(&ty_name)
             .filter(|p| !matches!(p, Primitive::String | Primitive::Boolean))
-            .ok_or_else(|| self.error_at(&ty_tok, format!("constant type must be an integer, float or double, not '{ty_name}'")))?;
+            .ok_or_else(|| {
+                self.error_at(&ty_tok, format!("constant type must be an integer, float or double, not '{ty_name}'"))
+            })?;
         let mut declared = Vec::new();
         loop {
             let (name, _) = self.expect_ident("a constant name")?;
@@ -329,7 +337,10 @@ impl<'a> Parser<'a> {
                 return Err(self.error_at(&value_tok, format!("constant {name} needs a numeric value")));
             };
             let value = const_value(ty, text).ok_or_else(|| {
-                self.error_at(&value_tok, format!("'{text}' is not a valid {} value for constant {name}", ty.lcm_name()))
+                self.error_at(
+                    &value_tok,
+                    format!("'{text}' is not a valid {} value for constant {name}", ty.lcm_name()),
+                )
             })?;
             declared.push(Constant { name, ty, value, doc: None });
             if self.is_punct(',') {
@@ -363,13 +374,16 @@ impl<'a> Parser<'a> {
                 let size_tok = self.advance()?;
                 let dim = match &size_tok.tok {
                     Tok::Number(text) => {
-                        let size = parse_int(text)
-                            .and_then(|v| usize::try_from(v).ok())
-                            .ok_or_else(|| self.error_at(&size_tok, format!("array size '{text}' is not a non-negative integer")))?;
+                        let size = parse_int(text).and_then(|v| usize::try_from(v).ok()).ok_or_else(|| {
+                            self.error_at(&size_tok, format!("array size '{text}' is not a non-negative integer"))
+                        })?;
                         Dim::Const { size, token: text.clone() }
                     }
                     Tok::Ident(member) => Dim::Var { member: member.clone() },
-                    other => return Err(self.error_at(&size_tok, format!("expected an array size, found {}", Self::describe(other)))),
+                    other => {
+                        return Err(self
+                            .error_at(&size_tok, format!("expected an array size, found {}", Self::describe(other))))
+                    }
                 };
                 dims.push(dim);
                 self.expect_punct(']')?;
@@ -464,15 +478,30 @@ fn build_schema(parsed: Vec<(Struct, Vec<(String, Token)>)>) -> Result<Schema, S
     let mut seen = HashSet::new();
     let mut structs = Vec::new();
     for (mut s, type_tokens) in parsed {
-        let at = |tok: &Token, message: String| SchemaError { file: s.file.clone(), line: tok.line, col: tok.col, message };
+        let at =
+            |tok: &Token, message: String| SchemaError { file: s.file.clone(), line: tok.line, col: tok.col, message };
         if !seen.insert(s.full_name()) {
-            return Err(SchemaError { file: s.file.clone(), line: s.line, col: 1, message: format!("struct {} is defined twice", s.full_name()) });
+            return Err(SchemaError {
+                file: s.file.clone(),
+                line: s.line,
+                col: 1,
+                message: format!("struct {} is defined twice", s.full_name()),
+            });
         }
         for (i, (written, tok)) in type_tokens.iter().enumerate() {
             if let TypeRef::Struct(name) = &s.members[i].ty {
-                let full = if name.contains('.') || s.package.is_empty() { name.clone() } else { format!("{}.{}", s.package, name) };
+                let full = if name.contains('.') || s.package.is_empty() {
+                    name.clone()
+                } else {
+                    format!("{}.{}", s.package, name)
+                };
                 if !names.contains(&full) {
-                    return Err(at(tok, format!("unknown type '{written}' (looked for struct {full}); is its .lcm file among the inputs?")));
+                    return Err(at(
+                        tok,
+                        format!(
+                            "unknown type '{written}' (looked for struct {full}); is its .lcm file among the inputs?"
+                        ),
+                    ));
                 }
                 s.members[i].ty = TypeRef::Struct(full);
             }
@@ -489,11 +518,17 @@ fn check_dims(s: &Struct) -> Result<(), (usize, String)> {
         for d in &m.dims {
             let Dim::Var { member } = d else { continue };
             let Some(len) = s.members[..i].iter().find(|x| &x.name == member) else {
-                return Err((m.line, format!("array '{}' is sized by '{member}', which is not a member declared before it", m.name)));
+                return Err((
+                    m.line,
+                    format!("array '{}' is sized by '{member}', which is not a member declared before it", m.name),
+                ));
             };
             let is_int = matches!(len.ty, TypeRef::Primitive(p) if p.is_integer());
             if !is_int || !len.dims.is_empty() {
-                return Err((m.line, format!("array '{}' is sized by '{member}', which is not a scalar integer", m.name)));
+                return Err((
+                    m.line,
+                    format!("array '{}' is sized by '{member}', which is not a scalar integer", m.name),
+                ));
             }
         }
     }
@@ -527,7 +562,10 @@ mod tests {
         assert_eq!(s.constants[1].value, ConstValue::Int(16));
         assert_eq!(s.constants[0].doc.as_deref(), Some("two constants"));
         assert_eq!(s.member("n").unwrap().doc.as_deref(), Some("how many"));
-        assert_eq!(s.member("v").unwrap().dims, vec![Dim::Var { member: "n".into() }, Dim::Const { size: 3, token: "3".into() }]);
+        assert_eq!(
+            s.member("v").unwrap().dims,
+            vec![Dim::Var { member: "n".into() }, Dim::Const { size: 3, token: "3".into() }]
+        );
         assert_eq!(s.member("inner").unwrap().ty, TypeRef::Struct("a.b.s2_t".into()));
         let s2 = schema.get("a.b.s2_t").unwrap();
         assert_eq!(s2.member("raw").unwrap().dims, vec![Dim::Const { size: 4, token: "0x4".into() }]);

@@ -194,7 +194,8 @@ impl Emitter<'_> {
             writeln!(out, "}}\n").unwrap();
         }
 
-        writeln!(out, "impl ::core::default::Default for {name} {{\n    fn default() -> Self {{\n        Self {{").unwrap();
+        writeln!(out, "impl ::core::default::Default for {name} {{\n    fn default() -> Self {{\n        Self {{")
+            .unwrap();
         for m in &s.members {
             writeln!(out, "            {}: {},", field_name(&m.name), self.default_expr(&m.ty, &m.dims)).unwrap();
         }

@@ -1,0 +1,90 @@
+//! `bound`: the operator's command line for the bound control stack.
+//!
+//! The library holds every command; `src/main.rs` is a one-line binary, and
+//! the `tests` crate builds the same entry point for its cross-process tests.
+
+mod log_cmd;
+mod schema;
+mod send_cmd;
+mod spy;
+mod types_cmd;
+
+use anyhow::Result;
+use bound_bus::isolation;
+use clap::{Parser, Subcommand};
+use std::path::PathBuf;
+
+#[derive(Parser, Debug)]
+#[command(name = "bound", version, about = "bound: fast bounding for the Unitree A1, over LCM")]
+struct Cli {
+    /// LCM URL (default: $LCM_DEFAULT_URL, else udpm://239.255.76.67:7667?ttl=0).
+    #[arg(long, global = true, value_name = "URL")]
+    lcm_url: Option<String>,
+    /// Run in a private network namespace, so no multicast leaves it
+    /// (only processes started inside it are heard).
+    #[arg(long, global = true)]
+    isolated: bool,
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand, Debug)]
+enum Command {
+    /// List the message types with their fingerprints.
+    Types {
+        /// Also read these .lcm files.
+        #[arg(long = "types", value_name = "FILE.lcm")]
+        extra: Vec<PathBuf>,
+    },
+    /// Watch the bus: channels, types, rates, last message.
+    Spy(spy::SpyArgs),
+    /// Record, replay and inspect LCM log files.
+    Log {
+        #[command(subcommand)]
+        command: log_cmd::LogCommand,
+    },
+    /// Publish one message given as JSON (fields by schema name).
+    Send(send_cmd::SendArgs),
+}
+
+/// Parses the process arguments and runs the command; exits on error.
+pub fn main() {
+    let cli = Cli::parse();
+    // A namespace bound made (with its multicast route) is not made twice.
+    if cli.isolated && std::env::var_os(isolation::ISOLATED_ENV).is_none() {
+        std::process::exit(rerun_isolated());
+    }
+    if let Err(e) = run(cli) {
+        eprintln!("error: {e:#}");
+        std::process::exit(1);
+    }
+}
+
+/// Runs this same command line, without `--isolated`, in a new namespace.
+fn rerun_isolated() -> i32 {
+    let args: Vec<String> = std::env::args().skip(1).filter(|a| a != "--isolated").collect();
+    let exe = match std::env::current_exe() {
+        Ok(p) => p,
+        Err(e) => {
+            eprintln!("error: cannot find this program to run it isolated: {e}");
+            return 1;
+        }
+    };
+    match isolation::isolated_command(&exe, &args).status() {
+        Ok(status) => status.code().unwrap_or(1),
+        Err(e) => {
+            eprintln!("error: cannot start `unshare` for --isolated ({e}); it comes with util-linux, and needs root or user namespaces");
+            1
+        }
+    }
+}
+
+fn run(cli: Cli) -> Result<()> {
+    let url = cli.lcm_url.as_deref();
+    match cli.command {
+        Command::Types { extra } => types_cmd::run(&extra),
+        Command::Spy(args) => spy::run(url, args),
+        Command::Log { command } => log_cmd::run(url, command),
+        Command::Send(args) => send_cmd::run(url, args),
+    }
+}

@@ -1,0 +1,3 @@
+fn main() {
+    bound_cli::main();
+}

@@ -1,0 +1,143 @@
+//! Helpers for bound's integration tests: the `bound` binary, the schema,
+//! deterministic sample messages (as JSON and as C code that fills the same
+//! values into lcm-gen's C structs), and running external programs.
+
+pub mod sample;
+
+pub use bound_bus::isolation::require_private_netns;
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+/// Types generated from `../shared/testdata/lcm` (package `exlcm`).
+pub mod testdata {
+    include!(concat!(env!("OUT_DIR"), "/testdata_types.rs"));
+}
+
+/// The repository root.
+pub fn repo_root() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("..")
+}
+
+/// `lcmtypes/*.lcm`, sorted.
+pub fn schema_files() -> Vec<PathBuf> {
+    let mut v: Vec<PathBuf> = std::fs::read_dir(repo_root().join("lcmtypes"))
+        .expect("lcmtypes/ exists")
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.extension().is_some_and(|x| x == "lcm"))
+        .collect();
+    v.sort();
+    v
+}
+
+/// The parsed schema of `lcmtypes/`.
+pub fn schema() -> lcm_gen_rs::Schema {
+    lcm_gen_rs::parse::parse_files(&schema_files()).expect("lcmtypes parse")
+}
+
+/// Runs a command, panicking with its output when it fails.
+pub fn run_ok(cmd: &mut Command) -> Output {
+    let out = cmd.output().unwrap_or_else(|e| panic!("cannot run {cmd:?}: {e}"));
+    assert!(
+        out.status.success(),
+        "{cmd:?} failed ({}):\nstdout:\n{}\nstderr:\n{}",
+        out.status,
+        String::from_utf8_lossy(&out.stdout),
+        String::from_utf8_lossy(&out.stderr)
+    );
+    out
+}
+
+/// The `bound` command as this package builds it (`src/bin/bound-under-test.rs`), which cargo
+/// places beside the `deps/` folder that holds the test executables.
+pub fn bound() -> Command {
+    let exe = std::env::current_exe().expect("test executable path");
+    let bin = exe.parent().and_then(Path::parent).expect("target/<profile>/deps").join("bound-under-test");
+    assert!(bin.is_file(), "{} is missing: run the tests with cargo test (it builds it)", bin.display());
+    Command::new(bin)
+}
+
+/// A `bound` command on a given LCM URL (each test picks its own port).
+pub fn bound_on(url: &str) -> Command {
+    let mut c = bound();
+    c.env("LCM_DEFAULT_URL", url);
+    c
+}
+
+/// Spawns a `bound` command that reports readiness on stderr ("listening
+/// on" for spy, "recording" for log record) and returns once it has, with
+/// stdout piped. The rest of its stderr is drained in the background.
+pub fn spawn_ready(cmd: &mut Command) -> std::process::Child {
+    use std::io::BufRead;
+    let mut child =
+        cmd.stdout(std::process::Stdio::piped()).stderr(std::process::Stdio::piped()).spawn().expect("spawn");
+    let mut lines = std::io::BufReader::new(child.stderr.take().expect("stderr")).lines();
+    loop {
+        match lines.next() {
+            Some(Ok(l)) if l.starts_with("listening on") || l.starts_with("recording") => break,
+            Some(Ok(_)) => {}
+            _ => panic!("{cmd:?} ended before it was ready"),
+        }
+    }
+    std::thread::spawn(move || lines.for_each(drop));
+    child
+}
+
+/// Lowercase hex of bytes.
+pub fn hex(bytes: &[u8]) -> String {
+    bytes.iter().map(|b| format!("{b:02x}")).collect()
+}
+
+/// Bytes of lowercase or uppercase hex.
+pub fn unhex(s: &str) -> Vec<u8> {
+    let s = s.trim();
+    (0..s.len()).step_by(2).map(|i| u8::from_str_radix(&s[i..i + 2], 16).expect("hex")).collect()
+}
+
+/// Parses `bound spy --once --json` output: one object per line.
+pub fn spy_lines(stdout: &[u8]) -> Vec<serde_json::Value> {
+    String::from_utf8_lossy(stdout)
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap_or_else(|e| panic!("spy printed non-JSON line {l:?}: {e}")))
+        .collect()
+}
+
+/// The spy line of `channel`, if heard.
+pub fn spy_channel<'a>(lines: &'a [serde_json::Value], channel: &str) -> Option<&'a serde_json::Value> {
+    lines.iter().find(|l| l["channel"] == channel)
+}
+
+/// Whether a program is on PATH.
+pub fn have(program: &str) -> bool {
+    std::env::var_os("PATH")
+        .map(|p| std::env::split_paths(&p).any(|d| Path::new(&d).join(program).is_file()))
+        .unwrap_or(false)
+}
+
+/// A program of Debian's LCM packages, by absolute path: other LCM
+/// installs (PyPI's `lcm` puts a 1.5 `lcm-gen` on PATH) must not stand in.
+pub fn debian(program: &str) -> PathBuf {
+    let p = Path::new("/usr/bin").join(program);
+    assert!(p.is_file(), "{} is missing: install liblcm-bin (./bound does this)", p.display());
+    p
+}
+
+/// Runs Debian's `lcm-gen` with `args` on the schema files (plus `extra`).
+pub fn lcm_gen(args: &[&str], extra: &[PathBuf]) {
+    run_ok(Command::new(debian("lcm-gen")).args(args).args(schema_files()).args(extra));
+}
+
+/// Starts a liblcm program with `start` and returns once it is on the bus:
+/// liblcm sends `LCM_SELF_TEST` messages when it first subscribes.
+pub fn wait_for_lcm_self_test<T>(url: &str, start: impl FnOnce() -> T) -> T {
+    let bus = bound_bus::Lcm::new(&url.parse().expect("url")).expect("bus");
+    let rx = bus.subscribe_raw("LCM_SELF_TEST", 16).expect("subscribe");
+    let started = start();
+    rx.recv_timeout(std::time::Duration::from_secs(10)).expect("the liblcm program sent no LCM_SELF_TEST within 10 s");
+    started
+}
+
+/// The Python that has the `lcm` module: `$BOUND_TEST_PYTHON` (set by
+/// `./bound test` to its own virtual environment), else `python3`.
+pub fn python_with_lcm() -> PathBuf {
+    std::env::var_os("BOUND_TEST_PYTHON").map(PathBuf::from).unwrap_or_else(|| PathBuf::from("python3"))
+}
