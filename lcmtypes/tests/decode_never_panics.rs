@@ -1,0 +1,69 @@
+//! Random and mutated bytes never panic a decoder: generated or schema-driven.
+
+use bound_types::TYPES;
+use proptest::prelude::*;
+
+/// A valid encoding of every type: the default message (variable arrays empty)
+/// and, for the status type, one with filled variable arrays.
+fn valid_messages() -> Vec<Vec<u8>> {
+    use bound_types::bound::*;
+    use lcm_codec::Message;
+    vec![
+        A1State::default().encode().unwrap(),
+        A1Command::default().encode().unwrap(),
+        StateEstimate::default().encode().unwrap(),
+        LegPlan::default().encode().unwrap(),
+        UserCommand::default().encode().unwrap(),
+        SimTruth::default().encode().unwrap(),
+        SimControl::default().encode().unwrap(),
+        ProcessStatus {
+            name: "wbc".into(),
+            n_counters: 2,
+            counter_names: vec!["a".into(), "bb".into()],
+            counter_values: vec![1, 2],
+            ..Default::default()
+        }
+        .encode()
+        .unwrap(),
+    ]
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(2000))]
+
+    #[test]
+    fn random_bytes_behind_a_real_fingerprint(which in 0..TYPES.len(), body in proptest::collection::vec(any::<u8>(), 0..600)) {
+        let t = &TYPES[which];
+        let mut bytes = t.fingerprint.to_be_bytes().to_vec();
+        bytes.extend(body);
+        let _ = (t.reencode)(&bytes);
+        let schema = bound_types::schema_with(&[]).unwrap();
+        let _ = lcm_gen_rs::dynamic::decode(&schema, t.name, &bytes);
+    }
+
+    #[test]
+    fn mutated_valid_messages(which in 0..8usize, flips in proptest::collection::vec((any::<usize>(), any::<u8>()), 1..8), cut in any::<usize>()) {
+        let mut bytes = valid_messages()[which].clone();
+        for (at, v) in flips {
+            let i = 8 + at % (bytes.len() - 8);
+            bytes[i] ^= v;
+        }
+        bytes.truncate(8 + cut % (bytes.len() - 7));
+        for t in TYPES {
+            let _ = (t.reencode)(&bytes);
+        }
+        let schema = bound_types::schema_with(&[]).unwrap();
+        for t in TYPES {
+            let _ = lcm_gen_rs::dynamic::decode(&schema, t.name, &bytes);
+        }
+    }
+}
+
+#[test]
+fn every_valid_message_round_trips() {
+    for bytes in valid_messages() {
+        let fp = lcm_codec::fingerprint_of(&bytes).unwrap();
+        let t = TYPES.iter().find(|t| t.fingerprint == fp).unwrap();
+        assert_eq!((t.reencode)(&bytes).unwrap(), bytes, "{}", t.name);
+    }
+}
