@@ -37,16 +37,16 @@ pub enum BusError {
          or run this command with --isolated to use a private network namespace."
     )]
     NoMulticastRoute { group: std::net::Ipv4Addr },
-    #[error("cannot open the LCM socket on {url}: {source}")]
-    Socket { url: String, source: std::io::Error },
-    #[error("cannot send on channel {channel}: {source}")]
-    Send { channel: String, source: std::io::Error },
+    #[error("cannot open the LCM socket on {url}: {cause}")]
+    Socket { url: String, cause: std::io::Error },
+    #[error("cannot send on channel {channel}: {cause}")]
+    Send { channel: String, cause: std::io::Error },
     #[error("channel name '{0}' is longer than LCM's 63 bytes or contains a NUL")]
     BadChannel(String),
     #[error("message on {channel} is {len} bytes, above the {max}-byte limit")]
     TooLarge { channel: String, len: usize, max: usize },
-    #[error("bad channel pattern '{pattern}': {source}")]
-    BadPattern { pattern: String, source: regex::Error },
+    #[error("bad channel pattern '{pattern}': {cause}")]
+    BadPattern { pattern: String, cause: regex::Error },
     #[error(transparent)]
     Encode(#[from] lcm_codec::EncodeError),
 }

@@ -94,8 +94,8 @@ pub struct Lcm {
     thread: Option<JoinHandle<()>>,
 }
 
-fn socket_err(url: &LcmUrl, source: std::io::Error) -> BusError {
-    BusError::Socket { url: url.to_string(), source }
+fn socket_err(url: &LcmUrl, cause: std::io::Error) -> BusError {
+    BusError::Socket { url: url.to_string(), cause }
 }
 
 /// Fails with [`BusError::NoMulticastRoute`] where the kernel has no route to the group.
@@ -176,9 +176,9 @@ impl Lcm {
         }
         let seq = self.seq.fetch_add(1, Ordering::Relaxed);
         for d in wire::frame(channel, seq, data) {
-            self.send.send_to(&d, self.dest).map_err(|source| match source.raw_os_error() {
+            self.send.send_to(&d, self.dest).map_err(|cause| match cause.raw_os_error() {
                 Some(libc::ENETUNREACH) => BusError::NoMulticastRoute { group: self.url.group },
-                _ => BusError::Send { channel: channel.into(), source },
+                _ => BusError::Send { channel: channel.into(), cause },
             })?;
         }
         Ok(())
@@ -220,7 +220,7 @@ impl Lcm {
 
     fn add(&self, pattern: &str, handler: Handler) -> Result<(), BusError> {
         let anchored = Regex::new(&format!("^(?:{pattern})$"))
-            .map_err(|source| BusError::BadPattern { pattern: pattern.to_string(), source })?;
+            .map_err(|cause| BusError::BadPattern { pattern: pattern.to_string(), cause })?;
         self.shared.subs.lock().expect("subs lock").push(Subscription { pattern: anchored, handler });
         Ok(())
     }

@@ -4,6 +4,7 @@
 //! the `tests` crate builds the same entry point for its cross-process tests.
 
 mod log_cmd;
+mod model_cmd;
 mod schema;
 mod send_cmd;
 mod spy;
@@ -45,6 +46,8 @@ enum Command {
     },
     /// Publish one message given as JSON (fields by schema name).
     Send(send_cmd::SendArgs),
+    /// The robot model: mass properties, standing pose, leg kinematics.
+    Model(model_cmd::ModelArgs),
 }
 
 /// Parses the process arguments and runs the command; exits on error.
@@ -86,5 +89,6 @@ fn run(cli: Cli) -> Result<()> {
         Command::Spy(args) => spy::run(url, args),
         Command::Log { command } => log_cmd::run(url, command),
         Command::Send(args) => send_cmd::run(url, args),
+        Command::Model(args) => model_cmd::run(args),
     }
 }

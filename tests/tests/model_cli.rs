@@ -1,0 +1,69 @@
+//! `bound model` as a user runs it.
+
+use bound_tests::{bound, run_ok};
+use serde_json::Value;
+
+fn json_of(args: &[&str]) -> Value {
+    serde_json::from_slice(&run_ok(bound().args(args)).stdout).unwrap()
+}
+
+#[test]
+fn model_json_has_the_standing_model() {
+    let v = json_of(&["model", "--json"]);
+    assert!((v["total_mass_kg"].as_f64().unwrap() - 12.776).abs() < 1e-9);
+    assert_eq!(v["com_m"].as_array().unwrap().len(), 3);
+    let i = v["inertia_com_kgm2"].as_array().unwrap();
+    assert_eq!(i.len(), 3);
+    assert_eq!(i[0][1], i[1][0], "symmetric");
+    assert_eq!(v["stand_q"].as_array().unwrap().len(), 12);
+    let feet = v["stand_feet_body_m"].as_array().unwrap();
+    assert_eq!(feet.len(), 4);
+    assert!((feet[1][1].as_f64().unwrap() - 0.1308).abs() < 1e-9, "FL foot y");
+}
+
+#[test]
+fn model_json_writes_a_file() {
+    let dir = tempfile::tempdir().unwrap();
+    let file = dir.path().join("model.json");
+    run_ok(bound().args(["model", "--json"]).arg(&file));
+    let v: Value = serde_json::from_str(&std::fs::read_to_string(&file).unwrap()).unwrap();
+    assert!(v["total_mass_kg"].is_number());
+}
+
+#[test]
+fn fk_takes_negative_angles() {
+    let v = json_of(&["model", "fk", "--leg", "FR", "--q", "0.1", "0.8", "-1.6", "--json"]);
+    let p: Vec<f64> = v["foot_body_m"].as_array().unwrap().iter().map(|x| x.as_f64().unwrap()).collect();
+    // Independent closed form: x = 0.1805 - 0.2 sin(0.8) - 0.2 sin(-0.8)
+    assert!((p[0] - 0.1805).abs() < 1e-9, "{p:?}");
+    let z_leg = -0.2 * 0.8f64.cos() - 0.2 * (-0.8f64).cos();
+    let (s, c) = 0.1f64.sin_cos();
+    assert!((p[1] - (-0.047 - 0.0838 * c - z_leg * s)).abs() < 1e-9, "{p:?}");
+    assert!((p[2] - (-0.0838 * s + z_leg * c)).abs() < 1e-9, "{p:?}");
+}
+
+#[test]
+fn ik_round_trips_fk_and_reports_unreachable_targets() {
+    let fk = json_of(&["model", "fk", "--leg", "RL", "--q", "-0.2", "0.9", "-1.7", "--json"]);
+    let p: Vec<String> = fk["foot_body_m"].as_array().unwrap().iter().map(|x| x.to_string()).collect();
+    let ik = json_of(&["model", "ik", "--leg", "RL", "--p", &p[0], &p[1], &p[2], "--json"]);
+    let q: Vec<f64> = ik["q_rad"].as_array().unwrap().iter().map(|x| x.as_f64().unwrap()).collect();
+    for (a, b) in q.iter().zip([-0.2, 0.9, -1.7]) {
+        assert!((a - b).abs() < 1e-7, "{q:?}");
+    }
+    let out = bound().args(["model", "ik", "--leg", "FR", "--p", "0.2", "-0.13", "-0.7"]).output().unwrap();
+    assert!(!out.status.success());
+    assert!(String::from_utf8_lossy(&out.stderr).contains("out of reach"));
+}
+
+#[test]
+fn bad_arguments_say_what_to_use() {
+    let out = bound().args(["model", "fk", "--leg", "XX", "--q", "0", "0", "0"]).output().unwrap();
+    assert!(String::from_utf8_lossy(&out.stderr).contains("use FR, FL, RR or RL"));
+    let dir = tempfile::tempdir().unwrap();
+    let bad = dir.path().join("bad.urdf");
+    std::fs::write(&bad, "<robot name='r'><link name='trunk'/></robot>").unwrap();
+    let out = bound().args(["model", "--urdf"]).arg(&bad).output().unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("no joint named 'FR_hip_joint'"), "{err}");
+}
