@@ -27,6 +27,8 @@ struct bs_world {
     std::vector<int> fixed;
 };
 
+extern "C" void bs_finalize_pose(bs_world *w);
+
 static btVector3 v3(const double *v) { return btVector3(v[0], v[1], v[2]); }
 static btQuaternion q4(const double *q) { return btQuaternion(q[0], q[1], q[2], q[3]); }
 static void put3(const btVector3 &v, double *out) { out[0] = v.x(); out[1] = v.y(); out[2] = v.z(); }
@@ -44,6 +46,7 @@ extern "C" bs_world *bs_create(const bs_settings *s) {
     btContactSolverInfo &info = w->world->getSolverInfo();
     info.m_numIterations = s->solver_iterations;
     info.m_erp2 = s->contact_erp;
+    info.m_erp = s->joint_limit_erp;
     info.m_frictionERP = s->friction_erp;
     info.m_linearSlop = s->linear_slop;
     info.m_splitImpulse = s->split_impulse;
@@ -139,6 +142,7 @@ extern "C" int bs_build(bs_world *w, double base_mass, const double base_inertia
     for (int i = 0; i < n_links; i++) {
         if (links[i].fixed || links[i].lower > links[i].upper) continue;
         auto c = std::make_unique<btMultiBodyJointLimitConstraint>(mb, i, links[i].lower, links[i].upper);
+        c->setMaxAppliedImpulse(1e4);  // the default (100) lets a loaded joint stay past its stop
         w->world->addMultiBodyConstraint(c.get());
         w->limits.push_back(std::move(c));
     }
@@ -155,6 +159,25 @@ extern "C" void bs_set_joint(bs_world *w, int link, double q, double dq) {
     if (w->fixed[link]) return;
     w->body->setJointPos(link, q);
     w->body->setJointVel(link, dq);
+}
+
+extern "C" int bs_project_joint_limits(bs_world *w, const double *lower, const double *upper) {
+    int moved = 0;
+    for (int i = 0; i < w->body->getNumLinks(); i++) {
+        if (w->fixed[i] || lower[i] > upper[i]) continue;
+        double q = w->body->getJointPos(i), dq = w->body->getJointVel(i);
+        if (q < lower[i]) {
+            w->body->setJointPos(i, lower[i]);
+            if (dq < 0) w->body->setJointVel(i, 0);
+            moved++;
+        } else if (q > upper[i]) {
+            w->body->setJointPos(i, upper[i]);
+            if (dq > 0) w->body->setJointVel(i, 0);
+            moved++;
+        }
+    }
+    if (moved) bs_finalize_pose(w);
+    return moved;
 }
 
 extern "C" void bs_finalize_pose(bs_world *w) {

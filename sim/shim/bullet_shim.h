@@ -15,6 +15,7 @@ typedef struct {
     double gravity_z;
     int solver_iterations;
     double contact_erp;
+    double joint_limit_erp;
     double friction_erp;
     double linear_slop;
     int split_impulse;
@@ -61,6 +62,9 @@ int bs_build(bs_world *w, double base_mass, const double base_inertia[3], const 
              const bs_shape *shapes, int n_shapes, double margin, double friction, int self_collision);
 void bs_set_base(bs_world *w, const bs_base_state *b);
 void bs_set_joint(bs_world *w, int link, double q, double dq);
+/* Moves joints that are past their limits back onto them (zeroing velocity
+ * that points further out); returns how many moved. */
+int bs_project_joint_limits(bs_world *w, const double *lower, const double *upper);
 /* Call after setting poses, before stepping. */
 void bs_finalize_pose(bs_world *w);
 /* tau for every link (ignored for fixed ones); applied to the next step only. */

@@ -9,6 +9,8 @@ pub struct SimConfig {
     pub gravity_mps2: f64,
     pub solver_iterations: i32,
     pub contact_erp: f64,
+    pub joint_limit_erp: f64,
+    pub hard_joint_stops: bool,
     pub friction_erp: f64,
     pub linear_slop: f64,
     pub split_impulse: bool,

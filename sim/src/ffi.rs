@@ -15,6 +15,7 @@ pub struct bs_settings {
     pub gravity_z: f64,
     pub solver_iterations: c_int,
     pub contact_erp: f64,
+    pub joint_limit_erp: f64,
     pub friction_erp: f64,
     pub linear_slop: f64,
     pub split_impulse: c_int,
@@ -81,6 +82,7 @@ extern "C" {
     pub fn bs_set_base(w: *mut bs_world, b: *const bs_base_state);
     pub fn bs_set_joint(w: *mut bs_world, link: c_int, q: f64, dq: f64);
     pub fn bs_finalize_pose(w: *mut bs_world);
+    pub fn bs_project_joint_limits(w: *mut bs_world, lower: *const f64, upper: *const f64) -> c_int;
     pub fn bs_set_torques(w: *mut bs_world, tau: *const f64);
     pub fn bs_add_base_force(w: *mut bs_world, f: *const f64);
     pub fn bs_step(w: *mut bs_world);

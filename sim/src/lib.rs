@@ -45,6 +45,8 @@ pub struct SimStats {
     pub bad_commands: u64,
     /// Joint torques that hit their limit.
     pub clamped_torques: u64,
+    /// Steps on which a joint was put back on its limit (hard stops).
+    pub joint_stop_corrections: u64,
     /// Deepest ground penetration seen, m.
     pub max_penetration_m: f64,
 }
@@ -59,6 +61,9 @@ pub struct Sim {
     link_q: Vec<f64>,
     link_dq: Vec<f64>,
     link_tau: Vec<f64>,
+    /// Joint limits per Bullet link (lower > upper: none), for the hard stops.
+    link_lower: Vec<f64>,
+    link_upper: Vec<f64>,
     q: [f64; NUM_JOINTS],
     dq: [f64; NUM_JOINTS],
     tau: [f64; NUM_JOINTS],
@@ -95,6 +100,8 @@ impl Sim {
             link_q: vec![0.0; n],
             link_dq: vec![0.0; n],
             link_tau: vec![0.0; n],
+            link_lower: vec![1.0; n],
+            link_upper: vec![-1.0; n],
             q: [0.0; NUM_JOINTS],
             dq: [0.0; NUM_JOINTS],
             tau: [0.0; NUM_JOINTS],
@@ -111,6 +118,9 @@ impl Sim {
             pending: VecDeque::new(),
             stats: SimStats::default(),
         };
+        for (i, &l) in sim.desc.joint_link.iter().enumerate() {
+            (sim.link_lower[l], sim.link_upper[l]) = sim.desc.limits_rad[i];
+        }
         let pose = sim.cfg.start_pose;
         sim.reset(pose)?;
         Ok(sim)
@@ -127,6 +137,7 @@ impl Sim {
             gravity_z: -cfg.gravity_mps2,
             solver_iterations: cfg.solver_iterations,
             contact_erp: cfg.contact_erp,
+            joint_limit_erp: cfg.joint_limit_erp,
             friction_erp: cfg.friction_erp,
             linear_slop: cfg.linear_slop,
             split_impulse: i32::from(cfg.split_impulse),
@@ -290,6 +301,9 @@ impl Sim {
             _ => Vector3::zeros(),
         };
         self.world.step(&self.link_tau, &push);
+        if self.cfg.hard_joint_stops && self.world.project_joint_limits(&self.link_lower, &self.link_upper) > 0 {
+            self.stats.joint_stop_corrections += 1;
+        }
         self.tick += 1;
         self.stats.steps += 1;
         self.read_back(false);

@@ -119,6 +119,12 @@ impl World {
         }
     }
 
+    /// Puts joints past their limits back on them; returns how many moved.
+    pub fn project_joint_limits(&mut self, lower: &[f64], upper: &[f64]) -> usize {
+        // SAFETY: both slices have one entry per link.
+        unsafe { bs_project_joint_limits(self.ptr, lower.as_ptr(), upper.as_ptr()) as usize }
+    }
+
     pub fn base(&self) -> BaseState {
         let mut b = bs_base_state::default();
         // SAFETY: valid world, out-pointer to a local.

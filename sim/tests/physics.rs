@@ -1,0 +1,207 @@
+//! The simulated A1 against the physics it must get right.
+
+use bound_model::{stand_q_all, Leg, NUM_JOINTS};
+use bound_sim::{Sim, SimConfig, StartPose};
+use bound_types::bound::{A1Command, SimControl};
+use lcm_codec::Message;
+use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
+
+/// A stiff joint PD holding the stand pose. (At kp 80, kd 2 the robot
+/// stands, but a 45 N push tips it over.)
+fn stand_cmd() -> A1Command {
+    Sim::hold_command(&stand_q_all(), 200.0, 4.0)
+}
+
+fn run(sim: &mut Sim, cmd: &A1Command, steps: usize) {
+    for _ in 0..steps {
+        sim.step(cmd);
+    }
+}
+
+fn weight_n(sim: &Sim) -> f64 {
+    sim.robot().total_mass_kg() * sim.config().gravity_mps2
+}
+
+fn normal_sum(sim: &Sim) -> f64 {
+    Leg::ALL.iter().map(|&l| sim.foot_force_world(l).z).sum()
+}
+
+#[test]
+fn a_drop_from_0_4_m_settles_without_explosion() {
+    let mut sim = Sim::a1_default();
+    let q = stand_q_all();
+    let stand_height = sim.trunk_pose().translation.z;
+    sim.reset_to(
+        &Isometry3::from_parts(Translation3::new(0.0, 0.0, stand_height + 0.4), UnitQuaternion::identity()),
+        &q,
+    )
+    .unwrap();
+    let cmd = stand_cmd();
+    run(&mut sim, &cmd, 3000);
+    let z = sim.trunk_pose().translation.z;
+    assert!(sim.stats.max_penetration_m < 0.005, "penetration {} m", sim.stats.max_penetration_m);
+    assert!(sim.trunk_velocity().norm() < 0.02, "still moving at {} m/s", sim.trunk_velocity().norm());
+    assert!(z > 0.2 && z < stand_height + 0.01, "settled at {z} m");
+    assert!(sim.non_foot_contact_n() < 1e-6, "only the feet touch the ground");
+    assert!((normal_sum(&sim) - weight_n(&sim)).abs() < 0.02 * weight_n(&sim));
+}
+
+#[test]
+fn standing_feet_carry_the_weight_and_the_base_holds_its_height() {
+    let mut sim = Sim::a1_default();
+    let cmd = stand_cmd();
+    run(&mut sim, &cmd, 1000);
+    let z0 = sim.trunk_pose().translation.z;
+    let mut worst = 0.0f64;
+    for _ in 0..4000 {
+        sim.step(&cmd);
+        let err = (normal_sum(&sim) - weight_n(&sim)).abs() / weight_n(&sim);
+        worst = worst.max(err);
+    }
+    assert!(worst < 0.02, "normal forces off m g by {:.2}%", worst * 100.0);
+    let z1 = sim.trunk_pose().translation.z;
+    assert!((z1 - z0).abs() < 0.001, "base moved from {z0} to {z1} m");
+    // Symmetric stance: each foot carries a quarter, within 15 %.
+    for leg in Leg::ALL {
+        let share = sim.foot_force_world(leg).z / weight_n(&sim);
+        assert!((share - 0.25).abs() < 0.15 * 0.25 + 0.02, "{leg} carries {share}");
+    }
+}
+
+#[test]
+fn a_45_n_push_for_2_s_moves_a_standing_foot_less_than_2_cm() {
+    let mut sim = Sim::a1_default();
+    let cmd = stand_cmd();
+    run(&mut sim, &cmd, 1000);
+    let start: Vec<Vector3<f64>> = Leg::ALL.iter().map(|&l| sim.foot_position_world(l)).collect();
+    let push = SimControl {
+        command: SimControl::PUSH,
+        push_force_world_n: [45.0, 0.0, 0.0],
+        push_duration_s: 2.0,
+        ..Default::default()
+    };
+    sim.control(&push).unwrap();
+    let mut worst = 0.0f64;
+    let mut friction_x = 0.0;
+    for k in 0..3000 {
+        sim.step(&cmd);
+        for (i, &l) in Leg::ALL.iter().enumerate() {
+            let d = sim.foot_position_world(l) - start[i];
+            worst = worst.max((d.x * d.x + d.y * d.y).sqrt());
+        }
+        if k == 1500 {
+            friction_x = Leg::ALL.iter().map(|&l| sim.foot_force_world(l).x).sum::<f64>();
+        }
+    }
+    assert!(worst < 0.02, "a foot slid {worst} m");
+    // While pushed and at rest, the ground holds the robot back with 45 N.
+    assert!((friction_x + 45.0).abs() < 2.0, "ground friction {friction_x} N against a 45 N push");
+}
+
+#[test]
+fn full_torque_keeps_joints_within_limits_and_is_clamped() {
+    let mut sim = Sim::a1_default();
+    let limits: Vec<(f64, f64)> = Leg::ALL.iter().flat_map(|&l| sim.robot().leg_limits(l)).collect();
+    let effort: Vec<f64> = Leg::ALL.iter().flat_map(|&l| sim.robot().leg_effort_nm(l)).collect();
+    let mut worst = 0.0f64;
+    for phase in 0..4 {
+        let mut cmd = A1Command { mode: A1Command::MODE_SERVO, ..Default::default() };
+        for i in 0..NUM_JOINTS {
+            cmd.tau_ff[i] = if (i + phase) % 2 == 0 { 100.0 } else { -100.0 };
+        }
+        for _ in 0..500 {
+            sim.step(&cmd);
+            let (q, _) = sim.joints();
+            for i in 0..NUM_JOINTS {
+                let (lo, hi) = limits[i];
+                worst = worst.max(lo - q[i]).max(q[i] - hi);
+                assert!(
+                    sim.applied_torques()[i].abs() <= effort[i] + 1e-12,
+                    "torque {} beyond {}",
+                    sim.applied_torques()[i],
+                    effort[i]
+                );
+            }
+        }
+    }
+    assert!(worst <= 1e-12, "a joint went {worst} rad past its limit");
+    assert!(sim.stats.joint_stop_corrections > 0, "the stops were reached");
+    assert!(sim.stats.clamped_torques > 0);
+    assert_eq!(effort[0], 33.5, "the URDF's effort limit");
+}
+
+#[test]
+fn a_level_robot_at_rest_reads_gravity_up_and_no_rotation() {
+    let mut sim = Sim::a1_default();
+    let cmd = stand_cmd();
+    run(&mut sim, &cmd, 2000);
+    let s = sim.step(&cmd);
+    assert!((s.accel[2] - 9.81).abs() < 0.05, "accel {:?}", s.accel);
+    assert!(s.accel[0].abs() < 0.1 && s.accel[1].abs() < 0.1, "accel {:?}", s.accel);
+    assert!(s.gyro.iter().all(|g| g.abs() < 1e-3), "gyro {:?}", s.gyro);
+    assert!((s.quat[0] - 1.0).abs() < 1e-3, "quat {:?}", s.quat);
+    assert_eq!(s.source, "sim");
+    assert!(s.foot_force.iter().all(|&f| f > 20 && f < 45), "foot force {:?}", s.foot_force);
+}
+
+#[test]
+fn the_same_commands_give_bit_identical_states() {
+    let trace = || {
+        let mut sim = Sim::a1_default();
+        let mut out = Vec::new();
+        for k in 0..2500 {
+            let mut cmd = stand_cmd();
+            cmd.tau_ff[(k / 100) % NUM_JOINTS] = ((k % 37) as f32 - 18.0) * 0.5;
+            if k == 500 {
+                let push = SimControl {
+                    command: SimControl::PUSH,
+                    push_force_world_n: [30.0, -10.0, 0.0],
+                    push_duration_s: 0.5,
+                    ..Default::default()
+                };
+                sim.control(&push).unwrap();
+            }
+            out.extend(sim.step(&cmd).encode().unwrap());
+            out.extend(sim.truth().encode().unwrap());
+        }
+        out
+    };
+    let (a, b) = (trace(), trace());
+    assert!(a == b, "two runs with the same commands differ");
+}
+
+#[test]
+fn damping_mode_stops_a_falling_leg_and_off_mode_gives_no_torque() {
+    let mut sim = Sim::a1_default();
+    let damping = A1Command { mode: A1Command::MODE_DAMPING, ..Default::default() };
+    run(&mut sim, &damping, 200);
+    let (_, dq) = sim.joints();
+    let kd = sim.config().damping_kd;
+    for i in 0..NUM_JOINTS {
+        assert!((sim.applied_torques()[i] + kd * dq[i]).abs() < 0.2 + 1e-6 * kd, "joint {i}");
+    }
+    let off = A1Command::default();
+    sim.step(&off);
+    assert!(sim.applied_torques().iter().all(|&t| t == 0.0));
+}
+
+#[test]
+fn reset_to_lying_puts_the_trunk_on_the_ground() {
+    let mut sim = Sim::a1_default();
+    sim.control(&SimControl { command: SimControl::RESET_LIE, ..Default::default() }).unwrap();
+    assert_eq!(sim.tick(), 0);
+    let damping = A1Command { mode: A1Command::MODE_DAMPING, ..Default::default() };
+    run(&mut sim, &damping, 1500);
+    let z = sim.trunk_pose().translation.z;
+    assert!(z < 0.12 && z > 0.03, "lying trunk at {z} m");
+    assert!(sim.stats.max_penetration_m < 0.005);
+}
+
+#[test]
+fn config_overrides_take_effect_and_bad_ones_are_refused() {
+    let c = bound_config::Config::with_overrides("[sim]\nfriction = 0.3\nstart_pose = \"lie\"\n", "test.toml").unwrap();
+    let cfg = SimConfig::from_config(&c).unwrap();
+    assert_eq!((cfg.friction, cfg.start_pose), (0.3, StartPose::Lie));
+    let c = bound_config::Config::with_overrides("[sim]\ndt_s = 0.5\n", "test.toml").unwrap();
+    assert!(SimConfig::from_config(&c).unwrap_err().to_string().contains("dt_s"));
+}
