@@ -3,10 +3,12 @@
 //! The library holds every command; `src/main.rs` is a one-line binary, and
 //! the `tests` crate builds the same entry point for its cross-process tests.
 
+mod bench_cmd;
 mod log_cmd;
 mod model_cmd;
 mod schema;
 mod send_cmd;
+mod sim_cmd;
 mod spy;
 mod types_cmd;
 
@@ -48,6 +50,13 @@ enum Command {
     Send(send_cmd::SendArgs),
     /// The robot model: mass properties, standing pose, leg kinematics.
     Model(model_cmd::ModelArgs),
+    /// The Bullet simulation of the A1 as a process on the bus.
+    Sim(sim_cmd::SimArgs),
+    /// Benchmarks that print figures (and JSON with --json FILE).
+    Bench {
+        #[command(subcommand)]
+        command: bench_cmd::BenchCommand,
+    },
 }
 
 /// Parses the process arguments and runs the command; exits on error.
@@ -90,5 +99,7 @@ fn run(cli: Cli) -> Result<()> {
         Command::Log { command } => log_cmd::run(url, command),
         Command::Send(args) => send_cmd::run(url, args),
         Command::Model(args) => model_cmd::run(args),
+        Command::Sim(args) => sim_cmd::run(url, args),
+        Command::Bench { command } => bench_cmd::run(command),
     }
 }

@@ -2,9 +2,207 @@
 //!
 //! Publishes `A1_STATE` and `SIM_TRUTH` every step and listens to
 //! `A1_COMMAND` and `SIM_CONTROL`. Real time: steps follow the wall clock
-//! with the latest command (late steps are counted as overruns). Lockstep:
-//! step k+1 waits for the command answering tick k (`tick` field), up to
-//! `lockstep_timeout_s`, then goes on with the last command and counts a
-//! timeout. A heartbeat goes to `BOUND_STATUS` twice a second.
+//! with the latest command; a step that starts more than one period late is
+//! an overrun (counted, and the clock re-anchored). Lockstep: after
+//! publishing the state of tick k the sim waits for the command answering
+//! tick k (its `tick` field), up to `lockstep_timeout_s`; on a timeout it
+//! goes on with the last command and counts it. A heartbeat goes to
+//! `BOUND_STATUS` twice a second.
 
-pub fn placeholder() {}
+use crate::Sim;
+use bound_bus::{BusError, Lcm};
+use bound_types::bound::{A1Command, ProcessStatus, SimControl};
+use bound_types::channels;
+use crossbeam_channel::{Receiver, RecvTimeoutError};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::{Duration, Instant};
+
+/// Heartbeat period.
+const STATUS_PERIOD: Duration = Duration::from_millis(500);
+/// Commands queued between the bus and the loop.
+const COMMAND_QUEUE: usize = 256;
+
+/// How the sim keeps time.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Clock {
+    RealTime,
+    Lockstep,
+}
+
+/// What a run did.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct RunReport {
+    pub steps: u64,
+    pub overruns: u64,
+    /// Real time: wall time lost to overruns (the clock re-anchors after each), s.
+    pub overrun_lost_s: f64,
+    pub lockstep_timeouts: u64,
+    pub commands: u64,
+    pub wall_s: f64,
+}
+
+/// Options of one run of the process loop.
+#[derive(Debug, Clone)]
+pub struct RunOptions {
+    pub clock: Clock,
+    /// Stop after this many steps (`None`: until `stop` is set).
+    pub max_steps: Option<u64>,
+}
+
+struct Loop<'a> {
+    sim: Sim,
+    lcm: &'a Lcm,
+    commands: Receiver<bound_bus::Received<A1Command>>,
+    controls: Receiver<bound_bus::Received<SimControl>>,
+    last: A1Command,
+    paused: bool,
+    report: RunReport,
+    last_status: Instant,
+    steps_at_status: u64,
+    clock: Clock,
+}
+
+impl Loop<'_> {
+    fn publish(&mut self) -> Result<(), BusError> {
+        let state = self.sim.state();
+        self.lcm.publish(channels::A1_STATE, &state)?;
+        self.lcm.publish(channels::SIM_TRUTH, &self.sim.truth())
+    }
+
+    /// Applies pending SIM_CONTROL messages; a reset republishes the state.
+    fn controls(&mut self) -> Result<(), BusError> {
+        for c in self.controls.try_iter().map(|r| r.msg).collect::<Vec<_>>() {
+            match c.command {
+                SimControl::PAUSE => self.paused = true,
+                SimControl::RESUME => self.paused = false,
+                SimControl::RESET_STAND | SimControl::RESET_LIE => {
+                    if self.sim.control(&c).is_ok() {
+                        self.publish()?;
+                    }
+                }
+                _ => {
+                    let _ = self.sim.control(&c);
+                }
+            }
+        }
+        Ok(())
+    }
+
+    /// The command for the next step.
+    fn next_command(&mut self, timeout: Duration) -> A1Command {
+        match self.clock {
+            Clock::RealTime => {
+                if let Some(r) = self.commands.try_iter().last() {
+                    self.report.commands += 1;
+                    self.last = r.msg;
+                }
+            }
+            Clock::Lockstep => {
+                let want = self.sim.tick();
+                let deadline = Instant::now() + timeout;
+                loop {
+                    let left = deadline.saturating_duration_since(Instant::now());
+                    match self.commands.recv_timeout(left) {
+                        Ok(r) if r.msg.tick == want => {
+                            self.report.commands += 1;
+                            self.last = r.msg;
+                            break;
+                        }
+                        Ok(_) => continue, // an answer to an older tick
+                        Err(RecvTimeoutError::Timeout) | Err(RecvTimeoutError::Disconnected) => {
+                            self.report.lockstep_timeouts += 1;
+                            break;
+                        }
+                    }
+                }
+            }
+        }
+        self.last.clone()
+    }
+
+    fn heartbeat(&mut self) -> Result<(), BusError> {
+        let elapsed = self.last_status.elapsed();
+        if elapsed < STATUS_PERIOD {
+            return Ok(());
+        }
+        let hz = (self.report.steps - self.steps_at_status) as f64 / elapsed.as_secs_f64();
+        let stats = &self.sim.stats;
+        let counters = [
+            ("steps", self.report.steps as i64),
+            ("commands", self.report.commands as i64),
+            ("lockstep_timeouts", self.report.lockstep_timeouts as i64),
+            ("bad_commands", stats.bad_commands as i64),
+            ("clamped_torques", stats.clamped_torques as i64),
+            (
+                "command_decode_errors",
+                self.lcm.stats().channels.get(channels::A1_COMMAND).map_or(0, |c| c.decode_errors as i64),
+            ),
+        ];
+        let status = ProcessStatus {
+            utime: bound_bus::now_utime(),
+            name: "sim".into(),
+            pid: std::process::id() as i32,
+            state: if self.paused { ProcessStatus::DEGRADED } else { ProcessStatus::RUNNING },
+            detail: format!(
+                "{}{}",
+                if self.clock == Clock::Lockstep { "lockstep" } else { "real time" },
+                if self.paused { ", paused" } else { "" }
+            ),
+            loop_hz: hz as f32,
+            overruns: self.report.overruns as i64,
+            n_counters: counters.len() as i32,
+            counter_names: counters.iter().map(|(n, _)| n.to_string()).collect(),
+            counter_values: counters.iter().map(|(_, v)| *v).collect(),
+        };
+        self.last_status = Instant::now();
+        self.steps_at_status = self.report.steps;
+        self.lcm.publish(channels::BOUND_STATUS, &status)
+    }
+}
+
+/// Runs the sim on the bus until `stop` is set or `max_steps` are done.
+pub fn run(sim: Sim, lcm: &Lcm, options: &RunOptions, stop: &AtomicBool) -> Result<RunReport, BusError> {
+    let dt = Duration::from_secs_f64(sim.config().dt_s);
+    let timeout = Duration::from_secs_f64(sim.config().lockstep_timeout_s);
+    let mut l = Loop {
+        commands: lcm.subscribe::<A1Command>(channels::A1_COMMAND, COMMAND_QUEUE)?,
+        controls: lcm.subscribe::<SimControl>(channels::SIM_CONTROL, 64)?,
+        sim,
+        lcm,
+        last: A1Command { mode: A1Command::MODE_DAMPING, ..Default::default() },
+        paused: false,
+        report: RunReport::default(),
+        last_status: Instant::now(),
+        steps_at_status: 0,
+        clock: options.clock,
+    };
+    let start = Instant::now();
+    let mut deadline = start;
+    l.publish()?;
+    while !stop.load(Ordering::Relaxed) && options.max_steps.is_none_or(|m| l.report.steps < m) {
+        l.controls()?;
+        l.heartbeat()?;
+        if l.paused {
+            std::thread::sleep(Duration::from_millis(1));
+            deadline = Instant::now();
+            continue;
+        }
+        let cmd = l.next_command(timeout);
+        l.sim.step(&cmd);
+        l.report.steps += 1;
+        l.publish()?;
+        if l.clock == Clock::RealTime {
+            deadline += dt;
+            let now = Instant::now();
+            if now > deadline + dt {
+                l.report.overruns += 1;
+                l.report.overrun_lost_s += (now - deadline).as_secs_f64();
+                deadline = now;
+            } else if let Some(wait) = deadline.checked_duration_since(now) {
+                std::thread::sleep(wait);
+            }
+        }
+    }
+    l.report.wall_s = start.elapsed().as_secs_f64();
+    Ok(l.report)
+}

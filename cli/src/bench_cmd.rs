@@ -1,0 +1,116 @@
+//! `bound bench`: figures from runs on this machine, side by side.
+
+use anyhow::{Context, Result};
+use bound_sim::Sim;
+use clap::Subcommand;
+use serde_json::{json, Value};
+use std::path::PathBuf;
+use std::process::Command;
+use std::time::Instant;
+
+/// The pybullet side of `bench sim` (sim/bench/pybullet_stand.py).
+const PYBULLET_SCRIPT: &str = include_str!("../../sim/bench/pybullet_stand.py");
+/// Joint PD of the standing benchmark (the same in the pybullet script).
+const BENCH_KP: f32 = 200.0;
+const BENCH_KD: f32 = 4.0;
+const WARMUP_STEPS: usize = 1000;
+
+#[derive(Subcommand, Debug)]
+pub enum BenchCommand {
+    /// The A1 standing under a joint PD at 1 kHz: per-step time, against pybullet when installed.
+    Sim {
+        #[arg(long, default_value_t = 10_000)]
+        steps: usize,
+        /// Also write the figures as JSON.
+        #[arg(long, value_name = "FILE")]
+        json: Option<PathBuf>,
+        /// Skip the pybullet comparison.
+        #[arg(long)]
+        no_pybullet: bool,
+    },
+}
+
+fn percentile(sorted: &[f64], q: f64) -> f64 {
+    sorted[((q * sorted.len() as f64) as usize).min(sorted.len() - 1)]
+}
+
+/// Python with pybullet: $BOUND_PYBULLET_PYTHON (./bound sets it), else python3.
+fn pybullet(steps: usize) -> Result<Value, String> {
+    let python = std::env::var("BOUND_PYBULLET_PYTHON").unwrap_or_else(|_| "python3".into());
+    let dir = std::env::temp_dir().join(format!("bound-bench-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).map_err(|e| e.to_string())?;
+    let script = dir.join("pybullet_stand.py");
+    std::fs::write(&script, PYBULLET_SCRIPT).map_err(|e| e.to_string())?;
+    let out = Command::new(&python).arg(&script).arg(steps.to_string()).output();
+    let _ = std::fs::remove_dir_all(&dir);
+    let out = out.map_err(|e| format!("cannot run {python}: {e}"))?;
+    if !out.status.success() {
+        let err = String::from_utf8_lossy(&out.stderr);
+        let why = if err.contains("No module named 'pybullet'") {
+            "pybullet is not installed (pip install pybullet)".to_string()
+        } else {
+            err.lines().last().unwrap_or("").to_string()
+        };
+        return Err(why);
+    }
+    let line = String::from_utf8_lossy(&out.stdout).lines().last().unwrap_or("").to_string();
+    serde_json::from_str(&line).map_err(|e| format!("unexpected pybullet output ({e}): {line}"))
+}
+
+fn bench_sim(steps: usize, json_file: Option<PathBuf>, no_pybullet: bool) -> Result<()> {
+    let mut sim = Sim::a1_default();
+    let cmd = Sim::hold_command(&bound_model::stand_q_all(), BENCH_KP, BENCH_KD);
+    for _ in 0..WARMUP_STEPS {
+        sim.step(&cmd);
+    }
+    let pb = indicatif::ProgressBar::new(steps as u64);
+    let mut times = Vec::with_capacity(steps);
+    let start = Instant::now();
+    for k in 0..steps {
+        let t = Instant::now();
+        std::hint::black_box(sim.step(&cmd));
+        times.push(t.elapsed().as_secs_f64() * 1e6);
+        if k % 1000 == 0 {
+            pb.set_position(k as u64);
+        }
+    }
+    let wall = start.elapsed().as_secs_f64();
+    pb.finish_and_clear();
+    times.sort_by(f64::total_cmp);
+    let (p50, p99) = (percentile(&times, 0.5), percentile(&times, 0.99));
+    let rtf = steps as f64 * sim.config().dt_s / wall;
+    println!("bound sim: {steps} steps standing under joint PD: p50 {p50:.1} us, p99 {p99:.1} us per step, {rtf:.1}x real time");
+    let mut out = json!({"step_us_p50": p50, "step_us_p99": p99, "realtime_factor": rtf, "steps": steps,
+                         "base_z_m": sim.trunk_pose().translation.z});
+    if !no_pybullet {
+        eprintln!("running the same work in pybullet...");
+        match pybullet(steps) {
+            Ok(pb) => {
+                let their = pb["loop_us_p50"].as_f64().unwrap_or(f64::NAN);
+                let ratio = p50 / their;
+                println!(
+                    "pybullet {}: p50 {:.1} us per loop (stepSimulation alone {:.1} us), p99 {:.1} us; bound/pybullet = {ratio:.2} (goal <= 0.6)",
+                    pb["pybullet_version"], their, pb["step_us_p50"].as_f64().unwrap_or(f64::NAN), pb["loop_us_p99"].as_f64().unwrap_or(f64::NAN)
+                );
+                out["pybullet"] = pb;
+                out["ratio_p50_vs_pybullet"] = json!(ratio);
+            }
+            Err(why) => {
+                println!("pybullet comparison skipped: {why}");
+                out["pybullet"] = Value::Null;
+            }
+        }
+    }
+    if let Some(f) = json_file {
+        std::fs::write(&f, serde_json::to_string_pretty(&out)? + "\n")
+            .with_context(|| format!("cannot write {}", f.display()))?;
+        eprintln!("wrote {}", f.display());
+    }
+    Ok(())
+}
+
+pub fn run(cmd: BenchCommand) -> Result<()> {
+    match cmd {
+        BenchCommand::Sim { steps, json, no_pybullet } => bench_sim(steps.max(100), json, no_pybullet),
+    }
+}
