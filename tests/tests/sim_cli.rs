@@ -1,0 +1,64 @@
+//! `bound sim` and `bound bench sim` as a user runs them.
+
+use bound_tests::{bound, bound_on, require_private_netns, run_ok, spawn_ready, spy_channel, spy_lines};
+use std::process::Stdio;
+
+fn config_file(dir: &tempfile::TempDir, text: &str) -> std::path::PathBuf {
+    let p = dir.path().join("sim.toml");
+    std::fs::write(&p, text).unwrap();
+    p
+}
+
+#[test]
+fn lockstep_without_a_controller_reports_its_timeouts() {
+    require_private_netns();
+    let dir = tempfile::tempdir().unwrap();
+    let cfg = config_file(&dir, "[sim]\nlockstep_timeout_s = 0.02\n");
+    let out = run_ok(bound_on("udpm://239.255.76.67:17711?ttl=0").args(["sim", "--lockstep", "--steps", "5", "--config"]).arg(&cfg));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("5 steps") && err.contains("5 lockstep timeouts"), "{err}");
+}
+
+#[test]
+fn the_sim_process_publishes_state_truth_and_status_at_1_khz() {
+    require_private_netns();
+    let url = "udpm://239.255.76.67:17712?ttl=0";
+    let sim = bound_on(url).args(["sim", "--steps", "3000"]).stderr(Stdio::null()).spawn().unwrap();
+    std::thread::sleep(std::time::Duration::from_millis(500));
+    let spy = spawn_ready(bound_on(url).args(["spy", "--once", "--json", "--seconds", "1.5"]));
+    let lines = spy_lines(&spy.wait_with_output().unwrap().stdout);
+    let _ = sim.wait_with_output();
+    let state = spy_channel(&lines, "A1_STATE").expect("A1_STATE heard");
+    let hz = state["hz"].as_f64().unwrap();
+    assert!(hz > 850.0 && hz < 1050.0, "A1_STATE at {hz} Hz");
+    assert_eq!(state["last"]["source"], "sim");
+    let accel_z = state["last"]["accel"][2].as_f64().unwrap();
+    assert!((accel_z - 9.81).abs() < 0.5, "a robot at rest reads gravity: {accel_z}");
+    assert!(spy_channel(&lines, "SIM_TRUTH").is_some());
+    let status = spy_channel(&lines, "BOUND_STATUS").expect("heartbeat heard");
+    assert_eq!(status["last"]["name"], "sim");
+    assert_eq!(status["last"]["detail"], "real time");
+}
+
+#[test]
+fn a_bad_config_key_is_named() {
+    let dir = tempfile::tempdir().unwrap();
+    let cfg = config_file(&dir, "[sim]\nfricton = 0.5\n");
+    let out = bound().args(["--isolated", "sim", "--steps", "1", "--config"]).arg(&cfg).output().unwrap();
+    assert!(!out.status.success());
+    assert!(String::from_utf8_lossy(&out.stderr).contains("'sim.fricton' is not a setting of bound"));
+}
+
+#[test]
+fn bench_sim_writes_its_figures() {
+    let dir = tempfile::tempdir().unwrap();
+    let file = dir.path().join("bench.json");
+    let out = run_ok(bound().args(["bench", "sim", "--steps", "500", "--no-pybullet", "--json"]).arg(&file));
+    assert!(String::from_utf8_lossy(&out.stdout).contains("us per step"));
+    let v: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&file).unwrap()).unwrap();
+    for key in ["step_us_p50", "step_us_p99", "realtime_factor"] {
+        assert!(v[key].as_f64().is_some_and(|x| x > 0.0), "{key} in {v}");
+    }
+    assert_eq!(v["steps"], 500);
+    assert!(v["step_us_p99"].as_f64() >= v["step_us_p50"].as_f64());
+}
