@@ -13,6 +13,13 @@ pub mod testdata {
     include!(concat!(env!("OUT_DIR"), "/testdata_types.rs"));
 }
 
+/// Holds the machine for a test that times something: tests in one binary
+/// run in parallel threads, and a busy neighbour skews rates on 2 cores.
+pub fn exclusive() -> std::sync::MutexGuard<'static, ()> {
+    static LOCK: std::sync::Mutex<()> = std::sync::Mutex::new(());
+    LOCK.lock().unwrap_or_else(|e| e.into_inner())
+}
+
 /// The repository root.
 pub fn repo_root() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("..")

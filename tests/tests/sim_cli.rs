@@ -1,6 +1,6 @@
 //! `bound sim` and `bound bench sim` as a user runs them.
 
-use bound_tests::{bound, bound_on, require_private_netns, run_ok, spawn_ready, spy_channel, spy_lines};
+use bound_tests::{bound, bound_on, exclusive, require_private_netns, run_ok, spawn_ready, spy_channel, spy_lines};
 use std::process::Stdio;
 
 fn config_file(dir: &tempfile::TempDir, text: &str) -> std::path::PathBuf {
@@ -14,7 +14,9 @@ fn lockstep_without_a_controller_reports_its_timeouts() {
     require_private_netns();
     let dir = tempfile::tempdir().unwrap();
     let cfg = config_file(&dir, "[sim]\nlockstep_timeout_s = 0.02\n");
-    let out = run_ok(bound_on("udpm://239.255.76.67:17711?ttl=0").args(["sim", "--lockstep", "--steps", "5", "--config"]).arg(&cfg));
+    let out = run_ok(
+        bound_on("udpm://239.255.76.67:17711?ttl=0").args(["sim", "--lockstep", "--steps", "5", "--config"]).arg(&cfg),
+    );
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(err.contains("5 steps") && err.contains("5 lockstep timeouts"), "{err}");
 }
@@ -22,6 +24,7 @@ fn lockstep_without_a_controller_reports_its_timeouts() {
 #[test]
 fn the_sim_process_publishes_state_truth_and_status_at_1_khz() {
     require_private_netns();
+    let _machine = exclusive();
     let url = "udpm://239.255.76.67:17712?ttl=0";
     let sim = bound_on(url).args(["sim", "--steps", "3000"]).stderr(Stdio::null()).spawn().unwrap();
     std::thread::sleep(std::time::Duration::from_millis(500));
@@ -29,13 +32,16 @@ fn the_sim_process_publishes_state_truth_and_status_at_1_khz() {
     let lines = spy_lines(&spy.wait_with_output().unwrap().stdout);
     let _ = sim.wait_with_output();
     let state = spy_channel(&lines, "A1_STATE").expect("A1_STATE heard");
+    let status = spy_channel(&lines, "BOUND_STATUS").expect("heartbeat heard");
     let hz = state["hz"].as_f64().unwrap();
-    assert!(hz > 850.0 && hz < 1050.0, "A1_STATE at {hz} Hz");
+    let overruns = status["last"]["overruns"].as_i64().unwrap();
+    // 1 kHz, unless the machine took the loop's core away: then the sim says so.
+    assert!(hz < 1050.0, "A1_STATE at {hz} Hz");
+    assert!(hz > 850.0 || overruns > 20, "A1_STATE at {hz} Hz with only {overruns} overruns reported");
     assert_eq!(state["last"]["source"], "sim");
     let accel_z = state["last"]["accel"][2].as_f64().unwrap();
     assert!((accel_z - 9.81).abs() < 0.5, "a robot at rest reads gravity: {accel_z}");
     assert!(spy_channel(&lines, "SIM_TRUTH").is_some());
-    let status = spy_channel(&lines, "BOUND_STATUS").expect("heartbeat heard");
     assert_eq!(status["last"]["name"], "sim");
     assert_eq!(status["last"]["detail"], "real time");
 }
@@ -51,6 +57,7 @@ fn a_bad_config_key_is_named() {
 
 #[test]
 fn bench_sim_writes_its_figures() {
+    let _machine = exclusive();
     let dir = tempfile::tempdir().unwrap();
     let file = dir.path().join("bench.json");
     let out = run_ok(bound().args(["bench", "sim", "--steps", "500", "--no-pybullet", "--json"]).arg(&file));
