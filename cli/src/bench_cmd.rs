@@ -17,6 +17,14 @@ const WARMUP_STEPS: usize = 1000;
 
 #[derive(Subcommand, Debug)]
 pub enum BenchCommand {
+    /// The stance-force QP on instances drawn from bounding: clarabel (the planner's) and OSQP, same instances, same run.
+    Qp {
+        #[arg(long, default_value_t = 10_000)]
+        instances: usize,
+        /// Also write the figures as JSON.
+        #[arg(long, value_name = "FILE")]
+        json: Option<PathBuf>,
+    },
     /// The A1 standing under a joint PD at 1 kHz: per-step time, against pybullet when installed.
     Sim {
         #[arg(long, default_value_t = 10_000)]
@@ -109,8 +117,59 @@ fn bench_sim(steps: usize, json_file: Option<PathBuf>, no_pybullet: bool) -> Res
     Ok(())
 }
 
+fn bench_qp(instances: usize, json_file: Option<PathBuf>) -> Result<()> {
+    use bound_planner::qp::{instances::*, Qp, QpOutcome, QpSolver};
+    let planner = bound_planner::Planner::a1_default();
+    let weights = planner.weights();
+    let mut rng = Rng(2024);
+    let pb = indicatif::ProgressBar::new(instances as u64);
+    let (mut ours, mut theirs) = (Vec::with_capacity(instances), Vec::with_capacity(instances));
+    let (mut max_diff, mut unsolved) = (0.0f64, 0usize);
+    // As the planner solves: one solver kept per stance set, data updated in place.
+    let mut solver = QpSolver::default();
+    for k in 0..instances {
+        let qp = Qp::build(&request(planner.model(), &mut rng, STANCE_SETS[k % 3]), &weights);
+        let t = Instant::now();
+        let sol = std::hint::black_box(solver.solve(&qp));
+        ours.push(t.elapsed().as_secs_f64() * 1e6);
+        let t = Instant::now();
+        let reference = std::hint::black_box(qp.solve_osqp());
+        theirs.push(t.elapsed().as_secs_f64() * 1e6);
+        match (sol.outcome, reference) {
+            (QpOutcome::Solved, Ok(f)) => {
+                for i in 0..4 {
+                    max_diff = max_diff.max((sol.f[i] - f[i]).amax());
+                }
+            }
+            _ => unsolved += 1,
+        }
+        if k % 500 == 0 {
+            pb.set_position(k as u64);
+        }
+    }
+    pb.finish_and_clear();
+    ours.sort_by(f64::total_cmp);
+    theirs.sort_by(f64::total_cmp);
+    let out = json!({
+        "clarabel_p50_us": percentile(&ours, 0.5), "clarabel_p99_us": percentile(&ours, 0.99),
+        "osqp_p50_us": percentile(&theirs, 0.5), "osqp_p99_us": percentile(&theirs, 0.99),
+        "instances": instances, "max_force_diff_n": max_diff, "unsolved": unsolved,
+    });
+    println!(
+        "QP on {instances} bounding instances: clarabel p50 {:.1} us, p99 {:.1} us (goal p99 <= 50 us); OSQP (eps 1e-9, polished) p50 {:.1} us, p99 {:.1} us; largest force difference {max_diff:.2e} N; {unsolved} unsolved",
+        out["clarabel_p50_us"].as_f64().unwrap(), out["clarabel_p99_us"].as_f64().unwrap(), out["osqp_p50_us"].as_f64().unwrap(), out["osqp_p99_us"].as_f64().unwrap()
+    );
+    if let Some(f) = json_file {
+        std::fs::write(&f, serde_json::to_string_pretty(&out)? + "\n")
+            .with_context(|| format!("cannot write {}", f.display()))?;
+        eprintln!("wrote {}", f.display());
+    }
+    Ok(())
+}
+
 pub fn run(cmd: BenchCommand) -> Result<()> {
     match cmd {
+        BenchCommand::Qp { instances, json } => bench_qp(instances.max(10), json),
         BenchCommand::Sim { steps, json, no_pybullet } => bench_sim(steps.max(100), json, no_pybullet),
     }
 }

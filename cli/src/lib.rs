@@ -6,6 +6,7 @@
 mod bench_cmd;
 mod log_cmd;
 mod model_cmd;
+mod planner_cmd;
 mod schema;
 mod send_cmd;
 mod sim_cmd;
@@ -52,6 +53,8 @@ enum Command {
     Model(model_cmd::ModelArgs),
     /// The Bullet simulation of the A1 as a process on the bus.
     Sim(sim_cmd::SimArgs),
+    /// The planner as a process on the bus (gait, templates, force QP, footholds).
+    Planner(planner_cmd::PlannerArgs),
     /// Benchmarks that print figures (and JSON with --json FILE).
     Bench {
         #[command(subcommand)]
@@ -100,6 +103,7 @@ fn run(cli: Cli) -> Result<()> {
         Command::Send(args) => send_cmd::run(url, args),
         Command::Model(args) => model_cmd::run(args),
         Command::Sim(args) => sim_cmd::run(url, args),
+        Command::Planner(args) => planner_cmd::run(url, args),
         Command::Bench { command } => bench_cmd::run(command),
     }
 }

@@ -1,0 +1,113 @@
+//! The `[planner]` section of config/bound.toml (defaults and sources are there).
+
+use serde::Deserialize;
+
+#[derive(Debug, Clone, Copy, Deserialize, PartialEq, Eq)]
+#[serde(rename_all = "lowercase")]
+pub enum LipVariant {
+    /// Closed form of eq 2 from the touchdown state, constant height.
+    Paper,
+    /// The authors' code: constant `lip_height_m`, horizontal target integrating the command.
+    Authors,
+}
+
+#[derive(Debug, Clone, Copy, Deserialize, PartialEq, Eq)]
+#[serde(rename_all = "lowercase")]
+pub enum PitchReference {
+    /// No pitch term in the body PD: the torso pitches freely.
+    Free,
+    /// The authors' cosine reference at the stride frequency.
+    Cosine,
+}
+
+#[derive(Debug, Clone, Copy, Deserialize, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+pub enum InertiaSource {
+    Urdf,
+    UnitreeGuide,
+}
+
+#[derive(Debug, Clone, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct PlannerConfig {
+    pub rate_hz: f64,
+    pub period_s: f64,
+    pub duty: f64,
+    pub offsets: [f64; 4],
+    pub early_touchdown_phase: f64,
+    pub contact_threshold: f64,
+    pub late_touchdown_phase: f64,
+    pub com_hip_height_m: f64,
+    pub lip_k: f64,
+    pub lip_variant: LipVariant,
+    pub lip_height_m: f64,
+    pub slip_amp_m: f64,
+    pub slip_amp_per_mps: f64,
+    pub slip_z0_m: f64,
+    pub slip_z0_per_mps: f64,
+    pub hip_clamp_m: f64,
+    pub slip_clamp_per_mps: f64,
+    pub lateral_clamp_m: f64,
+    pub velocity_clamp_mps: [f64; 2],
+    pub lateral_com_clamp_m: f64,
+    pub pitch_reference: PitchReference,
+    pub late_stance_phase: f64,
+    pub kp_pos_early: [f64; 3],
+    pub kd_pos_early: [f64; 3],
+    pub kp_rot_early: [f64; 3],
+    pub kd_rot_early: [f64; 3],
+    pub kp_pos_late: [f64; 3],
+    pub kd_pos_late: [f64; 3],
+    pub kp_rot_late: [f64; 3],
+    pub kd_rot_late: [f64; 3],
+    pub kp_pos_stand: [f64; 3],
+    pub kd_pos_stand: [f64; 3],
+    pub kp_rot_stand: [f64; 3],
+    pub kd_rot_stand: [f64; 3],
+    pub acc_limit_lin: [f64; 3],
+    pub acc_limit_ang: [f64; 3],
+    pub stand_height_m: f64,
+    pub s_weights: [f64; 6],
+    pub w_weights: [f64; 3],
+    pub u_weight: f64,
+    pub alpha: f64,
+    pub beta: f64,
+    pub mu: f64,
+    pub min_normal_force_n: f64,
+    pub max_normal_force_n: f64,
+    pub inertia: InertiaSource,
+    pub infeasible_force_fraction: f64,
+    pub swing_height_m: f64,
+    pub raibert_kx_front: f64,
+    pub raibert_kx_rear: f64,
+    pub raibert_ky: f64,
+    pub foothold_extend_from_mps: f64,
+    pub foothold_extend_per_mps: f64,
+    pub foothold_extend_max_m: f64,
+    pub feet_spread_from_mps: f64,
+    pub feet_spread_full_mps: f64,
+    pub front_inward_max_m: f64,
+    pub rear_outward_max_m: f64,
+}
+
+impl PlannerConfig {
+    pub fn from_config(c: &bound_config::Config) -> Result<PlannerConfig, bound_config::ConfigError> {
+        let p: PlannerConfig = c.section("planner")?;
+        let bad = |m: &str| bound_config::ConfigError::Section { section: "planner".into(), message: m.into() };
+        if !(p.period_s > 0.0 && p.duty > 0.0 && p.duty < 1.0) {
+            return Err(bad("period_s must be > 0 and duty in (0, 1)"));
+        }
+        if p.mu <= 0.0 || p.rate_hz <= 0.0 {
+            return Err(bad("mu and rate_hz must be > 0"));
+        }
+        if p.max_normal_force_n > 0.0 && p.max_normal_force_n < p.min_normal_force_n {
+            return Err(bad("max_normal_force_n is below min_normal_force_n"));
+        }
+        Ok(p)
+    }
+
+    pub fn defaults() -> PlannerConfig {
+        PlannerConfig::from_config(&bound_config::Config::defaults())
+            .expect("the bundled [planner] section is valid (tested)")
+    }
+}

@@ -1,0 +1,22 @@
+//! bound's planner: everything that runs at 500 Hz.
+//!
+//! [`Planner::step`] is the pure step function `(state_estimate_t,
+//! user_command_t) -> leg_plan_t`: the bounding gait schedule corrected by
+//! the contact estimate ([`gait`]), the stance hip reference of the chosen
+//! template, CoM driving, LIP (eq 2) or SLIP (eq 3) ([`templates`]), the
+//! CoM target from the hip (eqs 4-5) and the body PD, the stance-force QP
+//! of eq 6 solved with clarabel ([`qp`]), and Raibert footholds with cycloid
+//! swing trajectories ([`swing`]). Every gain is in `[planner]` of
+//! config/bound.toml with its source; the single rigid body comes from the
+//! URDF through `bound-model`. [`process`] runs it on LCM.
+
+pub mod config;
+pub mod gait;
+mod planner;
+pub mod process;
+pub mod qp;
+pub mod swing;
+pub mod templates;
+
+pub use config::PlannerConfig;
+pub use planner::{BodyModel, Planner, PlannerStats};

@@ -1,0 +1,456 @@
+//! The planner's step: `(state estimate, user command) -> leg plan`.
+
+use crate::config::{InertiaSource, PitchReference, PlannerConfig};
+use crate::gait::{self, Gait, LegPhase};
+use crate::qp::{ForceRequest, Qp, QpOutcome, QpSolver, QpWeights};
+use crate::swing;
+use crate::templates::{self, Template, Touchdown};
+use bound_model::{stand_q_all, Leg, Robot};
+use bound_types::bound::{LegPlan, StateEstimate, UserCommand};
+use nalgebra::{Matrix3, Quaternion, Rotation3, UnitQuaternion, Vector3};
+use std::time::Instant;
+
+/// The unitree_guide controller's tuned body inertia (control.md), kg m².
+const UNITREE_GUIDE_INERTIA: [f64; 3] = [0.132, 0.3475, 0.3775];
+/// Leg pairs: front (FR, FL) and rear (RR, RL).
+const PAIRS: [[usize; 2]; 2] = [[0, 1], [2, 3]];
+
+/// The single rigid body the QP plans for, from the URDF.
+#[derive(Debug, Clone)]
+pub struct BodyModel {
+    pub mass_kg: f64,
+    /// Inertia about the CoM, body axes.
+    pub inertia_kgm2: Matrix3<f64>,
+    /// CoM in the body (trunk) frame, standing.
+    pub com_body_m: Vector3<f64>,
+    /// Hip joints in the body frame.
+    pub hips_body_m: [Vector3<f64>; 4],
+    /// Standing feet in the body frame.
+    pub feet_body_m: [Vector3<f64>; 4],
+}
+
+impl BodyModel {
+    pub fn from_robot(robot: &Robot, cfg: &PlannerConfig) -> BodyModel {
+        let mp = robot.mass_properties(&stand_q_all());
+        let inertia_kgm2 = match cfg.inertia {
+            InertiaSource::Urdf => mp.inertia_com_kgm2,
+            InertiaSource::UnitreeGuide => Matrix3::from_diagonal(&Vector3::from(UNITREE_GUIDE_INERTIA)),
+        };
+        BodyModel {
+            mass_kg: mp.total_mass_kg,
+            inertia_kgm2,
+            com_body_m: mp.com_m,
+            hips_body_m: Leg::ALL.map(|l| robot.leg(l).hip_position()),
+            feet_body_m: Leg::ALL.map(|l| robot.foot_position(l, bound_model::STAND_Q_RAD)),
+        }
+    }
+}
+
+/// Counters of the planner.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct PlannerStats {
+    pub plans: u64,
+    pub qp_infeasible: u64,
+    pub qp_failed: u64,
+    pub bad_estimates: u64,
+}
+
+/// The planner's memory between steps.
+pub struct Planner {
+    cfg: PlannerConfig,
+    model: BodyModel,
+    gait: Gait,
+    gravity: f64,
+    bound_start_utime: Option<i64>,
+    prev_stance: [bool; 4],
+    touchdown: [Option<Touchdown>; 2],
+    front_touchdown_t: f64,
+    swing_start: [Option<Vector3<f64>>; 4],
+    f_prev: [Vector3<f64>; 4],
+    yaw_des: Option<f64>,
+    last_utime: Option<i64>,
+    solver: QpSolver,
+    pub stats: PlannerStats,
+}
+
+fn finite(e: &StateEstimate) -> bool {
+    e.p_world_m.iter().chain(&e.v_world_mps).chain(&e.quat).chain(&e.omega_world_radps).all(|x| x.is_finite())
+        && e.p_foot_world_m.iter().flatten().all(|x| x.is_finite())
+}
+
+fn v3(a: &[f32; 3]) -> Vector3<f64> {
+    Vector3::new(a[0].into(), a[1].into(), a[2].into())
+}
+
+fn put(out: &mut [f32; 3], v: &Vector3<f64>) {
+    *out = [v.x as f32, v.y as f32, v.z as f32];
+}
+
+fn clamp3(v: Vector3<f64>, limit: &[f64; 3]) -> Vector3<f64> {
+    Vector3::new(v.x.clamp(-limit[0], limit[0]), v.y.clamp(-limit[1], limit[1]), v.z.clamp(-limit[2], limit[2]))
+}
+
+fn mul3(a: &[f64; 3], v: &Vector3<f64>) -> Vector3<f64> {
+    Vector3::new(a[0] * v.x, a[1] * v.y, a[2] * v.z)
+}
+
+/// What the body PD is asked to do this step.
+struct BodyTarget {
+    p_com: Vector3<f64>,
+    v_com: Vector3<f64>,
+    rot: UnitQuaternion<f64>,
+    kp_pos: [f64; 3],
+    kd_pos: [f64; 3],
+    kp_rot: [f64; 3],
+    kd_rot: [f64; 3],
+}
+
+impl Planner {
+    pub fn new(cfg: PlannerConfig, robot: &Robot) -> Planner {
+        Planner {
+            model: BodyModel::from_robot(robot, &cfg),
+            gait: Gait::bounding(&cfg),
+            cfg,
+            gravity: 9.81,
+            bound_start_utime: None,
+            prev_stance: [true; 4],
+            touchdown: [None; 2],
+            front_touchdown_t: 0.0,
+            swing_start: [None; 4],
+            f_prev: [Vector3::zeros(); 4],
+            yaw_des: None,
+            last_utime: None,
+            solver: QpSolver::default(),
+            stats: PlannerStats::default(),
+        }
+    }
+
+    pub fn a1_default() -> Planner {
+        Planner::new(PlannerConfig::defaults(), &Robot::a1())
+    }
+
+    pub fn config(&self) -> &PlannerConfig {
+        &self.cfg
+    }
+
+    pub fn model(&self) -> &BodyModel {
+        &self.model
+    }
+
+    pub fn gait(&self) -> &Gait {
+        &self.gait
+    }
+
+    pub fn weights(&self) -> QpWeights {
+        let c = &self.cfg;
+        QpWeights {
+            s: c.s_weights,
+            w: c.w_weights,
+            u: c.u_weight,
+            alpha: c.alpha,
+            beta: c.beta,
+            mu: c.mu,
+            min_fz_n: c.min_normal_force_n,
+            max_fz_n: c.max_normal_force_n,
+        }
+    }
+
+    /// One plan.
+    pub fn step(&mut self, est: &StateEstimate, cmd: &UserCommand) -> LegPlan {
+        self.stats.plans += 1;
+        let mut plan =
+            LegPlan { utime: est.utime, tick: est.tick, qp_status: LegPlan::QP_NOT_RUN, ..Default::default() };
+        if !finite(est) {
+            self.stats.bad_estimates += 1;
+            plan.stance = [true; 4];
+            return plan;
+        }
+        let dt = self.last_utime.map_or(0.0, |u| (est.utime - u) as f64 * 1e-6).clamp(0.0, 0.1);
+        self.last_utime = Some(est.utime);
+        let q = est.quat;
+        let rot = UnitQuaternion::from_quaternion(Quaternion::new(q[0].into(), q[1].into(), q[2].into(), q[3].into()));
+        let r = rot.to_rotation_matrix();
+        let p = v3(&est.p_world_m);
+        let v = v3(&est.v_world_mps);
+        let w = v3(&est.omega_world_radps);
+        let com_arm = r * self.model.com_body_m;
+        let com = p + com_arm;
+        let v_com = v + w.cross(&com_arm);
+        let feet: [Vector3<f64>; 4] = est.p_foot_world_m.map(|f| v3(&f));
+        let (_, _, yaw) = rot.euler_angles();
+        let yaw_des = *self.yaw_des.get_or_insert(yaw);
+        self.yaw_des = Some(yaw_des + f64::from(cmd.yaw_rate_radps) * dt);
+        let template = Template::from_id(cmd.template_id).unwrap_or(Template::Slip);
+        plan.template_id = template.id();
+
+        let bounding = cmd.mode == UserCommand::MODE_BOUND;
+        let phases: [LegPhase; 4] = if bounding {
+            let start = *self.bound_start_utime.get_or_insert(est.utime);
+            let t = (est.utime - start) as f64 * 1e-6;
+            gait::with_contacts(&self.cfg, self.gait.at(t), &est.contact)
+        } else {
+            self.bound_start_utime = None;
+            gait::standing()
+        };
+        let stance = phases.map(|l| l.stance);
+        let heading = Rotation3::from_axis_angle(&Vector3::z_axis(), yaw);
+        let v_cmd_world = heading * Vector3::new(f64::from(cmd.vx_mps), f64::from(cmd.vy_mps), 0.0);
+        let t_now = est.utime as f64 * 1e-6;
+
+        // Touchdowns and lift-offs.
+        for (pi, pair) in PAIRS.iter().enumerate() {
+            let now = pair.iter().any(|&i| stance[i]);
+            let before = pair.iter().any(|&i| self.prev_stance[i]);
+            if now && !before {
+                let hip = self.pair_hip_world(&p, &r, pair);
+                let hip_v = v + w.cross(&(hip - p));
+                let foot_x = pair.iter().map(|&i| feet[i].x).sum::<f64>() / 2.0;
+                self.touchdown[pi] = Some(Touchdown { hip_x_m: hip.x, hip_vx_mps: hip_v.x, foot_x_m: foot_x });
+                if pi == 0 {
+                    self.front_touchdown_t = t_now;
+                }
+            }
+        }
+        for i in 0..4 {
+            if self.prev_stance[i] && !stance[i] || self.swing_start[i].is_none() {
+                self.swing_start[i] = Some(feet[i]);
+            }
+        }
+        self.prev_stance = stance;
+
+        // The body target.
+        let target = if !bounding {
+            self.standing_target(cmd, &feet, &stance, yaw_des)
+        } else {
+            self.bounding_target(template, &phases, &p, &r, &w, &com, &v_com, &v_cmd_world, yaw_des, t_now)
+        };
+
+        // Forces.
+        if let Some(t) = &target {
+            let started = Instant::now();
+            let (a_lin, a_ang) = self.body_pd(t, &com, &v_com, &rot, &w);
+            let inertia_world = r * self.model.inertia_kgm2 * r.transpose();
+            let m = self.model.mass_kg;
+            let force = m * (a_lin + Vector3::new(0.0, 0.0, self.gravity));
+            let torque = inertia_world * a_ang;
+            let req = ForceRequest {
+                stance,
+                r_foot_m: feet.map(|f| f - com),
+                wrench: [force.x, force.y, force.z, torque.x, torque.y, torque.z],
+                f_prev: self.f_prev,
+            };
+            let sol = self.solver.solve(&Qp::build(&req, &self.weights()));
+            plan.qp_iterations = sol.iterations as i32;
+            let f = match sol.outcome {
+                QpOutcome::Solved => {
+                    let net: Vector3<f64> = sol.f.iter().sum();
+                    if (net - force).norm() > self.cfg.infeasible_force_fraction * m * self.gravity {
+                        self.stats.qp_infeasible += 1;
+                        plan.qp_status = LegPlan::QP_INFEASIBLE;
+                    } else {
+                        plan.qp_status = LegPlan::QP_OK;
+                    }
+                    sol.f
+                }
+                QpOutcome::Infeasible | QpOutcome::Failed => {
+                    if sol.outcome == QpOutcome::Infeasible {
+                        self.stats.qp_infeasible += 1;
+                        plan.qp_status = LegPlan::QP_INFEASIBLE;
+                    } else {
+                        self.stats.qp_failed += 1;
+                        plan.qp_status = LegPlan::QP_FAILED;
+                    }
+                    self.gravity_compensation(&stance)
+                }
+                QpOutcome::NoStance => [Vector3::zeros(); 4],
+            };
+            plan.qp_solve_us = started.elapsed().as_secs_f32() * 1e6;
+            self.f_prev = f;
+            for i in 0..4 {
+                put(&mut plan.f_world_n[i], &f[i]);
+            }
+            self.hip_targets(&mut plan, t, &r, &w, &stance);
+        } else {
+            self.f_prev = [Vector3::zeros(); 4];
+        }
+
+        // Swing legs.
+        let speed = v_com.xy().norm();
+        for (i, leg) in Leg::ALL.into_iter().enumerate() {
+            plan.stance[i] = phases[i].stance;
+            plan.phase[i] = phases[i].phase as f32;
+            plan.phase_rate_hz[i] = phases[i].rate_hz as f32;
+            if phases[i].stance {
+                continue;
+            }
+            let start = self.swing_start[i].unwrap_or(feet[i]);
+            let end = self.foothold(leg, phases[i].phase, &p, &r, yaw, &v_com, &v_cmd_world, speed);
+            put(&mut plan.swing_start_world_m[i], &start);
+            put(&mut plan.swing_end_world_m[i], &end);
+            plan.swing_height_m[i] = self.cfg.swing_height_m as f32;
+        }
+        plan
+    }
+
+    fn pair_hip_world(&self, p: &Vector3<f64>, r: &Rotation3<f64>, pair: &[usize; 2]) -> Vector3<f64> {
+        p + r * ((self.model.hips_body_m[pair[0]] + self.model.hips_body_m[pair[1]]) / 2.0)
+    }
+
+    fn standing_target(
+        &self,
+        cmd: &UserCommand,
+        feet: &[Vector3<f64>; 4],
+        stance: &[bool; 4],
+        yaw_des: f64,
+    ) -> Option<BodyTarget> {
+        if cmd.mode == UserCommand::MODE_DAMPING || !stance.iter().all(|&s| s) {
+            return None;
+        }
+        let centre: Vector3<f64> = feet.iter().sum::<Vector3<f64>>() / 4.0;
+        let height = if cmd.body_height_m > 0.0 { f64::from(cmd.body_height_m) } else { self.cfg.stand_height_m };
+        let c = &self.cfg;
+        Some(BodyTarget {
+            // The trunk origin at `height` above the feet, the CoM over the support centre.
+            p_com: Vector3::new(centre.x, centre.y, centre.z + height + self.model.com_body_m.z),
+            v_com: Vector3::zeros(),
+            rot: UnitQuaternion::from_euler_angles(0.0, 0.0, yaw_des),
+            kp_pos: c.kp_pos_stand,
+            kd_pos: c.kd_pos_stand,
+            kp_rot: c.kp_rot_stand,
+            kd_rot: c.kd_rot_stand,
+        })
+    }
+
+    #[allow(clippy::too_many_arguments)]
+    fn bounding_target(
+        &self,
+        template: Template,
+        phases: &[LegPhase; 4],
+        p: &Vector3<f64>,
+        r: &Rotation3<f64>,
+        w: &Vector3<f64>,
+        com: &Vector3<f64>,
+        v_com: &Vector3<f64>,
+        v_cmd: &Vector3<f64>,
+        yaw_des: f64,
+        t_now: f64,
+    ) -> Option<BodyTarget> {
+        let pi = (0..2).find(|&k| PAIRS[k].iter().any(|&i| phases[i].stance))?;
+        let pair = &PAIRS[pi];
+        let leg_phase = pair.iter().map(|&i| phases[i]).find(|l| l.stance).expect("a stance leg");
+        let t_s = leg_phase.phase * self.gait.stance_s();
+        let hip_now = self.pair_hip_world(p, r, pair);
+        let td =
+            self.touchdown[pi].unwrap_or(Touchdown { hip_x_m: hip_now.x, hip_vx_mps: v_com.x, foot_x_m: hip_now.x });
+        let c = &self.cfg;
+        let href = templates::hip_reference(c, template, &td, t_s, v_cmd.x, v_com.x, hip_now.x, self.gravity);
+        let hip_des =
+            Vector3::new(href.x_m, hip_now.y + (v_cmd.y * t_s).clamp(-c.lateral_clamp_m, c.lateral_clamp_m), href.z_m);
+        let hip_vdes = Vector3::new(href.vx_mps, v_cmd.y, href.vz_mps);
+        let (rot, pitch_free) = match (template, c.pitch_reference) {
+            (Template::Com, _) => (UnitQuaternion::from_euler_angles(0.0, 0.0, yaw_des), false),
+            (_, PitchReference::Free) => (UnitQuaternion::from_euler_angles(0.0, 0.0, yaw_des), true),
+            (_, PitchReference::Cosine) => {
+                let theta = templates::cosine_pitch(v_com.x, t_now - self.front_touchdown_t, self.gait.period_s);
+                (UnitQuaternion::from_euler_angles(0.0, theta, yaw_des), false)
+            }
+        };
+        // Eqs 4-5: the CoM follows the hip, rigidly attached through the body.
+        let r_hc =
+            r * (self.model.com_body_m - (self.model.hips_body_m[pair[0]] + self.model.hips_body_m[pair[1]]) / 2.0);
+        let mut p_com = hip_des + r_hc;
+        let mut v_des = hip_vdes + w.cross(&r_hc);
+        p_com.y = p_com.y.clamp(com.y - c.lateral_com_clamp_m, com.y + c.lateral_com_clamp_m);
+        v_des.x = v_des.x.clamp(v_com.x - c.velocity_clamp_mps[0], v_com.x + c.velocity_clamp_mps[0]);
+        v_des.y = v_des.y.clamp(v_com.y - c.velocity_clamp_mps[1], v_com.y + c.velocity_clamp_mps[1]);
+        let late = leg_phase.phase > c.late_stance_phase;
+        let (kp_pos, kd_pos, mut kp_rot, mut kd_rot) = if late {
+            (c.kp_pos_late, c.kd_pos_late, c.kp_rot_late, c.kd_rot_late)
+        } else {
+            (c.kp_pos_early, c.kd_pos_early, c.kp_rot_early, c.kd_rot_early)
+        };
+        if pitch_free {
+            kp_rot[1] = 0.0;
+            kd_rot[1] = 0.0;
+        }
+        Some(BodyTarget { p_com, v_com: v_des, rot, kp_pos, kd_pos, kp_rot, kd_rot })
+    }
+
+    /// Desired linear and angular accelerations, clamped (control.md).
+    fn body_pd(
+        &self,
+        t: &BodyTarget,
+        com: &Vector3<f64>,
+        v_com: &Vector3<f64>,
+        rot: &UnitQuaternion<f64>,
+        w: &Vector3<f64>,
+    ) -> (Vector3<f64>, Vector3<f64>) {
+        let a = mul3(&t.kp_pos, &(t.p_com - com)) + mul3(&t.kd_pos, &(t.v_com - v_com));
+        // Rotation error log(R_d Rᵀ), world frame; the gains act in body axes.
+        let err = (t.rot * rot.inverse()).scaled_axis();
+        let err_body = rot.inverse() * err;
+        let w_body = rot.inverse() * w;
+        let alpha_body = mul3(&t.kp_rot, &err_body) - mul3(&t.kd_rot, &w_body);
+        (clamp3(a, &self.cfg.acc_limit_lin), clamp3(rot * alpha_body, &self.cfg.acc_limit_ang))
+    }
+
+    fn gravity_compensation(&self, stance: &[bool; 4]) -> [Vector3<f64>; 4] {
+        let n = stance.iter().filter(|&&s| s).count().max(1) as f64;
+        let mut fz = self.model.mass_kg * self.gravity / n;
+        if self.cfg.max_normal_force_n > 0.0 {
+            fz = fz.min(self.cfg.max_normal_force_n);
+        }
+        stance.map(|s| if s { Vector3::new(0.0, 0.0, fz) } else { Vector3::zeros() })
+    }
+
+    /// Desired hip positions and velocities of the stance legs (body rigid with the CoM target).
+    fn hip_targets(
+        &self,
+        plan: &mut LegPlan,
+        t: &BodyTarget,
+        r: &Rotation3<f64>,
+        w: &Vector3<f64>,
+        stance: &[bool; 4],
+    ) {
+        for i in 0..4 {
+            if !stance[i] {
+                continue;
+            }
+            let arm = r * (self.model.hips_body_m[i] - self.model.com_body_m);
+            put(&mut plan.p_hip_des_world_m[i], &(t.p_com + arm));
+            put(&mut plan.v_hip_des_world_mps[i], &(t.v_com + w.cross(&arm)));
+        }
+    }
+
+    #[allow(clippy::too_many_arguments)]
+    fn foothold(
+        &self,
+        leg: Leg,
+        swing_phase: f64,
+        p: &Vector3<f64>,
+        r: &Rotation3<f64>,
+        yaw: f64,
+        v: &Vector3<f64>,
+        v_des: &Vector3<f64>,
+        speed: f64,
+    ) -> Vector3<f64> {
+        let i = leg.index();
+        let c = &self.cfg;
+        let hip = p + r * self.model.hips_body_m[i];
+        let heading = Rotation3::from_axis_angle(&Vector3::z_axis(), yaw);
+        let nominal = heading * (self.model.feet_body_m[i] - self.model.hips_body_m[i]);
+        let kx = if leg.is_front() { c.raibert_kx_front } else { c.raibert_kx_rear };
+        let (tsw, tst) = (self.gait.swing_s(), self.gait.stance_s());
+        let step = Vector3::new(
+            swing::raibert_step(v.x, v_des.x, swing_phase, tsw, tst, kx),
+            swing::raibert_step(v.y, v_des.y, swing_phase, tsw, tst, c.raibert_ky),
+            0.0,
+        );
+        let (forward, toward_centre) = swing::high_speed_offsets(c, speed, leg.is_front());
+        let side = if leg.is_right() { 1.0 } else { -1.0 };
+        let extra = heading * Vector3::new(forward, side * toward_centre, 0.0);
+        let mut target = hip + nominal + step + extra;
+        target.z = 0.0;
+        target
+    }
+}

@@ -1,0 +1,86 @@
+//! The `planner` process: [`Planner`](crate::Planner) on LCM.
+//!
+//! Driven by `STATE_ESTIMATE` (1 kHz from wbc): it plans on every estimate
+//! whose tick is a multiple of `1000 / rate_hz` (every second one at the
+//! authors' 500 Hz) and publishes `LEG_PLAN`, using the latest
+//! `USER_COMMAND` (damping until one arrives). Because it follows ticks, not
+//! the wall clock, the same estimates give the same plans, in real time or
+//! in lockstep. A heartbeat goes to `BOUND_STATUS` twice a second.
+
+use crate::Planner;
+use bound_bus::{BusError, Lcm};
+use bound_types::bound::{ProcessStatus, StateEstimate, UserCommand};
+use bound_types::channels;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::{Duration, Instant};
+
+const STATUS_PERIOD: Duration = Duration::from_millis(500);
+const QUEUE: usize = 256;
+
+/// What a run did.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct RunReport {
+    pub estimates: u64,
+    pub plans: u64,
+    pub qp_infeasible: u64,
+    pub qp_failed: u64,
+}
+
+/// Plans on the bus until `stop` is set (or `max_plans` are sent).
+pub fn run(mut planner: Planner, lcm: &Lcm, max_plans: Option<u64>, stop: &AtomicBool) -> Result<RunReport, BusError> {
+    let estimates = lcm.subscribe::<StateEstimate>(channels::STATE_ESTIMATE, QUEUE)?;
+    let commands = lcm.subscribe::<UserCommand>(channels::USER_COMMAND, 16)?;
+    let every = (1000.0 / planner.config().rate_hz).round().max(1.0) as i64;
+    let mut cmd = UserCommand { mode: UserCommand::MODE_DAMPING, ..Default::default() };
+    let mut report = RunReport::default();
+    let (mut last_status, mut plans_at_status) = (Instant::now(), 0u64);
+    while !stop.load(Ordering::Relaxed) && max_plans.is_none_or(|m| report.plans < m) {
+        if let Some(c) = commands.try_iter().last() {
+            cmd = c.msg;
+        }
+        if let Ok(e) = estimates.recv_timeout(Duration::from_millis(50)) {
+            report.estimates += 1;
+            if e.msg.tick % every == 0 {
+                // A command sent just before this estimate must apply to it.
+                if let Some(c) = commands.try_iter().last() {
+                    cmd = c.msg;
+                }
+                let plan = planner.step(&e.msg, &cmd);
+                lcm.publish(channels::LEG_PLAN, &plan)?;
+                report.plans += 1;
+            }
+        }
+        if last_status.elapsed() >= STATUS_PERIOD {
+            let hz = (report.plans - plans_at_status) as f64 / last_status.elapsed().as_secs_f64();
+            let s = &planner.stats;
+            let counters = [
+                ("plans", report.plans as i64),
+                ("qp_infeasible", s.qp_infeasible as i64),
+                ("qp_failed", s.qp_failed as i64),
+                ("bad_estimates", s.bad_estimates as i64),
+                (
+                    "estimate_decode_errors",
+                    lcm.stats().channels.get(channels::STATE_ESTIMATE).map_or(0, |c| c.decode_errors as i64),
+                ),
+            ];
+            let status = ProcessStatus {
+                utime: bound_bus::now_utime(),
+                name: "planner".into(),
+                pid: std::process::id() as i32,
+                state: if s.qp_failed > 0 { ProcessStatus::DEGRADED } else { ProcessStatus::RUNNING },
+                detail: String::new(),
+                loop_hz: hz as f32,
+                overruns: 0,
+                n_counters: counters.len() as i32,
+                counter_names: counters.iter().map(|(n, _)| n.to_string()).collect(),
+                counter_values: counters.iter().map(|(_, v)| *v).collect(),
+            };
+            lcm.publish(channels::BOUND_STATUS, &status)?;
+            last_status = Instant::now();
+            plans_at_status = report.plans;
+        }
+    }
+    report.qp_infeasible = planner.stats.qp_infeasible;
+    report.qp_failed = planner.stats.qp_failed;
+    Ok(report)
+}

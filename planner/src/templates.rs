@@ -1,0 +1,185 @@
+//! Stance hip references: CoM driving, LIP (eq 2) and SLIP (eq 3).
+
+use crate::config::{LipVariant, PlannerConfig};
+
+/// Which template drives the stance hips (the `user_command_t.TEMPLATE_*` values).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Template {
+    Com,
+    Lip,
+    Slip,
+}
+
+impl Template {
+    pub fn from_id(id: i8) -> Option<Template> {
+        match id {
+            0 => Some(Template::Com),
+            1 => Some(Template::Lip),
+            2 => Some(Template::Slip),
+            _ => None,
+        }
+    }
+
+    pub fn id(self) -> i8 {
+        match self {
+            Template::Com => 0,
+            Template::Lip => 1,
+            Template::Slip => 2,
+        }
+    }
+
+    pub fn name(self) -> &'static str {
+        match self {
+            Template::Com => "com",
+            Template::Lip => "lip",
+            Template::Slip => "slip",
+        }
+    }
+}
+
+/// The stance pair's state at touchdown, world frame (x forward).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Touchdown {
+    /// Hip centre x and its velocity at touchdown.
+    pub hip_x_m: f64,
+    pub hip_vx_mps: f64,
+    /// Stance feet's mean x.
+    pub foot_x_m: f64,
+}
+
+/// A hip reference along x (forward) and z (height).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct HipRef {
+    pub x_m: f64,
+    pub vx_mps: f64,
+    pub z_m: f64,
+    pub vz_mps: f64,
+}
+
+/// LIP, eq 2, closed form: x(t) = x_F + (x0 - x_F) cosh(w t) + (v0 / w) sinh(w t), w = sqrt(k g / z).
+pub fn lip(td: &Touchdown, t_s: f64, k: f64, g: f64, z_m: f64) -> HipRef {
+    let w = (k * g / z_m).sqrt();
+    let (ch, sh) = ((w * t_s).cosh(), (w * t_s).sinh());
+    let dx = td.hip_x_m - td.foot_x_m;
+    HipRef {
+        x_m: td.foot_x_m + dx * ch + td.hip_vx_mps / w * sh,
+        vx_mps: dx * w * sh + td.hip_vx_mps * ch,
+        z_m,
+        vz_mps: 0.0,
+    }
+}
+
+/// SLIP hip height, eq 3: z(t_s) = -(a0 + a1 v) sin(pi t_s / (T duty)) + (z0 + z1 v), with its rate.
+pub fn slip_height(cfg: &PlannerConfig, v_mps: f64, t_s: f64) -> (f64, f64) {
+    let amp = cfg.slip_amp_m + cfg.slip_amp_per_mps * v_mps;
+    let w = std::f64::consts::PI / (cfg.period_s * cfg.duty);
+    (-amp * (w * t_s).sin() + cfg.slip_z0_m + cfg.slip_z0_per_mps * v_mps, -amp * w * (w * t_s).cos())
+}
+
+/// The hip reference of `template` at `t_s` into stance.
+///
+/// Horizontal: LIP (paper variant) follows eq 2; the others start from the
+/// touchdown hip and integrate the commanded speed, clamped (authors) to a
+/// band around the measured hip. `hip_x_now` is the measured hip x.
+pub fn hip_reference(
+    cfg: &PlannerConfig,
+    template: Template,
+    td: &Touchdown,
+    t_s: f64,
+    v_cmd_mps: f64,
+    v_com_mps: f64,
+    hip_x_now_m: f64,
+    g: f64,
+) -> HipRef {
+    let integrate = |clamp: f64| {
+        let x = (td.hip_x_m + v_cmd_mps * t_s).clamp(hip_x_now_m - clamp, hip_x_now_m + clamp);
+        (x, v_cmd_mps)
+    };
+    match template {
+        Template::Com => {
+            let (x, vx) = integrate(cfg.hip_clamp_m);
+            HipRef { x_m: x, vx_mps: vx, z_m: cfg.com_hip_height_m, vz_mps: 0.0 }
+        }
+        Template::Lip => match cfg.lip_variant {
+            LipVariant::Paper => lip(td, t_s, cfg.lip_k, g, cfg.lip_height_m),
+            LipVariant::Authors => {
+                let (x, vx) = integrate(cfg.hip_clamp_m);
+                HipRef { x_m: x, vx_mps: vx, z_m: cfg.lip_height_m, vz_mps: 0.0 }
+            }
+        },
+        Template::Slip => {
+            let (x, vx) = integrate(cfg.hip_clamp_m + cfg.slip_clamp_per_mps * v_com_mps.abs());
+            let (z, vz) = slip_height(cfg, v_com_mps, t_s);
+            HipRef { x_m: x, vx_mps: vx, z_m: z, vz_mps: vz }
+        }
+    }
+}
+
+/// The authors' cosine pitch reference (control.md), rad, `t_s` since the last front touchdown.
+pub fn cosine_pitch(v_mps: f64, t_s: f64, period_s: f64) -> f64 {
+    let w = std::f64::consts::TAU / period_s;
+    if v_mps < 2.0 {
+        -0.05 * v_mps + (0.05 + 0.015 * v_mps) * (w * t_s - std::f64::consts::PI / (15.0 - 6.5 * v_mps)).cos()
+    } else {
+        let e = v_mps - 2.0;
+        -0.1 - 0.01 * e + (0.08 + 0.03 * e) * (w * t_s - std::f64::consts::PI / (2.0 - 0.1 * e)).cos()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The closed form against a fine RK4 integration of eq 2.
+    #[test]
+    fn lip_closed_form_solves_eq_2() {
+        let (k, g, z) = (1.0, 9.81, 0.28);
+        let td = Touchdown { hip_x_m: -0.04, hip_vx_mps: 1.2, foot_x_m: 0.01 };
+        let accel = |x: f64| k * g / z * (x - td.foot_x_m);
+        let (mut x, mut v) = (td.hip_x_m, td.hip_vx_mps);
+        let h: f64 = 1e-5;
+        let steps = (0.104 / h).round() as usize;
+        for i in 0..=steps {
+            let t = i as f64 * h;
+            if i % 1000 == 0 {
+                let r = lip(&td, t, k, g, z);
+                assert!((r.x_m - x).abs() < 1e-9 && (r.vx_mps - v).abs() < 1e-8, "t {t}: {r:?} vs {x} {v}");
+            }
+            let (k1x, k1v) = (v, accel(x));
+            let (k2x, k2v) = (v + 0.5 * h * k1v, accel(x + 0.5 * h * k1x));
+            let (k3x, k3v) = (v + 0.5 * h * k2v, accel(x + 0.5 * h * k2x));
+            let (k4x, k4v) = (v + h * k3v, accel(x + h * k3x));
+            x += h / 6.0 * (k1x + 2.0 * k2x + 2.0 * k3x + k4x);
+            v += h / 6.0 * (k1v + 2.0 * k2v + 2.0 * k3v + k4v);
+        }
+    }
+
+    #[test]
+    fn slip_height_is_eq_3() {
+        let cfg = PlannerConfig::defaults();
+        for v in [0.0, 1.0, 2.5, 4.0] {
+            for i in 0..=10 {
+                let t = 0.104 * i as f64 / 10.0;
+                let (z, vz) = slip_height(&cfg, v, t);
+                let eq3 = -(0.01 + 0.0025 * v) * (std::f64::consts::PI / (0.26 * 0.4) * t).sin() + (0.3 - 0.01 * v);
+                assert!((z - eq3).abs() < 1e-12);
+                let h = 1e-6;
+                let fd = (slip_height(&cfg, v, t + h).0 - slip_height(&cfg, v, t - h).0) / (2.0 * h);
+                assert!((vz - fd).abs() < 1e-6);
+            }
+            // The hip dips at mid-stance and returns at lift-off.
+            assert!(slip_height(&cfg, v, 0.052).0 < slip_height(&cfg, v, 0.0).0);
+            assert!((slip_height(&cfg, v, 0.104).0 - slip_height(&cfg, v, 0.0).0).abs() < 1e-12);
+        }
+    }
+
+    #[test]
+    fn com_driving_moves_straight_at_the_commanded_speed_within_the_clamp() {
+        let cfg = PlannerConfig::defaults();
+        let td = Touchdown { hip_x_m: 1.0, hip_vx_mps: 0.5, foot_x_m: 1.0 };
+        let r = hip_reference(&cfg, Template::Com, &td, 0.05, 1.0, 0.9, 1.04, 9.81);
+        assert_eq!((r.x_m, r.vx_mps, r.z_m, r.vz_mps), (1.05, 1.0, 0.28, 0.0));
+        let clamped = hip_reference(&cfg, Template::Com, &td, 0.1, 1.0, 0.9, 1.0, 9.81);
+        assert!((clamped.x_m - 1.05).abs() < 1e-12, "clamped to measured + 0.05");
+    }
+}

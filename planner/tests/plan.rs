@@ -1,0 +1,139 @@
+//! The planner's step on synthetic estimates: standing, bounding, bad input.
+
+use bound_planner::Planner;
+use bound_types::bound::{LegPlan, StateEstimate, UserCommand};
+use nalgebra::Vector3;
+
+/// A robot standing level at the stand pose with its feet on the ground,
+/// the trunk `height` above them, moving forward at `vx`.
+fn estimate(planner: &Planner, tick: i64, height: f64, vx: f64) -> StateEstimate {
+    let t = tick as f64 * 1e-3;
+    let mut e = StateEstimate { utime: tick * 1000, tick, quat: [1.0, 0.0, 0.0, 0.0], ..Default::default() };
+    let x = vx * t;
+    e.p_world_m = [x as f32, 0.0, height as f32];
+    e.v_world_mps = [vx as f32, 0.0, 0.0];
+    for i in 0..4 {
+        let f = planner.model().feet_body_m[i] + Vector3::new(x, 0.0, height);
+        e.p_foot_world_m[i] = [f.x as f32, f.y as f32, 0.0];
+        e.contact[i] = 1.0;
+    }
+    e
+}
+
+fn stand_height(planner: &Planner) -> f64 {
+    -planner.model().feet_body_m[0].z
+}
+
+fn net_force(plan: &LegPlan) -> Vector3<f64> {
+    plan.f_world_n.iter().map(|f| Vector3::new(f[0].into(), f[1].into(), f[2].into())).sum()
+}
+
+#[test]
+fn standing_at_the_target_height_carries_the_weight() {
+    let mut planner = Planner::a1_default();
+    let h = planner.config().stand_height_m;
+    let cmd = UserCommand { mode: UserCommand::MODE_STAND, ..Default::default() };
+    let mut plan = LegPlan::default();
+    for k in 0..5 {
+        plan = planner.step(&estimate(&planner, 2 * k, h, 0.0), &cmd);
+    }
+    assert_eq!(plan.qp_status, LegPlan::QP_OK);
+    assert!(plan.stance.iter().all(|&s| s));
+    let weight = planner.model().mass_kg * 9.81;
+    let f = net_force(&plan);
+    // The CoM sits a little off the support centre: the PD asks for a small correction.
+    assert!((f.z - weight).abs() < 0.05 * weight, "net {f} vs m g {weight}");
+    for leg in &plan.f_world_n {
+        assert!(leg[2] > 0.0 && leg[0].abs() <= 0.4 * leg[2] + 1e-4 && leg[1].abs() <= 0.4 * leg[2] + 1e-4);
+    }
+    assert!(plan.qp_solve_us > 0.0 && plan.qp_iterations > 0);
+}
+
+#[test]
+fn damping_plans_no_force() {
+    let mut planner = Planner::a1_default();
+    let cmd = UserCommand { mode: UserCommand::MODE_DAMPING, ..Default::default() };
+    let plan = planner.step(&estimate(&planner, 0, 0.3, 0.0), &cmd);
+    assert_eq!(plan.qp_status, LegPlan::QP_NOT_RUN);
+    assert_eq!(net_force(&plan), Vector3::zeros());
+}
+
+#[test]
+fn bounding_alternates_pairs_and_swing_legs_get_no_force() {
+    let mut planner = Planner::a1_default();
+    let h = stand_height(&planner);
+    let cmd = UserCommand {
+        mode: UserCommand::MODE_BOUND,
+        template_id: UserCommand::TEMPLATE_SLIP,
+        vx_mps: 1.0,
+        ..Default::default()
+    };
+    let (mut front_stance, mut rear_stance, mut flight) = (0, 0, 0);
+    for k in 0..260 {
+        let tick = 2 * k;
+        let mut e = estimate(&planner, tick, h, 1.0);
+        // The estimator reports contact where the schedule says stance.
+        let sched = planner.gait().at(tick as f64 * 1e-3);
+        for i in 0..4 {
+            e.contact[i] = if sched[i].stance { 1.0 } else { 0.0 };
+        }
+        let plan = planner.step(&e, &cmd);
+        assert_eq!(plan.template_id, UserCommand::TEMPLATE_SLIP);
+        assert_eq!(plan.stance[0], plan.stance[1]);
+        assert_eq!(plan.stance[2], plan.stance[3]);
+        for i in 0..4 {
+            if !plan.stance[i] {
+                assert_eq!(plan.f_world_n[i], [0.0; 3], "swing leg {i} got force");
+                assert!((plan.swing_height_m[i] - 0.08).abs() < 1e-6);
+                let end = plan.swing_end_world_m[i];
+                assert_eq!(end[2], 0.0, "footholds are on the ground");
+                assert!(end[0] as f64 > e.p_world_m[0] as f64 - 0.5, "foothold near the body");
+            } else {
+                assert!(plan.f_world_n[i][2] >= -1e-4, "stance fz {}", plan.f_world_n[i][2]);
+                assert!(plan.p_hip_des_world_m[i][2] > 0.2, "a hip target above the ground");
+            }
+        }
+        match (plan.stance[0], plan.stance[2]) {
+            (true, false) => front_stance += 1,
+            (false, true) => rear_stance += 1,
+            (false, false) => {
+                flight += 1;
+                assert_eq!(plan.qp_status, LegPlan::QP_NOT_RUN);
+            }
+            (true, true) => panic!("both pairs in stance in a bound"),
+        }
+    }
+    // 0.52 s of planning at 500 Hz: two strides.
+    assert!((front_stance as f64 - 104.0).abs() <= 2.0, "{front_stance}");
+    assert!((rear_stance as f64 - 104.0).abs() <= 2.0, "{rear_stance}");
+    assert!((flight as f64 - 52.0).abs() <= 4.0, "{flight}");
+}
+
+#[test]
+fn a_request_beyond_friction_is_reported_infeasible() {
+    let mut planner = Planner::a1_default();
+    let h = planner.config().stand_height_m;
+    let cmd = UserCommand { mode: UserCommand::MODE_STAND, ..Default::default() };
+    // The robot is 0.4 m to the side of where standing wants it: the PD asks for
+    // far more lateral acceleration than mu = 0.4 allows.
+    let mut e = estimate(&planner, 0, h, 0.0);
+    e.p_world_m[1] = 0.4;
+    e.v_world_mps[1] = 2.0;
+    let plan = planner.step(&e, &cmd);
+    assert_eq!(plan.qp_status, LegPlan::QP_INFEASIBLE);
+    let f = net_force(&plan);
+    assert!(f.y.abs() <= 0.4 * f.z + 1e-3, "the forces sent still respect friction: {f}");
+    assert_eq!(planner.stats.qp_infeasible, 1);
+}
+
+#[test]
+fn a_nan_estimate_is_counted_and_plans_nothing() {
+    let mut planner = Planner::a1_default();
+    let mut e = estimate(&planner, 0, 0.3, 0.0);
+    e.v_world_mps[0] = f32::NAN;
+    let cmd = UserCommand { mode: UserCommand::MODE_BOUND, ..Default::default() };
+    let plan = planner.step(&e, &cmd);
+    assert_eq!(planner.stats.bad_estimates, 1);
+    assert_eq!(net_force(&plan), Vector3::zeros());
+    assert_eq!(plan.qp_status, LegPlan::QP_NOT_RUN);
+}
