@@ -166,9 +166,11 @@ fn settings() -> clarabel::solver::DefaultSettings<f64> {
     DefaultSettingsBuilder::default()
         .verbose(false)
         .max_iter(50)
-        .tol_gap_abs(1e-8)
-        .tol_gap_rel(1e-8)
-        .tol_feas(1e-8)
+        // 1e-7 (measured with bound bench qp, 10 000 instances): p99 36 us and within
+        // 0.29 N of OSQP at 1e-9; 1e-6 was 1.0 N off, 1e-8 doubled the p99.
+        .tol_gap_abs(1e-7)
+        .tol_gap_rel(1e-7)
+        .tol_feas(1e-7)
         // Measured on bounding instances (bound bench qp): the problem is small and
         // well scaled, and without equilibration the solver takes 4.7 iterations
         // on average instead of 9.5; iterative refinement costs more than it gives.
