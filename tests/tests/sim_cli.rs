@@ -69,3 +69,39 @@ fn bench_sim_writes_its_figures() {
     assert_eq!(v["steps"], 500);
     assert!(v["step_us_p99"].as_f64() >= v["step_us_p50"].as_f64());
 }
+
+#[test]
+fn bench_qp_writes_its_figures() {
+    let _machine = exclusive();
+    let dir = tempfile::tempdir().unwrap();
+    let file = dir.path().join("qp.json");
+    run_ok(bound().args(["bench", "qp", "--instances", "300", "--json"]).arg(&file));
+    let v: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&file).unwrap()).unwrap();
+    for key in ["clarabel_p50_us", "clarabel_p99_us", "osqp_p50_us", "osqp_p99_us"] {
+        assert!(v[key].as_f64().is_some_and(|x| x > 0.0), "{key} in {v}");
+    }
+    assert_eq!((v["instances"].as_u64(), v["unsolved"].as_u64()), (Some(300), Some(0)));
+    assert!(v["max_force_diff_n"].as_f64().unwrap() < 0.5, "clarabel and OSQP agree: {v}");
+}
+
+#[test]
+fn the_planner_process_answers_estimates() {
+    require_private_netns();
+    let url = "udpm://239.255.76.67:17713?ttl=0";
+    let planner = bound_on(url).args(["planner", "--plans", "3"]).stderr(Stdio::piped()).spawn().unwrap();
+    std::thread::sleep(std::time::Duration::from_millis(400));
+    let bus = bound_bus::Lcm::new(&url.parse().unwrap()).unwrap();
+    for tick in 0..6i64 {
+        let e = bound_types::bound::StateEstimate {
+            utime: tick * 1000,
+            tick,
+            quat: [1.0, 0.0, 0.0, 0.0],
+            ..Default::default()
+        };
+        bus.publish(bound_types::channels::STATE_ESTIMATE, &e).unwrap();
+        std::thread::sleep(std::time::Duration::from_millis(5));
+    }
+    let out = planner.wait_with_output().unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success() && err.contains("3 plans"), "{err}");
+}
