@@ -59,13 +59,7 @@ pub fn schema_with(extra_files: &[std::path::PathBuf]) -> Result<lcm_gen_rs::Sch
         .map(|(name, text)| (std::path::PathBuf::from(format!("lcmtypes/{name}")), text.to_string()))
         .collect();
     for f in extra_files {
-        let text = std::fs::read_to_string(f).map_err(|e| lcm_gen_rs::SchemaError {
-            file: f.clone(),
-            line: 0,
-            col: 0,
-            message: format!("cannot read: {e}"),
-        })?;
-        texts.push((f.clone(), text));
+        texts.push((f.clone(), lcm_gen_rs::parse::read_source(f)?));
     }
     lcm_gen_rs::parse::parse_sources(texts.iter().map(|(p, t)| (p.as_path(), t.as_str())))
 }

@@ -138,16 +138,20 @@ impl Qp {
         if let Some(s) = self.trivial() {
             return s;
         }
-        let mut solver = DefaultSolver::new(
+        let mut solver = self.new_solver();
+        solver.solve();
+        self.read(&solver)
+    }
+
+    fn new_solver(&self) -> DefaultSolver<f64> {
+        DefaultSolver::new(
             &csc_upper_dense(&self.p),
             self.q.as_slice(),
             &csc(&self.g, false),
             self.h.as_slice(),
             &[NonnegativeConeT(self.h.len())],
             settings(),
-        );
-        solver.solve();
-        self.read(&solver)
+        )
     }
 
     fn read(&self, solver: &DefaultSolver<f64>) -> QpSolution {
@@ -204,15 +208,7 @@ impl QpSolver {
                 solver
             }
             None => {
-                let solver = DefaultSolver::new(
-                    &csc_upper_dense(&qp.p),
-                    qp.q.as_slice(),
-                    &csc(&qp.g, false),
-                    qp.h.as_slice(),
-                    &[NonnegativeConeT(qp.h.len())],
-                    settings(),
-                );
-                self.cache.push((qp.feet.clone(), qp.h.clone(), qp.g.clone(), solver));
+                self.cache.push((qp.feet.clone(), qp.h.clone(), qp.g.clone(), qp.new_solver()));
                 &mut self.cache.last_mut().expect("just pushed").3
             }
         };

@@ -457,18 +457,22 @@ pub fn parse_str(src: &str, file: &str) -> Result<Schema, SchemaError> {
     parse_sources([(Path::new(file), src)])
 }
 
+/// Reads one `.lcm` file, with a located error when it cannot.
+pub fn read_source(path: &Path) -> Result<String, SchemaError> {
+    std::fs::read_to_string(path).map_err(|e| SchemaError {
+        file: path.to_path_buf(),
+        line: 0,
+        col: 0,
+        message: format!("cannot read: {e}"),
+    })
+}
+
 /// Reads, parses and checks `.lcm` files.
 pub fn parse_files<P: AsRef<Path>>(paths: &[P]) -> Result<Schema, SchemaError> {
     let mut texts = Vec::new();
     for p in paths {
         let p = p.as_ref();
-        let text = std::fs::read_to_string(p).map_err(|e| SchemaError {
-            file: p.to_path_buf(),
-            line: 0,
-            col: 0,
-            message: format!("cannot read: {e}"),
-        })?;
-        texts.push((p.to_path_buf(), text));
+        texts.push((p.to_path_buf(), read_source(p)?));
     }
     parse_sources(texts.iter().map(|(p, t)| (p.as_path(), t.as_str())))
 }

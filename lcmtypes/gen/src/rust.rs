@@ -147,7 +147,7 @@ impl Emitter<'_> {
     fn decode_expr(&self, m: &Member, dims: &[Dim]) -> String {
         match dims.split_first() {
             None => match &m.ty {
-                TypeRef::Primitive(p) => format!("dec.{}()?", get_name(*p)),
+                TypeRef::Primitive(p) => format!("dec.{}()?", put_suffix(*p)),
                 TypeRef::Struct(name) => format!(
                     "<{} as ::lcm_codec::Message>::decode_body(dec)?",
                     struct_path(self.schema, self.package, name)
@@ -224,22 +224,12 @@ impl Emitter<'_> {
     }
 }
 
+/// The name suffix of the `Encoder::put_*` / `Decoder` method of a primitive.
 fn put_suffix(p: Primitive) -> &'static str {
     match p {
-        Primitive::Int8 => "i8",
-        Primitive::Int16 => "i16",
-        Primitive::Int32 => "i32",
-        Primitive::Int64 => "i64",
-        Primitive::Byte => "u8",
-        Primitive::Float => "f32",
-        Primitive::Double => "f64",
-        Primitive::Boolean => "bool",
         Primitive::String => "string",
+        other => rust_primitive(other),
     }
-}
-
-fn get_name(p: Primitive) -> &'static str {
-    put_suffix(p)
 }
 
 fn write_doc(out: &mut String, indent: &str, doc: Option<&str>, fallback: &str) {
