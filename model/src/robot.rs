@@ -226,6 +226,19 @@ impl Robot {
         &self.legs[leg.index()]
     }
 
+    /// Radius of a leg's foot sphere (its collision shape), m; 0 if the foot has none.
+    /// The foot frame is the sphere's centre, so a foot on flat ground has its frame this high.
+    pub fn foot_radius_m(&self, leg: Leg) -> f64 {
+        self.links[self.leg(leg).foot]
+            .collisions
+            .iter()
+            .find_map(|c| match c.shape {
+                Shape::Sphere { radius_m } => Some(radius_m),
+                _ => None,
+            })
+            .unwrap_or(0.0)
+    }
+
     /// Joint limits of a leg, rad, `(lower, upper)` for hip, thigh, calf.
     pub fn leg_limits(&self, leg: Leg) -> [(f64, f64); 3] {
         self.leg(leg).joints.map(|j| (self.joints[j].lower_rad, self.joints[j].upper_rad))

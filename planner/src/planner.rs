@@ -27,6 +27,8 @@ pub struct BodyModel {
     pub hips_body_m: [Vector3<f64>; 4],
     /// Standing feet in the body frame.
     pub feet_body_m: [Vector3<f64>; 4],
+    /// Height of a foot's frame (its sphere's centre) standing on flat ground, m.
+    pub foot_radius_m: [f64; 4],
 }
 
 impl BodyModel {
@@ -42,6 +44,7 @@ impl BodyModel {
             com_body_m: mp.com_m,
             hips_body_m: Leg::ALL.map(|l| robot.leg(l).hip_position()),
             feet_body_m: Leg::ALL.map(|l| robot.foot_position(l, bound_model::STAND_Q_RAD)),
+            foot_radius_m: Leg::ALL.map(|l| robot.foot_radius_m(l)),
         }
     }
 }
@@ -450,7 +453,7 @@ impl Planner {
         let side = if leg.is_right() { 1.0 } else { -1.0 };
         let extra = heading * Vector3::new(forward, side * toward_centre, 0.0);
         let mut target = hip + nominal + step + extra;
-        target.z = 0.0;
+        target.z = self.model.foot_radius_m[i];
         target
     }
 }

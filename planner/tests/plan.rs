@@ -86,7 +86,7 @@ fn bounding_alternates_pairs_and_swing_legs_get_no_force() {
                 assert_eq!(plan.f_world_n[i], [0.0; 3], "swing leg {i} got force");
                 assert!((plan.swing_height_m[i] - 0.08).abs() < 1e-6);
                 let end = plan.swing_end_world_m[i];
-                assert_eq!(end[2], 0.0, "footholds are on the ground");
+                assert!((end[2] - 0.02).abs() < 1e-6, "footholds are on the ground (foot centre one radius up)");
                 assert!(end[0] as f64 > e.p_world_m[0] as f64 - 0.5, "foothold near the body");
             } else {
                 assert!(plan.f_world_n[i][2] >= -1e-4, "stance fz {}", plan.f_world_n[i][2]);

@@ -166,23 +166,12 @@ impl Sim {
         self.tick as f64 * self.cfg.dt_s
     }
 
-    fn foot_radius_m(&self, leg: Leg) -> f64 {
-        self.robot.links[self.robot.leg(leg).foot]
-            .collisions
-            .iter()
-            .find_map(|c| match c.shape {
-                Shape::Sphere { radius_m } => Some(radius_m),
-                _ => None,
-            })
-            .unwrap_or(0.0)
-    }
-
     /// Height of the trunk frame that puts the lowest foot or trunk corner on the ground.
     fn resting_height_m(&self, q: &[f64; NUM_JOINTS]) -> f64 {
         let mut lowest = f64::INFINITY;
         for leg in Leg::ALL {
             let ql = [q[leg.index() * 3], q[leg.index() * 3 + 1], q[leg.index() * 3 + 2]];
-            lowest = lowest.min(self.robot.foot_position(leg, ql).z - self.foot_radius_m(leg));
+            lowest = lowest.min(self.robot.foot_position(leg, ql).z - self.robot.foot_radius_m(leg));
         }
         for c in &self.robot.links[self.robot.root].collisions {
             if let Shape::Box { size_m } = c.shape {

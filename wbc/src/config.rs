@@ -1,0 +1,54 @@
+//! The `[wbc]` section of config/bound.toml (defaults and sources are there).
+
+use serde::Deserialize;
+
+#[derive(Debug, Clone, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct WbcConfig {
+    pub plan_stale_ms: f64,
+    pub absurd_q_rad: f64,
+    pub absurd_dq_radps: f64,
+    pub damping_kd: f64,
+    pub stand_up_s: f64,
+    pub stand_kp: f64,
+    pub stand_kd: f64,
+    pub stance_kp: f64,
+    pub stance_kd: f64,
+    pub swing_kp: [f64; 3],
+    pub swing_kd: f64,
+    pub swing_foot_kp: f64,
+    pub swing_foot_kd: f64,
+    pub compensation_phase: f64,
+    pub compensation_rear_kp: f64,
+    pub compensation_rear_kd: f64,
+    pub compensation_front_kp_slip: f64,
+    pub compensation_front_kp_lip: f64,
+    pub compensation_front_kd: f64,
+    pub compensation_delay_s: f64,
+    pub force_ramp: f64,
+    pub process_noise_p: f64,
+    pub process_noise_v: f64,
+    pub process_noise_foot: f64,
+    pub swing_noise_scale: f64,
+    pub measure_noise_foot_m: f64,
+    pub measure_noise_foot_mps: f64,
+    pub measure_noise_height_m: f64,
+    pub contact_force_n: f64,
+}
+
+impl WbcConfig {
+    pub fn from_config(c: &bound_config::Config) -> Result<WbcConfig, bound_config::ConfigError> {
+        let w: WbcConfig = c.section("wbc")?;
+        if !(w.stand_up_s > 0.0 && w.plan_stale_ms > 0.0) {
+            return Err(bound_config::ConfigError::Section {
+                section: "wbc".into(),
+                message: "stand_up_s and plan_stale_ms must be > 0".into(),
+            });
+        }
+        Ok(w)
+    }
+
+    pub fn defaults() -> WbcConfig {
+        WbcConfig::from_config(&bound_config::Config::defaults()).expect("the bundled [wbc] section is valid (tested)")
+    }
+}

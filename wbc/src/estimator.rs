@@ -1,0 +1,180 @@
+//! The state estimator: orientation from the IMU, base position and
+//! velocity from a linear Kalman filter fusing the accelerometer with the
+//! kinematics of the feet in contact (the MIT Cheetah / unitree_guide design).
+//!
+//! State (world frame): base position p, base velocity v, and the four foot
+//! positions. Prediction integrates the IMU's acceleration (specific force
+//! rotated to world, plus gravity); feet stay put. Measurements per foot:
+//! its position relative to the base from forward kinematics, the base
+//! velocity implied by a foot at rest, and the foot's height (0 on the
+//! ground: one foot radius, for the sphere's centre). Feet in swing get a huge measurement and process noise, so only
+//! the feet in contact inform the base.
+
+use crate::config::WbcConfig;
+use bound_model::{Leg, Robot};
+use bound_types::bound::{A1State, StateEstimate};
+use nalgebra::{DMatrix, DVector, Quaternion, UnitQuaternion, Vector3};
+
+const N: usize = 18;
+const M: usize = 28;
+const GRAVITY: f64 = 9.81;
+
+pub struct Estimator {
+    cfg: WbcConfig,
+    x: DVector<f64>,
+    p_cov: DMatrix<f64>,
+    last_utime: Option<i64>,
+    initialised: bool,
+}
+
+/// Joint angles of one leg from a 12-vector.
+pub fn leg_q(q: &[f32; 12], leg: Leg) -> [f64; 3] {
+    let i = leg.index() * 3;
+    [q[i].into(), q[i + 1].into(), q[i + 2].into()]
+}
+
+/// The IMU orientation as a unit quaternion (w, x, y, z in the message).
+pub fn orientation(s: &A1State) -> UnitQuaternion<f64> {
+    UnitQuaternion::from_quaternion(Quaternion::new(
+        s.quat[0].into(),
+        s.quat[1].into(),
+        s.quat[2].into(),
+        s.quat[3].into(),
+    ))
+}
+
+impl Estimator {
+    pub fn new(cfg: WbcConfig) -> Estimator {
+        Estimator {
+            cfg,
+            x: DVector::zeros(N),
+            p_cov: DMatrix::identity(N, N) * 1e-2,
+            last_utime: None,
+            initialised: false,
+        }
+    }
+
+    /// Forgets everything (a new state source, a jump in ticks).
+    pub fn reset(&mut self) {
+        *self = Estimator::new(self.cfg.clone());
+    }
+
+    /// One update from a robot state with the contact of each foot (0..1).
+    pub fn update(&mut self, robot: &Robot, s: &A1State, contact: &[f64; 4]) -> StateEstimate {
+        let rot = orientation(s);
+        let r = rot.to_rotation_matrix();
+        let gyro = Vector3::new(s.gyro[0].into(), s.gyro[1].into(), s.gyro[2].into());
+        let accel = Vector3::new(s.accel[0].into(), s.accel[1].into(), s.accel[2].into());
+        let fk: [Vector3<f64>; 4] = Leg::ALL.map(|l| robot.foot_position(l, leg_q(&s.q, l)));
+        let foot_vel_body: [Vector3<f64>; 4] = Leg::ALL.map(|l| {
+            let i = l.index() * 3;
+            let dq = Vector3::new(s.dq[i].into(), s.dq[i + 1].into(), s.dq[i + 2].into());
+            robot.foot_jacobian(l, leg_q(&s.q, l)) * dq + gyro.cross(&fk[l.index()])
+        });
+        if !self.initialised {
+            // Start level on flat ground: the lowest foot on it.
+            let feet_world: Vec<Vector3<f64>> = fk.iter().map(|f| r * f).collect();
+            let lowest = feet_world.iter().map(|f| f.z).fold(f64::INFINITY, f64::min);
+            let p = Vector3::new(0.0, 0.0, robot.foot_radius_m(Leg::FR) - lowest);
+            self.x.fixed_rows_mut::<3>(0).copy_from(&p);
+            for (i, f) in feet_world.iter().enumerate() {
+                self.x.fixed_rows_mut::<3>(6 + 3 * i).copy_from(&(p + f));
+            }
+            self.initialised = true;
+        }
+        let dt = self.last_utime.map_or(0.001, |u| ((s.utime - u) as f64 * 1e-6).clamp(1e-4, 0.02));
+        self.last_utime = Some(s.utime);
+        let c = &self.cfg;
+        // Predict.
+        let a_world = r * accel - Vector3::new(0.0, 0.0, GRAVITY);
+        let mut f = DMatrix::identity(N, N);
+        for k in 0..3 {
+            f[(k, 3 + k)] = dt;
+        }
+        let mut u = DVector::zeros(N);
+        u.fixed_rows_mut::<3>(3).copy_from(&(a_world * dt));
+        self.x = &f * &self.x + u;
+        let mut q_diag = DVector::zeros(N);
+        for k in 0..3 {
+            q_diag[k] = c.process_noise_p.powi(2) * dt;
+            q_diag[3 + k] = c.process_noise_v.powi(2) * dt;
+        }
+        for leg in 0..4 {
+            let scale = if contact[leg] >= 0.5 { 1.0 } else { c.swing_noise_scale };
+            for k in 0..3 {
+                q_diag[6 + 3 * leg + k] = (c.process_noise_foot * scale).powi(2) * dt;
+            }
+        }
+        self.p_cov = &f * &self.p_cov * f.transpose() + DMatrix::from_diagonal(&q_diag);
+        // Measure.
+        let mut h = DMatrix::zeros(M, N);
+        let mut y = DVector::zeros(M);
+        let mut r_diag = DVector::zeros(M);
+        for leg in 0..4 {
+            let trust = if contact[leg] >= 0.5 { 1.0 } else { c.swing_noise_scale };
+            let rel = r * fk[leg];
+            let vel = -(r * foot_vel_body[leg]);
+            for k in 0..3 {
+                let (row_p, row_v) = (3 * leg + k, 12 + 3 * leg + k);
+                h[(row_p, k)] = -1.0;
+                h[(row_p, 6 + 3 * leg + k)] = 1.0;
+                y[row_p] = rel[k];
+                r_diag[row_p] = c.measure_noise_foot_m.powi(2) * trust.min(10.0);
+                h[(row_v, 3 + k)] = 1.0;
+                y[row_v] = vel[k];
+                r_diag[row_v] = (c.measure_noise_foot_mps * trust).powi(2);
+            }
+            let row_z = 24 + leg;
+            h[(row_z, 6 + 3 * leg + 2)] = 1.0;
+            // A foot on flat ground has its centre one foot radius up.
+            y[row_z] = robot.foot_radius_m(Leg::ALL[leg]);
+            r_diag[row_z] = (c.measure_noise_height_m * trust).powi(2);
+        }
+        let innovation = &y - &h * &self.x;
+        let s_cov = &h * &self.p_cov * h.transpose() + DMatrix::from_diagonal(&r_diag);
+        if let Some(s_inv) = s_cov.try_inverse() {
+            let k = &self.p_cov * h.transpose() * s_inv;
+            self.x += &k * innovation;
+            self.p_cov = (DMatrix::identity(N, N) - &k * &h) * &self.p_cov;
+            self.p_cov = (&self.p_cov + self.p_cov.transpose()) * 0.5;
+        }
+        self.estimate(s, &rot, &gyro, &fk, &foot_vel_body, contact)
+    }
+
+    fn estimate(
+        &self,
+        s: &A1State,
+        rot: &UnitQuaternion<f64>,
+        gyro: &Vector3<f64>,
+        fk: &[Vector3<f64>; 4],
+        foot_vel_body: &[Vector3<f64>; 4],
+        contact: &[f64; 4],
+    ) -> StateEstimate {
+        let r = rot.to_rotation_matrix();
+        let (roll, pitch, yaw) = rot.euler_angles();
+        let p = self.x.fixed_rows::<3>(0).into_owned();
+        let v = self.x.fixed_rows::<3>(3).into_owned();
+        let w_world = r * gyro;
+        let mut e = StateEstimate {
+            utime: s.utime,
+            tick: s.tick,
+            p_world_m: [p.x as f32, p.y as f32, p.z as f32],
+            v_world_mps: [v.x as f32, v.y as f32, v.z as f32],
+            quat: s.quat,
+            rpy_rad: [roll as f32, pitch as f32, yaw as f32],
+            omega_body_radps: s.gyro,
+            omega_world_radps: [w_world.x as f32, w_world.y as f32, w_world.z as f32],
+            q: s.q,
+            dq: s.dq,
+            ..Default::default()
+        };
+        for i in 0..4 {
+            let pf = p + r * fk[i];
+            let vf = v + r * foot_vel_body[i];
+            e.p_foot_world_m[i] = [pf.x as f32, pf.y as f32, pf.z as f32];
+            e.v_foot_world_mps[i] = [vf.x as f32, vf.y as f32, vf.z as f32];
+            e.contact[i] = contact[i] as f32;
+        }
+        e
+    }
+}

@@ -1,0 +1,270 @@
+//! bound's whole-body controller, 1 kHz: [`Wbc::step`] is the pure step
+//! function `(a1_state_t, leg_plan_t, user_command_t) -> (a1_command_t,
+//! state_estimate_t)`.
+//!
+//! Modes, driven by `USER_COMMAND`: damping; stand up (a smooth joint
+//! interpolation from wherever the legs are to the stand pose, then hold);
+//! bound (track the planner: stance legs push with `-Jᵀ f` plus the eq 7
+//! compensation, swing legs follow the plan's cycloid with the eq 8 foot PD).
+//! Safety before everything: a non-finite or absurd state means damping; a
+//! plan older than `plan_stale_ms` is never tracked (the robot stands); a
+//! new state source or a jump in ticks resets the estimator and damps.
+
+mod config;
+pub mod estimator;
+
+pub use config::WbcConfig;
+
+use bound_model::{Leg, Robot, NUM_JOINTS};
+use bound_planner::swing::cycloid;
+use bound_types::bound::{A1Command, A1State, LegPlan, StateEstimate, UserCommand};
+use estimator::{leg_q, orientation, Estimator};
+use nalgebra::Vector3;
+
+/// What the controller is doing.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Mode {
+    Damping,
+    /// Interpolating from `from` to the stand pose since `start_utime`.
+    StandingUp {
+        from: [f64; NUM_JOINTS],
+        start_utime: i64,
+    },
+    Standing,
+    Bounding {
+        start_utime: i64,
+    },
+}
+
+/// Counters of the controller.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct WbcStats {
+    pub steps: u64,
+    pub bad_states: u64,
+    pub stale_plans: u64,
+    pub source_changes: u64,
+}
+
+pub struct Wbc {
+    cfg: WbcConfig,
+    robot: Robot,
+    estimator: Estimator,
+    mode: Mode,
+    stand_q: [f64; NUM_JOINTS],
+    effort_nm: [f64; NUM_JOINTS],
+    last_source: Option<String>,
+    last_tick: Option<i64>,
+    stance_ticks: [u32; 4],
+    pub stats: WbcStats,
+}
+
+fn v3(a: &[f32; 3]) -> Vector3<f64> {
+    Vector3::new(a[0].into(), a[1].into(), a[2].into())
+}
+
+impl Wbc {
+    pub fn new(cfg: WbcConfig, robot: Robot) -> Wbc {
+        let effort_nm = std::array::from_fn(|i| robot.leg_effort_nm(Leg::ALL[i / 3])[i % 3]);
+        Wbc {
+            estimator: Estimator::new(cfg.clone()),
+            cfg,
+            robot,
+            mode: Mode::Damping,
+            stand_q: bound_model::stand_q_all(),
+            effort_nm,
+            last_source: None,
+            last_tick: None,
+            stance_ticks: [0; 4],
+            stats: WbcStats::default(),
+        }
+    }
+
+    pub fn a1_default() -> Wbc {
+        Wbc::new(WbcConfig::defaults(), Robot::a1())
+    }
+
+    pub fn mode(&self) -> &Mode {
+        &self.mode
+    }
+
+    fn sane(&self, s: &A1State) -> bool {
+        let finite = s.q.iter().chain(&s.dq).chain(&s.quat).chain(&s.gyro).chain(&s.accel).all(|x| x.is_finite());
+        finite
+            && s.q.iter().all(|q| f64::from(q.abs()) < self.cfg.absurd_q_rad)
+            && s.dq.iter().all(|d| f64::from(d.abs()) < self.cfg.absurd_dq_radps)
+    }
+
+    fn damping(&self, s: &A1State) -> A1Command {
+        let mut c = A1Command { utime: s.utime, tick: s.tick, mode: A1Command::MODE_DAMPING, ..Default::default() };
+        c.kd = [self.cfg.damping_kd as f32; NUM_JOINTS];
+        c
+    }
+
+    fn hold(&self, s: &A1State, q_des: &[f64; NUM_JOINTS]) -> A1Command {
+        let mut c = A1Command { utime: s.utime, tick: s.tick, mode: A1Command::MODE_SERVO, ..Default::default() };
+        for i in 0..NUM_JOINTS {
+            c.q_des[i] = q_des[i] as f32;
+            c.kp[i] = self.cfg.stand_kp as f32;
+            c.kd[i] = self.cfg.stand_kd as f32;
+        }
+        c
+    }
+
+    /// Contact per foot: the plan's stance (when bounding) confirmed by the foot sensor.
+    fn contacts(&self, s: &A1State, plan: Option<&LegPlan>) -> [f64; 4] {
+        std::array::from_fn(|i| {
+            let pressed = f64::from(s.foot_force[i]) >= self.cfg.contact_force_n;
+            let scheduled = match (&self.mode, plan) {
+                (Mode::Bounding { .. }, Some(p)) => p.stance[i],
+                _ => true,
+            };
+            if pressed && scheduled {
+                1.0
+            } else {
+                0.0
+            }
+        })
+    }
+
+    /// One control step.
+    pub fn step(&mut self, s: &A1State, plan: Option<&LegPlan>, cmd: &UserCommand) -> (A1Command, StateEstimate) {
+        self.stats.steps += 1;
+        let jumped = self.last_tick.is_some_and(|t| s.tick != t + 1);
+        let switched = self.last_source.as_deref().is_some_and(|src| src != s.source);
+        if jumped || switched {
+            self.stats.source_changes += 1;
+            self.estimator.reset();
+            self.mode = Mode::Damping;
+        }
+        self.last_tick = Some(s.tick);
+        self.last_source = Some(s.source.clone());
+        if !self.sane(s) {
+            self.stats.bad_states += 1;
+            self.mode = Mode::Damping;
+            return (self.damping(s), StateEstimate { utime: s.utime, tick: s.tick, ..Default::default() });
+        }
+        let contact = self.contacts(s, plan);
+        let est = self.estimator.update(&self.robot, s, &contact);
+        self.transition(s, cmd);
+        let command = match &self.mode {
+            Mode::Damping => self.damping(s),
+            Mode::StandingUp { from, start_utime } => {
+                let a = (((s.utime - start_utime) as f64 * 1e-6) / self.cfg.stand_up_s).clamp(0.0, 1.0);
+                let smooth = a * a * (3.0 - 2.0 * a);
+                let q: [f64; NUM_JOINTS] = std::array::from_fn(|i| from[i] + smooth * (self.stand_q[i] - from[i]));
+                self.hold(s, &q)
+            }
+            Mode::Standing => self.hold(s, &self.stand_q),
+            Mode::Bounding { start_utime } => {
+                let fresh = plan.filter(|p| (s.utime - p.utime) as f64 * 1e-3 <= self.cfg.plan_stale_ms);
+                match fresh {
+                    Some(p) => self.track(s, &est, p, (s.utime - start_utime) as f64 * 1e-6),
+                    None => {
+                        self.stats.stale_plans += 1;
+                        self.hold(s, &self.stand_q)
+                    }
+                }
+            }
+        };
+        (self.clamped(command), est)
+    }
+
+    fn transition(&mut self, s: &A1State, cmd: &UserCommand) {
+        let standing_up_done = matches!(&self.mode, Mode::StandingUp { start_utime, .. } if (s.utime - start_utime) as f64 * 1e-6 >= self.cfg.stand_up_s);
+        if standing_up_done {
+            self.mode = Mode::Standing;
+        }
+        let q_now: [f64; NUM_JOINTS] = std::array::from_fn(|i| s.q[i].into());
+        self.mode = match (&self.mode, cmd.mode) {
+            (_, UserCommand::MODE_DAMPING) => Mode::Damping,
+            (Mode::Damping, UserCommand::MODE_STAND | UserCommand::MODE_BOUND) => {
+                Mode::StandingUp { from: q_now, start_utime: s.utime }
+            }
+            (Mode::Bounding { .. }, UserCommand::MODE_STAND) => Mode::Standing,
+            (Mode::Standing, UserCommand::MODE_BOUND) => Mode::Bounding { start_utime: s.utime },
+            (m, _) => m.clone(),
+        };
+    }
+
+    /// Torques within the URDF effort limits, at the last step before the robot.
+    fn clamped(&self, mut c: A1Command) -> A1Command {
+        for i in 0..NUM_JOINTS {
+            let lim = self.effort_nm[i] as f32;
+            c.tau_ff[i] = c.tau_ff[i].clamp(-lim, lim);
+        }
+        c
+    }
+
+    /// Tracking a fresh plan while bounding.
+    fn track(&mut self, s: &A1State, est: &StateEstimate, plan: &LegPlan, t_bound_s: f64) -> A1Command {
+        let rot = orientation(s);
+        let r = rot.to_rotation_matrix();
+        let rt = r.transpose();
+        let p = v3(&est.p_world_m);
+        let v = v3(&est.v_world_mps);
+        let w = v3(&est.omega_world_radps);
+        let since_plan_s = ((s.utime - plan.utime) as f64 * 1e-6).max(0.0);
+        let c = &self.cfg;
+        let mut cmd = A1Command { utime: s.utime, tick: s.tick, mode: A1Command::MODE_SERVO, ..Default::default() };
+        for leg in Leg::ALL {
+            let i = leg.index();
+            let q = leg_q(&s.q, leg);
+            let jac = self.robot.foot_jacobian(leg, q);
+            let foot_body = self.robot.foot_position(leg, q);
+            let hip_body = self.robot.leg(leg).hip_position();
+            let (tau, q_des, kp, kd) = if plan.stance[i] {
+                self.stance_ticks[i] += 1;
+                let n_stance = (1.0 / f64::from(plan.phase_rate_hz[i]).max(1e-3) * 1000.0).max(1.0);
+                let ramp = (c.force_ramp * f64::from(self.stance_ticks[i]) / n_stance).tanh();
+                let mut f = v3(&plan.f_world_n[i]) * ramp;
+                // Eq 7: vertical PD on the hip height, late in stance, after the first seconds.
+                if f64::from(plan.phase[i]) > c.compensation_phase && t_bound_s > c.compensation_delay_s {
+                    let kp_z = if leg.is_front() {
+                        if plan.template_id == UserCommand::TEMPLATE_SLIP {
+                            c.compensation_front_kp_slip
+                        } else {
+                            c.compensation_front_kp_lip
+                        }
+                    } else {
+                        c.compensation_rear_kp
+                    };
+                    let kd_z = if leg.is_front() { c.compensation_front_kd } else { c.compensation_rear_kd };
+                    let hip = p + r * hip_body;
+                    let hip_v = v + w.cross(&(r * hip_body));
+                    f.z += kp_z * (f64::from(plan.p_hip_des_world_m[i][2]) - hip.z)
+                        + kd_z * (f64::from(plan.v_hip_des_world_mps[i][2]) - hip_v.z);
+                }
+                let tau = -(jac.transpose() * (rt * f));
+                // Joint targets: the foot where it is, the hip where the plan wants it.
+                let target = hip_body + rt * (v3(&est.p_foot_world_m[i]) - v3(&plan.p_hip_des_world_m[i]));
+                let q_des = self.robot.inverse_kinematics(leg, &target).unwrap_or(q);
+                (tau, q_des, [c.stance_kp; 3], c.stance_kd)
+            } else {
+                self.stance_ticks[i] = 0;
+                let rate = f64::from(plan.phase_rate_hz[i]);
+                let phase = (f64::from(plan.phase[i]) + rate * since_plan_s).clamp(0.0, 1.0);
+                let (pd, dpd) = cycloid(
+                    &v3(&plan.swing_start_world_m[i]),
+                    &v3(&plan.swing_end_world_m[i]),
+                    plan.swing_height_m[i].into(),
+                    phase,
+                );
+                let vd = dpd * rate;
+                let foot = p + r * foot_body;
+                let foot_v = v3(&est.v_foot_world_mps[i]);
+                let f = (pd - foot) * c.swing_foot_kp + (vd - foot_v) * c.swing_foot_kd;
+                let tau = jac.transpose() * (rt * f);
+                let q_des = self.robot.inverse_kinematics(leg, &(rt * (pd - p))).unwrap_or(q);
+                (tau, q_des, c.swing_kp, c.swing_kd)
+            };
+            for j in 0..3 {
+                let k = 3 * i + j;
+                cmd.tau_ff[k] = tau[j] as f32;
+                cmd.q_des[k] = q_des[j] as f32;
+                cmd.kp[k] = kp[j] as f32;
+                cmd.kd[k] = kd as f32;
+            }
+        }
+        cmd
+    }
+}

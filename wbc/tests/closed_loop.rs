@@ -1,0 +1,184 @@
+//! The controller against the simulated robot, in process.
+
+use bound_planner::Planner;
+use bound_sim::{Sim, StartPose};
+use bound_types::bound::{A1State, LegPlan, UserCommand};
+use bound_wbc::{Mode, Wbc};
+
+fn cmd(mode: i8) -> UserCommand {
+    UserCommand { mode, template_id: UserCommand::TEMPLATE_SLIP, ..Default::default() }
+}
+
+/// Runs sim, wbc and (every second tick) the planner for `steps` ticks.
+fn run(
+    sim: &mut Sim,
+    wbc: &mut Wbc,
+    planner: &mut Planner,
+    user: &UserCommand,
+    steps: usize,
+    mut each: impl FnMut(&Sim, &A1State),
+) {
+    let mut state = sim.state();
+    let mut plan: Option<LegPlan> = None;
+    for _ in 0..steps {
+        let (command, estimate) = wbc.step(&state, plan.as_ref(), user);
+        if estimate.tick % 2 == 0 {
+            plan = Some(planner.step(&estimate, user));
+        }
+        state = sim.step(&command);
+        each(sim, &state);
+    }
+}
+
+#[test]
+fn stands_up_from_lying() {
+    let mut sim = Sim::a1_default();
+    sim.reset(StartPose::Lie).unwrap();
+    let lying = sim.trunk_pose().translation.z;
+    let (mut wbc, mut planner) = (Wbc::a1_default(), Planner::a1_default());
+    run(&mut sim, &mut wbc, &mut planner, &cmd(UserCommand::MODE_STAND), 3000, |_, _| {});
+    let z = sim.trunk_pose().translation.z;
+    assert_eq!(wbc.mode(), &Mode::Standing);
+    assert!(lying < 0.15 && (z - 0.33).abs() < 0.03, "lying at {lying} m, stood to {z} m");
+    let (roll, pitch, _) = sim.trunk_pose().rotation.euler_angles();
+    assert!(roll.abs() < 0.05 && pitch.abs() < 0.05, "upright: roll {roll} pitch {pitch}");
+}
+
+#[test]
+fn the_estimate_follows_the_truth_standing_and_pushed() {
+    let mut sim = Sim::a1_default();
+    let (mut wbc, mut planner) = (Wbc::a1_default(), Planner::a1_default());
+    run(&mut sim, &mut wbc, &mut planner, &cmd(UserCommand::MODE_STAND), 2000, |_, _| {});
+    let push = bound_types::bound::SimControl {
+        command: bound_types::bound::SimControl::PUSH,
+        push_force_world_n: [40.0, 20.0, 0.0],
+        push_duration_s: 0.5,
+        ..Default::default()
+    };
+    sim.control(&push).unwrap();
+    let mut state = sim.state();
+    let (mut sq_err, mut n, mut max_speed) = (0.0, 0, 0.0f64);
+    let mut plan = None;
+    let user = cmd(UserCommand::MODE_STAND);
+    for _ in 0..1500 {
+        let (command, est) = wbc.step(&state, plan.as_ref(), &user);
+        if est.tick % 2 == 0 {
+            plan = Some(planner.step(&est, &user));
+        }
+        let truth = sim.truth();
+        let dv = (0..3).map(|k| (f64::from(est.v_world_mps[k]) - truth.v_world_mps[k]).powi(2)).sum::<f64>();
+        sq_err += dv;
+        n += 1;
+        max_speed = max_speed.max(truth.v_world_mps[0].hypot(truth.v_world_mps[1]));
+        assert!(
+            (f64::from(est.p_world_m[2]) - truth.p_world_m[2]).abs() < 0.01,
+            "height estimate {} vs {}",
+            est.p_world_m[2],
+            truth.p_world_m[2]
+        );
+        state = sim.step(&command);
+    }
+    let rmse = (sq_err / n as f64).sqrt();
+    assert!(max_speed > 0.01, "the push moved the robot ({max_speed} m/s)");
+    assert!(rmse < 0.05, "velocity RMSE {rmse} m/s");
+}
+
+#[test]
+fn a_nan_or_absurd_state_means_damping() {
+    let mut sim = Sim::a1_default();
+    let mut wbc = Wbc::a1_default();
+    let user = cmd(UserCommand::MODE_STAND);
+    let mut state = sim.state();
+    for _ in 0..10 {
+        state = sim.step(&wbc.step(&state, None, &user).0);
+    }
+    assert!(matches!(wbc.mode(), Mode::StandingUp { .. }));
+    let mut bad = state.clone();
+    bad.tick += 1;
+    bad.dq[4] = f32::NAN;
+    let (c, _) = wbc.step(&bad, None, &user);
+    assert_eq!(c.mode, bound_types::bound::A1Command::MODE_DAMPING);
+    assert_eq!(wbc.stats.bad_states, 1);
+    let mut absurd = state.clone();
+    absurd.tick += 2;
+    absurd.q[0] = 40.0;
+    assert_eq!(wbc.step(&absurd, None, &user).0.mode, bound_types::bound::A1Command::MODE_DAMPING);
+}
+
+#[test]
+fn a_stale_plan_is_never_tracked() {
+    let mut sim = Sim::a1_default();
+    let (mut wbc, mut planner) = (Wbc::a1_default(), Planner::a1_default());
+    run(&mut sim, &mut wbc, &mut planner, &cmd(UserCommand::MODE_STAND), 1700, |_, _| {});
+    assert_eq!(wbc.mode(), &Mode::Standing);
+    let bound = cmd(UserCommand::MODE_BOUND);
+    let s0 = sim.state();
+    let (c, est) = wbc.step(&s0, None, &bound);
+    assert!(matches!(wbc.mode(), Mode::Bounding { .. }));
+    let state = sim.step(&c);
+    // A plan from 20 ms ago (limit 10 ms): the robot holds its stand pose instead.
+    let mut old = planner.step(&est, &bound);
+    old.utime = state.utime - 20_000;
+    let (c, _) = wbc.step(&state, Some(&old), &bound);
+    assert_eq!(c.kp[1], 200.0, "stand gains, not the plan's");
+    assert_eq!(c.q_des[1], 0.67, "the stand pose");
+    assert!(wbc.stats.stale_plans >= 1);
+}
+
+#[test]
+fn a_new_state_source_resets_to_damping() {
+    let mut sim = Sim::a1_default();
+    let mut wbc = Wbc::a1_default();
+    let user = cmd(UserCommand::MODE_STAND);
+    let mut state = sim.state();
+    for _ in 0..50 {
+        state = sim.step(&wbc.step(&state, None, &user).0);
+    }
+    let mut other = state.clone();
+    other.source = "a1".into();
+    other.tick = 7;
+    let (_, _) = wbc.step(&other, None, &user);
+    assert_eq!(wbc.stats.source_changes, 1);
+    // Damping for that step, then standing up again from where the legs are.
+    assert!(matches!(wbc.mode(), Mode::StandingUp { .. }));
+}
+
+/// Stance legs push with -Jᵀ f: given the weight as the plan's forces (and
+/// almost no joint stiffness), the robot holds itself up; with the sign
+/// flipped it sinks.
+#[test]
+fn stance_force_mapping_has_the_right_sign() {
+    let height_after = |sign: f32| {
+        let mut sim = Sim::a1_default();
+        let (mut wbc, mut planner) = (Wbc::a1_default(), Planner::a1_default());
+        run(&mut sim, &mut wbc, &mut planner, &cmd(UserCommand::MODE_STAND), 1700, |_, _| {});
+        let bound = cmd(UserCommand::MODE_BOUND);
+        let s0 = sim.state();
+        let (c, mut est) = wbc.step(&s0, None, &bound);
+        let mut state = sim.step(&c);
+        let weight = planner.model().mass_kg * 9.81;
+        for _ in 0..400 {
+            let mut plan = LegPlan {
+                utime: state.utime,
+                tick: state.tick,
+                stance: [true; 4],
+                phase: [0.0; 4],
+                phase_rate_hz: [9.6; 4],
+                ..Default::default()
+            };
+            for i in 0..4 {
+                plan.f_world_n[i] = [0.0, 0.0, sign * (weight / 4.0) as f32];
+                let hip = planner.model().hips_body_m[i];
+                plan.p_hip_des_world_m[i] =
+                    [est.p_world_m[0] + hip.x as f32, est.p_world_m[1] + hip.y as f32, est.p_world_m[2]];
+            }
+            let (c, e) = wbc.step(&state, Some(&plan), &bound);
+            est = e;
+            state = sim.step(&c);
+        }
+        sim.trunk_pose().translation.z
+    };
+    let (up, down) = (height_after(1.0), height_after(-1.0));
+    assert!(up > 0.3, "with the weight as stance forces the trunk stays at {up} m");
+    assert!(down < up - 0.05, "with the sign flipped it sinks to {down} m (vs {up} m)");
+}
