@@ -99,6 +99,8 @@ fn mul3(a: &[f64; 3], v: &Vector3<f64>) -> Vector3<f64> {
 
 /// What the body PD is asked to do this step.
 struct BodyTarget {
+    /// Free pitch: the QP gets no pitch-torque objective at all.
+    pitch_free: bool,
     p_com: Vector3<f64>,
     v_com: Vector3<f64>,
     rot: UnitQuaternion<f64>,
@@ -242,7 +244,13 @@ impl Planner {
                 wrench: [force.x, force.y, force.z, torque.x, torque.y, torque.z],
                 f_prev: self.f_prev,
             };
-            let sol = self.solver.solve(&Qp::build(&req, &self.weights()));
+            let mut weights = self.weights();
+            if t.pitch_free {
+                // Free pitch: whatever pitch torque the forces make is accepted; asking for
+                // zero would trade away the vertical force that carries the robot.
+                weights.s[4] = 0.0;
+            }
+            let sol = self.solver.solve(&Qp::build(&req, &weights));
             plan.qp_iterations = sol.iterations as i32;
             let f = match sol.outcome {
                 QpOutcome::Solved => {
@@ -313,6 +321,7 @@ impl Planner {
         let height = if cmd.body_height_m > 0.0 { f64::from(cmd.body_height_m) } else { self.cfg.stand_height_m };
         let c = &self.cfg;
         Some(BodyTarget {
+            pitch_free: false,
             // The trunk origin at `height` above the feet, the CoM over the support centre.
             p_com: Vector3::new(centre.x, centre.y, centre.z + height + self.model.com_body_m.z),
             v_com: Vector3::zeros(),
@@ -376,7 +385,7 @@ impl Planner {
             kp_rot[1] = 0.0;
             kd_rot[1] = 0.0;
         }
-        Some(BodyTarget { p_com, v_com: v_des, rot, kp_pos, kd_pos, kp_rot, kd_rot })
+        Some(BodyTarget { pitch_free, p_com, v_com: v_des, rot, kp_pos, kd_pos, kp_rot, kd_rot })
     }
 
     /// Desired linear and angular accelerations, clamped (control.md).
