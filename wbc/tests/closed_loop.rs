@@ -182,3 +182,32 @@ fn stance_force_mapping_has_the_right_sign() {
     assert!(up > 0.3, "with the weight as stance forces the trunk stays at {up} m");
     assert!(down < up - 0.05, "with the sign flipped it sinks to {down} m (vs {up} m)");
 }
+
+/// Stand, then SLIP bounding ramping to 1 m/s: it must not fall, and it must move.
+#[test]
+fn a_short_slip_bound_does_not_fall() {
+    let mut sim = Sim::a1_default();
+    let (mut wbc, mut planner) = (Wbc::a1_default(), Planner::a1_default());
+    run(&mut sim, &mut wbc, &mut planner, &cmd(UserCommand::MODE_STAND), 2000, |_, _| {});
+    let mut state = sim.state();
+    let mut plan: Option<LegPlan> = None;
+    let (mut lowest, mut worst_tilt, mut x0) = (f64::INFINITY, 0.0f64, None);
+    for k in 0..4000 {
+        let v = (k as f32 * 1e-3 * 0.5).min(1.0);
+        let user = UserCommand { mode: UserCommand::MODE_BOUND, template_id: UserCommand::TEMPLATE_SLIP, vx_mps: v, ..Default::default() };
+        let (c, est) = wbc.step(&state, plan.as_ref(), &user);
+        if est.tick % 2 == 0 {
+            plan = Some(planner.step(&est, &user));
+        }
+        state = sim.step(&c);
+        let t = sim.truth();
+        x0.get_or_insert(t.p_world_m[0]);
+        lowest = lowest.min(t.p_world_m[2]);
+        let (roll, pitch, _) = sim.trunk_pose().rotation.euler_angles();
+        worst_tilt = worst_tilt.max(roll.abs()).max(pitch.abs());
+    }
+    assert!(lowest > 0.18, "the trunk dropped to {lowest} m");
+    assert!(worst_tilt < 0.6, "tilted {worst_tilt} rad");
+    let travelled = sim.truth().p_world_m[0] - x0.unwrap();
+    assert!(travelled > 1.0, "bounded forward only {travelled} m in 4 s");
+}
