@@ -7,6 +7,7 @@ mod bench_cmd;
 mod log_cmd;
 mod model_cmd;
 mod planner_cmd;
+mod run_cmd;
 mod schema;
 mod send_cmd;
 mod sim_cmd;
@@ -53,6 +54,8 @@ enum Command {
     Model(model_cmd::ModelArgs),
     /// The Bullet simulation of the A1 as a process on the bus.
     Sim(sim_cmd::SimArgs),
+    /// A closed-loop run in the simulator (sim, wbc and planner in process, deterministic).
+    Run(run_cmd::RunArgs),
     /// The planner as a process on the bus (gait, templates, force QP, footholds).
     Planner(planner_cmd::PlannerArgs),
     /// Benchmarks that print figures (and JSON with --json FILE).
@@ -104,6 +107,7 @@ fn run(cli: Cli) -> Result<()> {
         Command::Model(args) => model_cmd::run(args),
         Command::Sim(args) => sim_cmd::run(url, args),
         Command::Planner(args) => planner_cmd::run(url, args),
+        Command::Run(args) => run_cmd::run(args),
         Command::Bench { command } => bench_cmd::run(command),
     }
 }

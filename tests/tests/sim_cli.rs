@@ -39,8 +39,9 @@ fn the_sim_process_publishes_state_truth_and_status_at_1_khz() {
     assert!(hz < 1050.0, "A1_STATE at {hz} Hz");
     assert!(hz > 850.0 || overruns > 20, "A1_STATE at {hz} Hz with only {overruns} overruns reported");
     assert_eq!(state["last"]["source"], "sim");
-    let accel_z = state["last"]["accel"][2].as_f64().unwrap();
-    assert!((accel_z - 9.81).abs() < 0.5, "a robot at rest reads gravity: {accel_z}");
+    // No controller runs here: the robot sinks under the default damping, so its IMU
+    // reads whatever the fall gives (the reading at rest is tested in sim/tests/physics.rs).
+    assert_eq!(state["last"]["q"].as_array().unwrap().len(), 12);
     assert!(spy_channel(&lines, "SIM_TRUTH").is_some());
     assert_eq!(status["last"]["name"], "sim");
     assert_eq!(status["last"]["detail"], "real time");

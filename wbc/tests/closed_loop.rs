@@ -194,7 +194,12 @@ fn a_short_slip_bound_does_not_fall() {
     let (mut lowest, mut worst_tilt, mut x0) = (f64::INFINITY, 0.0f64, None);
     for k in 0..4000 {
         let v = (k as f32 * 1e-3 * 0.5).min(1.0);
-        let user = UserCommand { mode: UserCommand::MODE_BOUND, template_id: UserCommand::TEMPLATE_SLIP, vx_mps: v, ..Default::default() };
+        let user = UserCommand {
+            mode: UserCommand::MODE_BOUND,
+            template_id: UserCommand::TEMPLATE_SLIP,
+            vx_mps: v,
+            ..Default::default()
+        };
         let (c, est) = wbc.step(&state, plan.as_ref(), &user);
         if est.tick % 2 == 0 {
             plan = Some(planner.step(&est, &user));

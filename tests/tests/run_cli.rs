@@ -1,0 +1,67 @@
+//! `bound run`: the stack in one process.
+
+use bound_tests::{bound, run_ok};
+
+#[test]
+fn a_short_run_bounds_logs_and_reports() {
+    let dir = tempfile::tempdir().unwrap();
+    let (json, log) = (dir.path().join("run.json"), dir.path().join("run.lcm"));
+    run_ok(
+        bound()
+            .args(["run", "--template", "slip", "--speed", "1", "--duration", "3", "--json"])
+            .arg(&json)
+            .arg("--log")
+            .arg(&log),
+    );
+    let v: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
+    assert_eq!(v["fell"], false, "{v}");
+    assert!(v["mean_speed_mps"].as_f64().unwrap() > 0.3, "{v}");
+    assert!(v["rtf"].as_f64().unwrap() > 1.0, "{v}");
+    let info: serde_json::Value =
+        serde_json::from_slice(&run_ok(bound().args(["log", "info", "--json"]).arg(&log)).stdout).unwrap();
+    let plans = info["channels"].as_array().unwrap().iter().find(|c| c["channel"] == "LEG_PLAN").unwrap();
+    assert_eq!(plans["count"], plans["decoded"]);
+    assert_eq!(plans["count"], 2500, "500 Hz for 5 s");
+}
+
+/// The events of a log, with the one wall-clock measurement (the QP's solve
+/// time in LEG_PLAN) zeroed.
+fn events_without_timings(path: &std::path::Path) -> Vec<(String, i64, Vec<u8>)> {
+    use bound_types::bound::LegPlan;
+    use lcm_codec::Message;
+    bound_bus::log::LogReader::open(path)
+        .unwrap()
+        .map(|e| {
+            let e = e.unwrap();
+            let data = if e.channel == "LEG_PLAN" {
+                let mut plan = LegPlan::decode(&e.data).unwrap();
+                plan.qp_solve_us = 0.0;
+                plan.encode().unwrap()
+            } else {
+                e.data
+            };
+            (e.channel, e.utime, data)
+        })
+        .collect()
+}
+
+#[test]
+fn the_same_run_gives_the_same_log() {
+    let dir = tempfile::tempdir().unwrap();
+    let logs: Vec<_> = (0..2)
+        .map(|i| {
+            let log = dir.path().join(format!("run{i}.lcm"));
+            run_ok(bound().args(["run", "--speed", "0.8", "--stand", "1", "--duration", "1", "--log"]).arg(&log));
+            events_without_timings(&log)
+        })
+        .collect();
+    assert_eq!(logs[0].len(), logs[1].len());
+    let first = logs[0].iter().zip(&logs[1]).position(|(a, b)| a != b);
+    assert_eq!(first, None, "two identical runs differ at event {first:?}");
+}
+
+#[test]
+fn an_unknown_template_is_named() {
+    let out = bound().args(["run", "--template", "spring"]).output().unwrap();
+    assert!(String::from_utf8_lossy(&out.stderr).contains("use com, lip or slip"));
+}
