@@ -80,6 +80,7 @@ pub fn run(args: RunArgs) -> Result<()> {
     let mut state = sim.state();
     let mut plan: Option<LegPlan> = None;
     let (mut speeds, mut pitches, mut peak_fz, mut fell_at) = (Vec::new(), Vec::new(), 0.0f64, None);
+    let mut est_sq_err = Vec::new();
     let half = args.stand + args.duration / 2.0;
     for k in 0..steps {
         let t = k as f64 * dt;
@@ -109,6 +110,9 @@ pub fn run(args: RunArgs) -> Result<()> {
             if k % 100 == 0 {
                 log.write(at, channels::USER_COMMAND, &user.encode()?)?;
             }
+        }
+        if t >= half {
+            est_sq_err.push((f64::from(estimate.v_world_mps[0]) - sim.truth().v_world_mps[0]).powi(2));
         }
         state = sim.step(&command);
         let truth = sim.truth();
@@ -147,17 +151,19 @@ pub fn run(args: RunArgs) -> Result<()> {
         "fell_at_s": fell_at,
         "pitch_amp_rad": amp,
         "peak_fz_n": peak_fz,
+        "estimator_vx_rmse_mps": mean(&est_sq_err).sqrt(),
         "rtf": sim.time_s() / wall,
         "log": args.log.as_ref().map(|p| p.display().to_string()),
     });
     println!(
-        "{}: commanded {:.2} m/s, held {:.2} m/s over the last half, {}; pitch amplitude {:.3} rad, peak foot force {:.0} N; {:.1}x real time",
+        "{}: commanded {:.2} m/s, held {:.2} m/s over the last half, {}; pitch amplitude {:.3} rad, peak foot force {:.0} N; estimator vx RMSE {:.3} m/s; {:.1}x real time",
         args.template,
         args.speed,
         mean(&speeds),
         match fell_at { Some(t) => format!("fell at {t:.2} s"), None => "did not fall".into() },
         amp,
         peak_fz,
+        mean(&est_sq_err).sqrt(),
         sim.time_s() / wall
     );
     if let Some(f) = &args.json {

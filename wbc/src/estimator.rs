@@ -71,6 +71,17 @@ impl Estimator {
             let dq = Vector3::new(s.dq[i].into(), s.dq[i + 1].into(), s.dq[i + 2].into());
             robot.foot_jacobian(l, leg_q(&s.q, l)) * dq + gyro.cross(&fk[l.index()])
         });
+        // The foot is a sphere that rolls: its centre moves even while the contact
+        // point stays put. Velocity measurements use the contact point, one radius
+        // below the centre, turning with the shank (hip about x, thigh + calf about
+        // the hip-rotated y axis: the A1's joint axes).
+        let rolling: [Vector3<f64>; 4] = Leg::ALL.map(|l| {
+            let i = l.index() * 3;
+            let (q0, dq0, dq12) =
+                (f64::from(s.q[i]), f64::from(s.dq[i]), f64::from(s.dq[i + 1]) + f64::from(s.dq[i + 2]));
+            let shank_rate = gyro + Vector3::x() * dq0 + Vector3::new(0.0, q0.cos(), q0.sin()) * dq12;
+            shank_rate.cross(&(r.transpose() * Vector3::new(0.0, 0.0, -robot.foot_radius_m(l))))
+        });
         if !self.initialised {
             // Start level on flat ground: the lowest foot on it.
             let feet_world: Vec<Vector3<f64>> = fk.iter().map(|f| r * f).collect();
@@ -113,7 +124,7 @@ impl Estimator {
         for leg in 0..4 {
             let trust = if contact[leg] >= 0.5 { 1.0 } else { c.swing_noise_scale };
             let rel = r * fk[leg];
-            let vel = -(r * foot_vel_body[leg]);
+            let vel = -(r * (foot_vel_body[leg] + rolling[leg]));
             for k in 0..3 {
                 let (row_p, row_v) = (3 * leg + k, 12 + 3 * leg + k);
                 h[(row_p, k)] = -1.0;

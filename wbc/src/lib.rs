@@ -110,20 +110,10 @@ impl Wbc {
         c
     }
 
-    /// Contact per foot: the plan's stance (when bounding) confirmed by the foot sensor.
-    fn contacts(&self, s: &A1State, plan: Option<&LegPlan>) -> [f64; 4] {
-        std::array::from_fn(|i| {
-            let pressed = f64::from(s.foot_force[i]) >= self.cfg.contact_force_n;
-            let scheduled = match (&self.mode, plan) {
-                (Mode::Bounding { .. }, Some(p)) => p.stance[i],
-                _ => true,
-            };
-            if pressed && scheduled {
-                1.0
-            } else {
-                0.0
-            }
-        })
+    /// Contact per foot, from the foot force sensors. (Not gated by the plan:
+    /// the planner needs to see a swing foot that lands early.)
+    fn contacts(&self, s: &A1State) -> [f64; 4] {
+        std::array::from_fn(|i| if f64::from(s.foot_force[i]) >= self.cfg.contact_force_n { 1.0 } else { 0.0 })
     }
 
     /// One control step.
@@ -143,7 +133,7 @@ impl Wbc {
             self.mode = Mode::Damping;
             return (self.damping(s), StateEstimate { utime: s.utime, tick: s.tick, ..Default::default() });
         }
-        let contact = self.contacts(s, plan);
+        let contact = self.contacts(s);
         let est = self.estimator.update(&self.robot, s, &contact);
         self.transition(s, cmd);
         let command = match &self.mode {

@@ -216,3 +216,34 @@ fn a_short_slip_bound_does_not_fall() {
     let travelled = sim.truth().p_world_m[0] - x0.unwrap();
     assert!(travelled > 1.0, "bounded forward only {travelled} m in 4 s");
 }
+
+/// While bounding at 1 m/s the estimated forward velocity stays near the truth.
+#[test]
+fn the_estimate_follows_the_truth_while_bounding() {
+    let mut sim = Sim::a1_default();
+    let (mut wbc, mut planner) = (Wbc::a1_default(), Planner::a1_default());
+    run(&mut sim, &mut wbc, &mut planner, &cmd(UserCommand::MODE_STAND), 2000, |_, _| {});
+    let mut state = sim.state();
+    let mut plan: Option<LegPlan> = None;
+    let (mut sq, mut n) = (0.0, 0);
+    for k in 0..6000 {
+        let v = (k as f32 * 1e-3 * 0.5).min(1.0);
+        let user = UserCommand {
+            mode: UserCommand::MODE_BOUND,
+            template_id: UserCommand::TEMPLATE_SLIP,
+            vx_mps: v,
+            ..Default::default()
+        };
+        let (c, est) = wbc.step(&state, plan.as_ref(), &user);
+        if est.tick % 2 == 0 {
+            plan = Some(planner.step(&est, &user));
+        }
+        if k >= 3000 {
+            sq += (f64::from(est.v_world_mps[0]) - sim.truth().v_world_mps[0]).powi(2);
+            n += 1;
+        }
+        state = sim.step(&c);
+    }
+    let rmse = (sq / n as f64).sqrt();
+    assert!(rmse < 0.15, "forward velocity RMSE {rmse} m/s");
+}
