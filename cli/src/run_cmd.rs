@@ -80,7 +80,7 @@ pub fn run(args: RunArgs) -> Result<()> {
     let mut state = sim.state();
     let mut plan: Option<LegPlan> = None;
     let (mut speeds, mut pitches, mut peak_fz, mut fell_at) = (Vec::new(), Vec::new(), 0.0f64, None);
-    let mut est_sq_err = Vec::new();
+    let (mut est_sq_err, mut est_err) = (Vec::new(), Vec::new());
     let half = args.stand + args.duration / 2.0;
     for k in 0..steps {
         let t = k as f64 * dt;
@@ -112,7 +112,9 @@ pub fn run(args: RunArgs) -> Result<()> {
             }
         }
         if t >= half {
-            est_sq_err.push((f64::from(estimate.v_world_mps[0]) - sim.truth().v_world_mps[0]).powi(2));
+            let e = f64::from(estimate.v_world_mps[0]) - sim.truth().v_world_mps[0];
+            est_sq_err.push(e * e);
+            est_err.push(e);
         }
         state = sim.step(&command);
         let truth = sim.truth();
@@ -152,6 +154,7 @@ pub fn run(args: RunArgs) -> Result<()> {
         "pitch_amp_rad": amp,
         "peak_fz_n": peak_fz,
         "estimator_vx_rmse_mps": mean(&est_sq_err).sqrt(),
+        "estimator_vx_bias_mps": mean(&est_err),
         "rtf": sim.time_s() / wall,
         "log": args.log.as_ref().map(|p| p.display().to_string()),
     });

@@ -43,8 +43,9 @@ fn standing_at_the_target_height_carries_the_weight() {
     let f = net_force(&plan);
     // The CoM sits a little off the support centre: the PD asks for a small correction.
     assert!((f.z - weight).abs() < 0.05 * weight, "net {f} vs m g {weight}");
+    let mu = planner.config().mu as f32;
     for leg in &plan.f_world_n {
-        assert!(leg[2] > 0.0 && leg[0].abs() <= 0.4 * leg[2] + 1e-4 && leg[1].abs() <= 0.4 * leg[2] + 1e-4);
+        assert!(leg[2] > 0.0 && leg[0].abs() <= mu * leg[2] + 1e-4 && leg[1].abs() <= mu * leg[2] + 1e-4);
     }
     assert!(plan.qp_solve_us > 0.0 && plan.qp_iterations > 0);
 }
@@ -115,14 +116,15 @@ fn a_request_beyond_friction_is_reported_infeasible() {
     let h = planner.config().stand_height_m;
     let cmd = UserCommand { mode: UserCommand::MODE_STAND, ..Default::default() };
     // The robot is 0.4 m to the side of where standing wants it: the PD asks for
-    // far more lateral acceleration than mu = 0.4 allows.
+    // far more lateral acceleration than mu allows.
     let mut e = estimate(&planner, 0, h, 0.0);
     e.p_world_m[1] = 0.4;
     e.v_world_mps[1] = 2.0;
     let plan = planner.step(&e, &cmd);
     assert_eq!(plan.qp_status, LegPlan::QP_INFEASIBLE);
     let f = net_force(&plan);
-    assert!(f.y.abs() <= 0.4 * f.z + 1e-3, "the forces sent still respect friction: {f}");
+    let mu = planner.config().mu;
+    assert!(f.y.abs() <= mu * f.z + 1e-3, "the forces sent still respect friction: {f}");
     assert_eq!(planner.stats.qp_infeasible, 1);
 }
 

@@ -30,11 +30,12 @@ fn standing_forces_carry_the_weight_inside_the_friction_pyramid() {
     };
     let sol = Qp::build(&req, &weights()).solve();
     assert_eq!(sol.outcome, QpOutcome::Solved);
+    let mu = weights().mu;
     let total: Vector3<f64> = sol.f.iter().sum();
     assert!((total.z - weight_n()).abs() < 0.005 * weight_n(), "sum {total} vs m g {}", weight_n());
     assert!(total.xy().norm() < 0.5);
     for f in &sol.f {
-        assert!(f.z > 0.0 && f.x.abs() <= 0.4 * f.z + 1e-6 && f.y.abs() <= 0.4 * f.z + 1e-6, "{f}");
+        assert!(f.z > 0.0 && f.x.abs() <= mu * f.z + 1e-6 && f.y.abs() <= mu * f.z + 1e-6, "{f}");
     }
 }
 
@@ -52,7 +53,8 @@ fn bounding_solutions_satisfy_every_constraint_and_match_osqp() {
         let x: Vec<f64> = qp.feet.iter().flat_map(|&i| [sol.f[i].x, sol.f[i].y, sol.f[i].z]).collect();
         let gx = &qp.g * nalgebra::DVector::from_vec(x.clone());
         for r in 0..gx.len() {
-            assert!(gx[r] <= qp.h[r] + 1e-6, "instance {k}: constraint {r} violated by {}", gx[r] - qp.h[r]);
+            // 1e-5 N: the interior-point tolerance on forces of ~100 N.
+            assert!(gx[r] <= qp.h[r] + 1e-5, "instance {k}: constraint {r} violated by {}", gx[r] - qp.h[r]);
         }
         for i in 0..4 {
             if !stance[i] {
