@@ -2,31 +2,49 @@
 
 use bound_planner::Planner;
 use bound_sim::{Sim, StartPose};
-use bound_types::bound::{A1State, LegPlan, UserCommand};
+use bound_types::bound::{LegPlan, StateEstimate, UserCommand};
 use bound_wbc::{Mode, Wbc};
 
 fn cmd(mode: i8) -> UserCommand {
     UserCommand { mode, template_id: UserCommand::TEMPLATE_SLIP, ..Default::default() }
 }
 
-/// Runs sim, wbc and (every second tick) the planner for `steps` ticks.
-fn run(
+/// Runs sim, wbc and (every second tick) the planner for `steps` ticks, with
+/// the user command of tick `k` from `user(k)`; `each` sees the sim and the
+/// estimate of every tick before it is stepped.
+fn run_with(
     sim: &mut Sim,
     wbc: &mut Wbc,
     planner: &mut Planner,
-    user: &UserCommand,
     steps: usize,
-    mut each: impl FnMut(&Sim, &A1State),
+    user: impl Fn(usize) -> UserCommand,
+    mut each: impl FnMut(usize, &Sim, &StateEstimate),
 ) {
     let mut state = sim.state();
     let mut plan: Option<LegPlan> = None;
-    for _ in 0..steps {
-        let (command, estimate) = wbc.step(&state, plan.as_ref(), user);
+    for k in 0..steps {
+        let u = user(k);
+        let (command, estimate) = wbc.step(&state, plan.as_ref(), &u);
         if estimate.tick % 2 == 0 {
-            plan = Some(planner.step(&estimate, user));
+            plan = Some(planner.step(&estimate, &u));
         }
+        each(k, sim, &estimate);
         state = sim.step(&command);
-        each(sim, &state);
+    }
+}
+
+/// `run_with` under one fixed command.
+fn run(sim: &mut Sim, wbc: &mut Wbc, planner: &mut Planner, user: &UserCommand, steps: usize) {
+    run_with(sim, wbc, planner, steps, |_| user.clone(), |_, _, _| {});
+}
+
+/// SLIP bounding with the command ramping at 0.5 m/s² to `top`.
+fn slip_ramp(top: f32) -> impl Fn(usize) -> UserCommand {
+    move |k| UserCommand {
+        mode: UserCommand::MODE_BOUND,
+        template_id: UserCommand::TEMPLATE_SLIP,
+        vx_mps: (k as f32 * 1e-3 * 0.5).min(top),
+        ..Default::default()
     }
 }
 
@@ -36,7 +54,7 @@ fn stands_up_from_lying() {
     sim.reset(StartPose::Lie).unwrap();
     let lying = sim.trunk_pose().translation.z;
     let (mut wbc, mut planner) = (Wbc::a1_default(), Planner::a1_default());
-    run(&mut sim, &mut wbc, &mut planner, &cmd(UserCommand::MODE_STAND), 3000, |_, _| {});
+    run(&mut sim, &mut wbc, &mut planner, &cmd(UserCommand::MODE_STAND), 3000);
     let z = sim.trunk_pose().translation.z;
     assert_eq!(wbc.mode(), &Mode::Standing);
     assert!(lying < 0.15 && (z - 0.33).abs() < 0.03, "lying at {lying} m, stood to {z} m");
@@ -48,7 +66,7 @@ fn stands_up_from_lying() {
 fn the_estimate_follows_the_truth_standing_and_pushed() {
     let mut sim = Sim::a1_default();
     let (mut wbc, mut planner) = (Wbc::a1_default(), Planner::a1_default());
-    run(&mut sim, &mut wbc, &mut planner, &cmd(UserCommand::MODE_STAND), 2000, |_, _| {});
+    run(&mut sim, &mut wbc, &mut planner, &cmd(UserCommand::MODE_STAND), 2000);
     let push = bound_types::bound::SimControl {
         command: bound_types::bound::SimControl::PUSH,
         push_force_world_n: [40.0, 20.0, 0.0],
@@ -56,28 +74,23 @@ fn the_estimate_follows_the_truth_standing_and_pushed() {
         ..Default::default()
     };
     sim.control(&push).unwrap();
-    let mut state = sim.state();
     let (mut sq_err, mut n, mut max_speed) = (0.0, 0, 0.0f64);
-    let mut plan = None;
     let user = cmd(UserCommand::MODE_STAND);
-    for _ in 0..1500 {
-        let (command, est) = wbc.step(&state, plan.as_ref(), &user);
-        if est.tick % 2 == 0 {
-            plan = Some(planner.step(&est, &user));
-        }
-        let truth = sim.truth();
-        let dv = (0..3).map(|k| (f64::from(est.v_world_mps[k]) - truth.v_world_mps[k]).powi(2)).sum::<f64>();
-        sq_err += dv;
-        n += 1;
-        max_speed = max_speed.max(truth.v_world_mps[0].hypot(truth.v_world_mps[1]));
-        assert!(
-            (f64::from(est.p_world_m[2]) - truth.p_world_m[2]).abs() < 0.01,
-            "height estimate {} vs {}",
-            est.p_world_m[2],
-            truth.p_world_m[2]
-        );
-        state = sim.step(&command);
-    }
+    run_with(
+        &mut sim,
+        &mut wbc,
+        &mut planner,
+        1500,
+        |_| user.clone(),
+        |_, sim, est| {
+            let truth = sim.truth();
+            sq_err += (0..3).map(|k| (f64::from(est.v_world_mps[k]) - truth.v_world_mps[k]).powi(2)).sum::<f64>();
+            n += 1;
+            max_speed = max_speed.max(truth.v_world_mps[0].hypot(truth.v_world_mps[1]));
+            let dz = (f64::from(est.p_world_m[2]) - truth.p_world_m[2]).abs();
+            assert!(dz < 0.01, "height estimate {} vs {}", est.p_world_m[2], truth.p_world_m[2]);
+        },
+    );
     let rmse = (sq_err / n as f64).sqrt();
     assert!(max_speed > 0.01, "the push moved the robot ({max_speed} m/s)");
     assert!(rmse < 0.05, "velocity RMSE {rmse} m/s");
@@ -109,7 +122,7 @@ fn a_nan_or_absurd_state_means_damping() {
 fn a_stale_plan_is_never_tracked() {
     let mut sim = Sim::a1_default();
     let (mut wbc, mut planner) = (Wbc::a1_default(), Planner::a1_default());
-    run(&mut sim, &mut wbc, &mut planner, &cmd(UserCommand::MODE_STAND), 1700, |_, _| {});
+    run(&mut sim, &mut wbc, &mut planner, &cmd(UserCommand::MODE_STAND), 1700);
     assert_eq!(wbc.mode(), &Mode::Standing);
     let bound = cmd(UserCommand::MODE_BOUND);
     let s0 = sim.state();
@@ -151,7 +164,7 @@ fn stance_force_mapping_has_the_right_sign() {
     let height_after = |sign: f32| {
         let mut sim = Sim::a1_default();
         let (mut wbc, mut planner) = (Wbc::a1_default(), Planner::a1_default());
-        run(&mut sim, &mut wbc, &mut planner, &cmd(UserCommand::MODE_STAND), 1700, |_, _| {});
+        run(&mut sim, &mut wbc, &mut planner, &cmd(UserCommand::MODE_STAND), 1700);
         let bound = cmd(UserCommand::MODE_BOUND);
         let s0 = sim.state();
         let (c, mut est) = wbc.step(&s0, None, &bound);
@@ -188,32 +201,17 @@ fn stance_force_mapping_has_the_right_sign() {
 fn a_short_slip_bound_does_not_fall() {
     let mut sim = Sim::a1_default();
     let (mut wbc, mut planner) = (Wbc::a1_default(), Planner::a1_default());
-    run(&mut sim, &mut wbc, &mut planner, &cmd(UserCommand::MODE_STAND), 2000, |_, _| {});
-    let mut state = sim.state();
-    let mut plan: Option<LegPlan> = None;
-    let (mut lowest, mut worst_tilt, mut x0) = (f64::INFINITY, 0.0f64, None);
-    for k in 0..4000 {
-        let v = (k as f32 * 1e-3 * 0.5).min(1.0);
-        let user = UserCommand {
-            mode: UserCommand::MODE_BOUND,
-            template_id: UserCommand::TEMPLATE_SLIP,
-            vx_mps: v,
-            ..Default::default()
-        };
-        let (c, est) = wbc.step(&state, plan.as_ref(), &user);
-        if est.tick % 2 == 0 {
-            plan = Some(planner.step(&est, &user));
-        }
-        state = sim.step(&c);
-        let t = sim.truth();
-        x0.get_or_insert(t.p_world_m[0]);
-        lowest = lowest.min(t.p_world_m[2]);
+    run(&mut sim, &mut wbc, &mut planner, &cmd(UserCommand::MODE_STAND), 2000);
+    let x0 = sim.truth().p_world_m[0];
+    let (mut lowest, mut worst_tilt) = (f64::INFINITY, 0.0f64);
+    run_with(&mut sim, &mut wbc, &mut planner, 4000, slip_ramp(1.0), |_, sim, _| {
+        lowest = lowest.min(sim.truth().p_world_m[2]);
         let (roll, pitch, _) = sim.trunk_pose().rotation.euler_angles();
         worst_tilt = worst_tilt.max(roll.abs()).max(pitch.abs());
-    }
+    });
     assert!(lowest > 0.18, "the trunk dropped to {lowest} m");
     assert!(worst_tilt < 0.6, "tilted {worst_tilt} rad");
-    let travelled = sim.truth().p_world_m[0] - x0.unwrap();
+    let travelled = sim.truth().p_world_m[0] - x0;
     assert!(travelled > 1.0, "bounded forward only {travelled} m in 4 s");
 }
 
@@ -222,28 +220,14 @@ fn a_short_slip_bound_does_not_fall() {
 fn the_estimate_follows_the_truth_while_bounding() {
     let mut sim = Sim::a1_default();
     let (mut wbc, mut planner) = (Wbc::a1_default(), Planner::a1_default());
-    run(&mut sim, &mut wbc, &mut planner, &cmd(UserCommand::MODE_STAND), 2000, |_, _| {});
-    let mut state = sim.state();
-    let mut plan: Option<LegPlan> = None;
+    run(&mut sim, &mut wbc, &mut planner, &cmd(UserCommand::MODE_STAND), 2000);
     let (mut sq, mut n) = (0.0, 0);
-    for k in 0..6000 {
-        let v = (k as f32 * 1e-3 * 0.5).min(1.0);
-        let user = UserCommand {
-            mode: UserCommand::MODE_BOUND,
-            template_id: UserCommand::TEMPLATE_SLIP,
-            vx_mps: v,
-            ..Default::default()
-        };
-        let (c, est) = wbc.step(&state, plan.as_ref(), &user);
-        if est.tick % 2 == 0 {
-            plan = Some(planner.step(&est, &user));
-        }
+    run_with(&mut sim, &mut wbc, &mut planner, 6000, slip_ramp(1.0), |k, sim, est| {
         if k >= 3000 {
             sq += (f64::from(est.v_world_mps[0]) - sim.truth().v_world_mps[0]).powi(2);
             n += 1;
         }
-        state = sim.step(&c);
-    }
+    });
     let rmse = (sq / n as f64).sqrt();
     assert!(rmse < 0.15, "forward velocity RMSE {rmse} m/s");
 }
