@@ -97,6 +97,24 @@ fn rerun_isolated() -> i32 {
     }
 }
 
+/// A flag that Ctrl-C sets, for commands that run until stopped.
+pub(crate) fn stop_flag() -> Result<std::sync::Arc<std::sync::atomic::AtomicBool>> {
+    use anyhow::Context;
+    let stop = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
+    let s = std::sync::Arc::clone(&stop);
+    ctrlc::set_handler(move || s.store(true, std::sync::atomic::Ordering::Relaxed))
+        .context("cannot install the Ctrl-C handler")?;
+    Ok(stop)
+}
+
+/// The robot from `--urdf FILE`, or the bundled A1.
+pub(crate) fn load_robot(urdf: Option<&std::path::Path>) -> Result<bound_model::Robot> {
+    Ok(match urdf {
+        Some(p) => bound_model::Robot::from_urdf_file(p)?,
+        None => bound_model::Robot::a1(),
+    })
+}
+
 fn run(cli: Cli) -> Result<()> {
     let url = cli.lcm_url.as_deref();
     match cli.command {

@@ -2,6 +2,7 @@
 //! `lcm-logger` and `lcm-logplayer`, so their files work both ways).
 
 use crate::schema::{Catalog, Decoded};
+use crate::stop_flag;
 use anyhow::{bail, Context, Result};
 use bound_bus::log::{LogReader, LogWriter};
 use bound_bus::Lcm;
@@ -12,7 +13,7 @@ use serde_json::json;
 use std::collections::BTreeMap;
 use std::io::Read;
 use std::path::{Path, PathBuf};
-use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 
@@ -59,13 +60,6 @@ pub fn run(url: Option<&str>, cmd: LogCommand) -> Result<()> {
         LogCommand::Play { file, speed, channels } => play(url, &file, speed, &channels),
         LogCommand::Info { file, json, extra } => info(&file, json, &extra),
     }
-}
-
-fn stop_flag() -> Result<Arc<AtomicBool>> {
-    let stop = Arc::new(AtomicBool::new(false));
-    let s = Arc::clone(&stop);
-    ctrlc::set_handler(move || s.store(true, Ordering::Relaxed)).context("cannot install the Ctrl-C handler")?;
-    Ok(stop)
 }
 
 fn spinner(template: &str) -> ProgressBar {

@@ -44,13 +44,6 @@ enum ModelAction {
     },
 }
 
-fn load(urdf: &Option<PathBuf>) -> Result<Robot> {
-    Ok(match urdf {
-        Some(path) => Robot::from_urdf_file(path)?,
-        None => Robot::a1(),
-    })
-}
-
 fn v3(v: &Vector3<f64>) -> Value {
     json!([v.x, v.y, v.z])
 }
@@ -91,7 +84,7 @@ fn print_standing(robot: &Robot) {
 }
 
 pub fn run(args: ModelArgs) -> Result<()> {
-    let robot = load(&args.urdf)?;
+    let robot = crate::load_robot(args.urdf.as_deref())?;
     match args.action {
         None => match args.json {
             None => print_standing(&robot),

@@ -1,12 +1,10 @@
 //! `bound planner`: the planner on the bus.
 
-use anyhow::{Context, Result};
+use anyhow::Result;
 use bound_bus::Lcm;
 use bound_planner::{Planner, PlannerConfig};
 use clap::Args;
 use std::path::PathBuf;
-use std::sync::atomic::{AtomicBool, Ordering};
-use std::sync::Arc;
 
 #[derive(Args, Debug)]
 pub struct PlannerArgs {
@@ -23,19 +21,14 @@ pub struct PlannerArgs {
 
 pub fn load_planner(config: Option<&std::path::Path>, urdf: Option<&std::path::Path>) -> Result<Planner> {
     let cfg = PlannerConfig::from_config(&bound_config::Config::load(config)?)?;
-    let robot = match urdf {
-        Some(p) => bound_model::Robot::from_urdf_file(p)?,
-        None => bound_model::Robot::a1(),
-    };
+    let robot = crate::load_robot(urdf)?;
     Ok(Planner::new(cfg, &robot))
 }
 
 pub fn run(url: Option<&str>, args: PlannerArgs) -> Result<()> {
     let planner = load_planner(args.config.as_deref(), args.urdf.as_deref())?;
     let lcm = Lcm::from_env(url)?;
-    let stop = Arc::new(AtomicBool::new(false));
-    let s = Arc::clone(&stop);
-    ctrlc::set_handler(move || s.store(true, Ordering::Relaxed)).context("cannot install the Ctrl-C handler")?;
+    let stop = crate::stop_flag()?;
     eprintln!(
         "planner: planning on STATE_ESTIMATE at {} Hz on {} (Ctrl-C to stop)",
         planner.config().rate_hz,

@@ -1,13 +1,11 @@
 //! `bound sim`: the simulated A1 on the bus.
 
-use anyhow::{Context, Result};
+use anyhow::Result;
 use bound_bus::Lcm;
 use bound_sim::process::{self, Clock, RunOptions};
 use bound_sim::{Sim, SimConfig};
 use clap::Args;
 use std::path::PathBuf;
-use std::sync::atomic::{AtomicBool, Ordering};
-use std::sync::Arc;
 
 #[derive(Args, Debug)]
 pub struct SimArgs {
@@ -28,19 +26,14 @@ pub struct SimArgs {
 /// Loads `[sim]` of the merged configuration and the robot.
 pub fn load_sim(config: Option<&std::path::Path>, urdf: Option<&std::path::Path>) -> Result<Sim> {
     let cfg = SimConfig::from_config(&bound_config::Config::load(config)?)?;
-    let robot = match urdf {
-        Some(p) => bound_model::Robot::from_urdf_file(p)?,
-        None => bound_model::Robot::a1(),
-    };
+    let robot = crate::load_robot(urdf)?;
     Ok(Sim::new(cfg, robot)?)
 }
 
 pub fn run(url: Option<&str>, args: SimArgs) -> Result<()> {
     let sim = load_sim(args.config.as_deref(), args.urdf.as_deref())?;
     let lcm = Lcm::from_env(url)?;
-    let stop = Arc::new(AtomicBool::new(false));
-    let s = Arc::clone(&stop);
-    ctrlc::set_handler(move || s.store(true, Ordering::Relaxed)).context("cannot install the Ctrl-C handler")?;
+    let stop = crate::stop_flag()?;
     let clock = if args.lockstep { Clock::Lockstep } else { Clock::RealTime };
     eprintln!("sim: {} on {} (Ctrl-C to stop)", if args.lockstep { "lockstep" } else { "real time, 1 kHz" }, lcm.url());
     let report = process::run(sim, &lcm, &RunOptions { clock, max_steps: args.steps }, &stop)?;
