@@ -139,3 +139,33 @@ fn sim_control_resets_and_pushes_over_the_bus() {
     stop.store(true, std::sync::atomic::Ordering::Relaxed);
     handle.join().unwrap();
 }
+
+#[test]
+fn pause_stops_the_steps_and_resume_goes_on() {
+    let _serial = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    let url = bus(17705);
+    let sim_bus = Lcm::new(&url).unwrap();
+    let ops = Lcm::new(&url).unwrap();
+    let states = ops.subscribe::<A1State>(channels::A1_STATE, 8192).unwrap();
+    let stop = Arc::new(AtomicBool::new(false));
+    let stop2 = Arc::clone(&stop);
+    let handle = std::thread::spawn(move || {
+        run(Sim::a1_default(), &sim_bus, &RunOptions { clock: Clock::RealTime, max_steps: None }, &stop2).unwrap()
+    });
+    std::thread::sleep(Duration::from_millis(200));
+    ops.publish(channels::SIM_CONTROL, &SimControl { command: SimControl::PAUSE, ..Default::default() }).unwrap();
+    std::thread::sleep(Duration::from_millis(100));
+    let before = states.try_iter().count();
+    std::thread::sleep(Duration::from_millis(300));
+    let paused = states.try_iter().count();
+    ops.publish(channels::SIM_CONTROL, &SimControl { command: SimControl::RESUME, ..Default::default() }).unwrap();
+    std::thread::sleep(Duration::from_millis(300));
+    let resumed = states.try_iter().count();
+    stop.store(true, std::sync::atomic::Ordering::Relaxed);
+    let report = handle.join().unwrap();
+    assert!(before > 50, "stepping before the pause: {before}");
+    assert_eq!(paused, 0, "states while paused");
+    assert!(resumed > 100, "stepping again after resume: {resumed}");
+    // Unpaused, 0.9 s would be about 900 steps.
+    assert!(report.steps < 800, "about 0.6 s of steps in 0.9 s: {report:?}");
+}
