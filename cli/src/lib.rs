@@ -13,6 +13,7 @@ mod send_cmd;
 mod sim_cmd;
 mod spy;
 mod types_cmd;
+mod wbc_cmd;
 
 use anyhow::Result;
 use bound_bus::isolation;
@@ -56,6 +57,8 @@ enum Command {
     Sim(sim_cmd::SimArgs),
     /// A closed-loop run in the simulator (sim, wbc and planner in process, deterministic).
     Run(run_cmd::RunArgs),
+    /// The whole-body controller (estimator and leg control) as a process on the bus.
+    Wbc(wbc_cmd::WbcArgs),
     /// The planner as a process on the bus (gait, templates, force QP, footholds).
     Planner(planner_cmd::PlannerArgs),
     /// Benchmarks that print figures (and JSON with --json FILE).
@@ -126,6 +129,7 @@ fn run(cli: Cli) -> Result<()> {
         Command::Sim(args) => sim_cmd::run(url, args),
         Command::Planner(args) => planner_cmd::run(url, args),
         Command::Run(args) => run_cmd::run(args),
+        Command::Wbc(args) => wbc_cmd::run(url, args),
         Command::Bench { command } => bench_cmd::run(command),
     }
 }

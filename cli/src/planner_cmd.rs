@@ -17,6 +17,9 @@ pub struct PlannerArgs {
     /// Stop after this many plans.
     #[arg(long)]
     plans: Option<u64>,
+    /// Wait for the user command of each estimate's time before planning (deterministic runs).
+    #[arg(long)]
+    lockstep: bool,
 }
 
 pub fn load_planner(config: Option<&std::path::Path>, urdf: Option<&std::path::Path>) -> Result<Planner> {
@@ -34,10 +37,11 @@ pub fn run(url: Option<&str>, args: PlannerArgs) -> Result<()> {
         planner.config().rate_hz,
         lcm.url()
     );
-    let r = bound_planner::process::run(planner, &lcm, args.plans, &stop)?;
+    let lockstep = args.lockstep.then_some(std::time::Duration::from_secs(1));
+    let r = bound_planner::process::run(planner, &lcm, args.plans, lockstep, &stop)?;
     eprintln!(
-        "planner: {} estimates, {} plans, {} infeasible, {} failed QPs",
-        r.estimates, r.plans, r.qp_infeasible, r.qp_failed
+        "planner: {} estimates, {} plans, {} infeasible, {} failed QPs, {} lockstep timeouts",
+        r.estimates, r.plans, r.qp_infeasible, r.qp_failed, r.lockstep_timeouts
     );
     Ok(())
 }

@@ -3,18 +3,21 @@
 //! The sim, wbc and planner step functions wired directly: the same code the
 //! processes run, deterministic, as fast as the machine allows. The robot
 //! stands for `--stand` seconds, then bounds with the command ramping to
-//! `--speed`. Every message goes to an LCM log with `--log`.
+//! `--speed`. Every message goes to an LCM log with `--log`. With
+//! `--over-lcm` the same step functions run as the `sim --lockstep`, `wbc
+//! --lockstep` and `planner --lockstep` processes on the bus, supervised
+//! from here, and give the same trajectory.
 
 use anyhow::{bail, Context, Result};
 use bound_bus::log::LogWriter;
-use bound_model::Leg;
 use bound_planner::Planner;
 use bound_sim::Sim;
-use bound_types::bound::{LegPlan, UserCommand};
+use bound_types::bound::{LegPlan, SimTruth, StateEstimate, UserCommand};
 use bound_types::channels;
 use bound_wbc::{Wbc, WbcConfig};
 use clap::Args;
 use lcm_codec::Message;
+use nalgebra::{Quaternion, UnitQuaternion};
 use serde_json::json;
 use std::path::PathBuf;
 use std::time::Instant;
@@ -51,6 +54,12 @@ pub struct RunArgs {
     /// Write every message to this LCM log.
     #[arg(long, value_name = "FILE")]
     log: Option<PathBuf>,
+    /// Run sim (lockstep), wbc and planner as separate processes on the bus instead of in one process.
+    #[arg(long)]
+    over_lcm: bool,
+    /// With --over-lcm: where each process's output goes (default runs/run-<time>).
+    #[arg(long, value_name = "DIR")]
+    run_dir: Option<PathBuf>,
 }
 
 fn template_id(name: &str) -> Result<i8> {
@@ -62,112 +71,310 @@ fn template_id(name: &str) -> Result<i8> {
     })
 }
 
-pub fn run(args: RunArgs) -> Result<()> {
-    let template = template_id(&args.template)?;
-    let cfg = bound_config::Config::load(args.config.as_deref())?;
-    let mut sim = Sim::new(bound_sim::SimConfig::from_config(&cfg)?, bound_model::Robot::a1())?;
-    let mut wbc = Wbc::new(WbcConfig::from_config(&cfg)?, bound_model::Robot::a1());
-    let mut planner = Planner::new(bound_planner::PlannerConfig::from_config(&cfg)?, &bound_model::Robot::a1());
+/// The operator's side of a run: the user command of each tick.
+#[derive(Debug, Clone)]
+struct Scenario {
+    template: i8,
+    speed: f64,
+    ramp: f64,
+    stand_s: f64,
+    dt: f64,
+}
+
+impl Scenario {
+    fn user(&self, tick: i64) -> UserCommand {
+        let t = tick as f64 * self.dt;
+        let bounding = t >= self.stand_s;
+        let v = if bounding { ((t - self.stand_s) * self.ramp).min(self.speed) } else { 0.0 };
+        UserCommand {
+            utime: (t * 1e6).round() as i64,
+            mode: if bounding { UserCommand::MODE_BOUND } else { UserCommand::MODE_STAND },
+            template_id: self.template,
+            vx_mps: v as f32,
+            ..Default::default()
+        }
+    }
+}
+
+/// What a run measured, from the truth and the estimate of each tick.
+#[derive(Default)]
+struct Metrics {
+    half_s: f64,
+    speeds: Vec<f64>,
+    pitches: Vec<f64>,
+    est_err: Vec<f64>,
+    peak_fz: f64,
+    fell_at: Option<f64>,
+    sim_s: f64,
+}
+
+impl Metrics {
+    /// Takes tick `t_s`'s truth and estimate; returns false once the robot has fallen.
+    fn observe(&mut self, t_s: f64, truth: &SimTruth, est: &StateEstimate) -> bool {
+        self.sim_s = t_s;
+        let q = truth.quat;
+        let rot = UnitQuaternion::from_quaternion(Quaternion::new(q[0], q[1], q[2], q[3]));
+        let (roll, pitch, _) = rot.euler_angles();
+        if truth.p_world_m[2] < FALLEN_HEIGHT_M || roll.abs() > FALLEN_TILT_RAD || pitch.abs() > FALLEN_TILT_RAD {
+            self.fell_at = Some(t_s);
+            return false;
+        }
+        if t_s >= self.half_s {
+            self.speeds.push(truth.v_world_mps[0]);
+            self.pitches.push(pitch);
+            self.est_err.push(f64::from(est.v_world_mps[0]) - truth.v_world_mps[0]);
+            self.peak_fz = truth.f_foot_world_n.iter().map(|f| f64::from(f[2])).fold(self.peak_fz, f64::max);
+        }
+        true
+    }
+}
+
+fn mean(x: &[f64]) -> f64 {
+    if x.is_empty() {
+        f64::NAN
+    } else {
+        x.iter().sum::<f64>() / x.len() as f64
+    }
+}
+
+/// Sim, wbc and planner wired directly.
+fn in_process(args: &RunArgs, cfg: &bound_config::Config, sc: &Scenario, steps: u64, m: &mut Metrics) -> Result<()> {
+    let mut sim = Sim::new(bound_sim::SimConfig::from_config(cfg)?, bound_model::Robot::a1())?;
+    let mut wbc = Wbc::new(WbcConfig::from_config(cfg)?, bound_model::Robot::a1());
+    let mut planner = Planner::new(bound_planner::PlannerConfig::from_config(cfg)?, &bound_model::Robot::a1());
     let mut log = match &args.log {
         Some(p) => Some(LogWriter::create(p).with_context(|| format!("cannot create {}", p.display()))?),
         None => None,
     };
-    let dt = sim.config().dt_s;
-    let steps = ((args.stand + args.duration) / dt).round() as u64;
-    let pb = indicatif::ProgressBar::new(steps);
-    pb.set_style(indicatif::ProgressStyle::with_template("{bar:40} {percent}% {msg}").expect("valid template"));
-    let started = Instant::now();
+    let pb = progress(steps);
     let mut state = sim.state();
     let mut plan: Option<LegPlan> = None;
-    let (mut speeds, mut pitches, mut peak_fz, mut fell_at) = (Vec::new(), Vec::new(), 0.0f64, None);
-    let (mut est_sq_err, mut est_err) = (Vec::new(), Vec::new());
-    let half = args.stand + args.duration / 2.0;
     for k in 0..steps {
-        let t = k as f64 * dt;
-        let bounding = t >= args.stand;
-        let v = if bounding { ((t - args.stand) * args.ramp).min(args.speed) } else { 0.0 };
-        let user = UserCommand {
-            utime: (t * 1e6) as i64,
-            mode: if bounding { UserCommand::MODE_BOUND } else { UserCommand::MODE_STAND },
-            template_id: template,
-            vx_mps: v as f32,
-            ..Default::default()
-        };
+        let user = sc.user(state.tick);
         let (command, estimate) = wbc.step(&state, plan.as_ref(), &user);
         let planned = estimate.tick % 2 == 0;
         if planned {
             plan = Some(planner.step(&estimate, &user));
         }
+        let truth = sim.truth();
         if let Some(log) = &mut log {
             let at = LOG_EPOCH_UTIME + state.utime;
             log.write(at, channels::A1_STATE, &state.encode()?)?;
+            log.write(at, channels::USER_COMMAND, &user.encode()?)?;
             log.write(at, channels::STATE_ESTIMATE, &estimate.encode()?)?;
             log.write(at, channels::A1_COMMAND, &command.encode()?)?;
-            log.write(at, channels::SIM_TRUTH, &sim.truth().encode()?)?;
+            log.write(at, channels::SIM_TRUTH, &truth.encode()?)?;
             if planned {
                 log.write(at, channels::LEG_PLAN, &plan.as_ref().expect("just planned").encode()?)?;
             }
-            if k % 100 == 0 {
-                log.write(at, channels::USER_COMMAND, &user.encode()?)?;
-            }
         }
-        if t >= half {
-            let e = f64::from(estimate.v_world_mps[0]) - sim.truth().v_world_mps[0];
-            est_sq_err.push(e * e);
-            est_err.push(e);
-        }
-        state = sim.step(&command);
-        let truth = sim.truth();
-        let (roll, pitch, _) = sim.trunk_pose().rotation.euler_angles();
-        if truth.p_world_m[2] < FALLEN_HEIGHT_M || roll.abs() > FALLEN_TILT_RAD || pitch.abs() > FALLEN_TILT_RAD {
-            fell_at = Some(t);
+        if !m.observe(state.tick as f64 * sc.dt, &truth, &estimate) {
             break;
         }
-        if t >= half {
-            speeds.push(truth.v_world_mps[0]);
-            pitches.push(pitch);
-            peak_fz = Leg::ALL.iter().map(|&l| sim.foot_force_world(l).z).fold(peak_fz, f64::max);
-        }
+        state = sim.step(&command);
         if k % 200 == 0 {
             pb.set_position(k);
-            pb.set_message(format!("t {t:.1} s, command {v:.2} m/s, speed {:.2} m/s", truth.v_world_mps[0]));
+            pb.set_message(format!(
+                "t {:.1} s, command {:.2} m/s, speed {:.2} m/s",
+                k as f64 * sc.dt,
+                user.vx_mps,
+                truth.v_world_mps[0]
+            ));
         }
     }
     pb.finish_and_clear();
     if let Some(log) = &mut log {
         log.flush()?;
     }
+    Ok(())
+}
+
+fn progress(steps: u64) -> indicatif::ProgressBar {
+    let pb = indicatif::ProgressBar::new(steps);
+    pb.set_style(indicatif::ProgressStyle::with_template("{bar:40} {percent}% {msg}").expect("valid template"));
+    pb
+}
+
+/// A child process of the run, its output in the run folder.
+struct Child {
+    name: &'static str,
+    child: std::process::Child,
+}
+
+fn spawn(dir: &std::path::Path, name: &'static str, args: &[String]) -> Result<Child> {
+    let exe = std::env::current_exe().context("cannot find this program to start the processes")?;
+    let out = std::fs::File::create(dir.join(format!("{name}.log")))?;
+    let child = std::process::Command::new(exe)
+        .args(args)
+        .stdout(out.try_clone()?)
+        .stderr(out)
+        .stdin(std::process::Stdio::null())
+        .spawn()
+        .with_context(|| format!("cannot start {name}"))?;
+    Ok(Child { name, child })
+}
+
+fn terminate(children: &mut [Child]) {
+    for c in children.iter_mut() {
+        let _ = std::process::Command::new("kill").args(["-INT", &c.child.id().to_string()]).status();
+    }
+    for c in children.iter_mut() {
+        let end = Instant::now() + std::time::Duration::from_secs(3);
+        while c.child.try_wait().ok().flatten().is_none() && Instant::now() < end {
+            std::thread::sleep(std::time::Duration::from_millis(20));
+        }
+        let _ = c.child.kill();
+        let _ = c.child.wait();
+    }
+}
+
+/// The three processes on the bus, supervised from here.
+fn over_lcm(args: &RunArgs, sc: &Scenario, steps: u64, m: &mut Metrics) -> Result<PathBuf> {
+    use bound_types::bound::A1State;
+    let dir = args
+        .run_dir
+        .clone()
+        .unwrap_or_else(|| PathBuf::from(format!("runs/run-{}", bound_bus::now_utime() / 1_000_000)));
+    std::fs::create_dir_all(&dir).with_context(|| format!("cannot create {}", dir.display()))?;
+    let lcm = bound_bus::Lcm::from_env(None)?;
+    let states = lcm.subscribe::<A1State>(channels::A1_STATE, 65_536)?;
+    let truths = lcm.subscribe::<SimTruth>(channels::SIM_TRUTH, 65_536)?;
+    let estimates = lcm.subscribe::<StateEstimate>(channels::STATE_ESTIMATE, 65_536)?;
+    let raw = match args.log {
+        Some(_) => Some(lcm.subscribe_raw(".*", 262_144)?),
+        None => None,
+    };
+    let mut log = match &args.log {
+        Some(p) => Some(LogWriter::create(p).with_context(|| format!("cannot create {}", p.display()))?),
+        None => None,
+    };
+    let config: Vec<String> =
+        args.config.iter().flat_map(|c| ["--config".to_string(), c.display().to_string()]).collect();
+    let with = |base: &[&str]| base.iter().map(|s| s.to_string()).chain(config.iter().cloned()).collect::<Vec<_>>();
+    let mut children = vec![
+        spawn(&dir, "planner", &with(&["planner", "--lockstep"]))?,
+        spawn(&dir, "wbc", &with(&["wbc", "--lockstep"]))?,
+    ];
+    std::thread::sleep(std::time::Duration::from_millis(500));
+    // The operator's commands go one tick ahead, so no process waits for them.
+    lcm.publish(channels::USER_COMMAND, &sc.user(0))?;
+    children.push(spawn(&dir, "sim", &with(&["sim", "--lockstep", "--steps", &steps.to_string()]))?);
+    let stop = crate::stop_flag()?;
+    let pb = progress(steps);
+    let mut pending_truth: std::collections::BTreeMap<i64, SimTruth> = Default::default();
+    let mut failure = None;
+    let mut observing = true;
+    loop {
+        if stop.load(std::sync::atomic::Ordering::Relaxed) {
+            failure = Some("stopped by Ctrl-C".to_string());
+            break;
+        }
+        if let Ok(s) = states.recv_timeout(std::time::Duration::from_millis(20)) {
+            lcm.publish(channels::USER_COMMAND, &sc.user(s.msg.tick + 1))?;
+            if s.msg.tick % 200 == 0 {
+                pb.set_position(s.msg.tick as u64);
+            }
+        }
+        for t in truths.try_iter() {
+            pending_truth.insert(t.msg.tick, t.msg);
+        }
+        for e in estimates.try_iter() {
+            if let Some(t) = pending_truth.remove(&e.msg.tick) {
+                if observing && !m.observe(e.msg.tick as f64 * sc.dt, &t, &e.msg) {
+                    observing = false;
+                }
+            }
+        }
+        if let (Some(log), Some(raw)) = (&mut log, &raw) {
+            for r in raw.try_iter() {
+                log.write(r.recv_utime, &r.channel, &r.data)?;
+            }
+        }
+        let sim_done = children.last_mut().and_then(|c| c.child.try_wait().ok().flatten());
+        if let Some(status) = sim_done {
+            if !status.success() {
+                failure = Some(format!("sim exited with {status}"));
+            }
+            break;
+        }
+        if let Some(c) =
+            children.iter_mut().take(2).find_map(|c| c.child.try_wait().ok().flatten().map(|s| (c.name, s)))
+        {
+            failure = Some(format!("{} exited early with {}", c.0, c.1));
+            break;
+        }
+    }
+    std::thread::sleep(std::time::Duration::from_millis(200));
+    for e in estimates.try_iter() {
+        if let Some(t) = pending_truth.remove(&e.msg.tick) {
+            if observing && !m.observe(e.msg.tick as f64 * sc.dt, &t, &e.msg) {
+                observing = false;
+            }
+        }
+    }
+    if let (Some(log), Some(raw)) = (&mut log, &raw) {
+        for r in raw.try_iter() {
+            log.write(r.recv_utime, &r.channel, &r.data)?;
+        }
+        log.flush()?;
+    }
+    terminate(&mut children);
+    pb.finish_and_clear();
+    if let Some(f) = failure {
+        bail!("{f}; each process's output is in {}", dir.display());
+    }
+    Ok(dir)
+}
+
+pub fn run(args: RunArgs) -> Result<()> {
+    let template = template_id(&args.template)?;
+    let cfg = bound_config::Config::load(args.config.as_deref())?;
+    let dt = bound_sim::SimConfig::from_config(&cfg)?.dt_s;
+    let sc = Scenario { template, speed: args.speed, ramp: args.ramp, stand_s: args.stand, dt };
+    let steps = ((args.stand + args.duration) / dt).round() as u64;
+    let mut m = Metrics { half_s: args.stand + args.duration / 2.0, ..Default::default() };
+    let started = Instant::now();
+    let run_dir = if args.over_lcm {
+        Some(over_lcm(&args, &sc, steps, &mut m)?)
+    } else {
+        in_process(&args, &cfg, &sc, steps, &mut m)?;
+        None
+    };
     let wall = started.elapsed().as_secs_f64();
-    let mean = |x: &[f64]| if x.is_empty() { f64::NAN } else { x.iter().sum::<f64>() / x.len() as f64 };
-    let amp = if pitches.is_empty() {
+    let amp = if m.pitches.is_empty() {
         f64::NAN
     } else {
-        (pitches.iter().cloned().fold(f64::MIN, f64::max) - pitches.iter().cloned().fold(f64::MAX, f64::min)) / 2.0
+        (m.pitches.iter().cloned().fold(f64::MIN, f64::max) - m.pitches.iter().cloned().fold(f64::MAX, f64::min)) / 2.0
     };
+    let rmse = mean(&m.est_err.iter().map(|e| e * e).collect::<Vec<_>>()).sqrt();
+    let rtf = m.sim_s / wall;
     let out = json!({
         "template": args.template,
         "cmd_speed_mps": args.speed,
         "ramp_mps2": args.ramp,
-        "mean_speed_mps": mean(&speeds),
-        "fell": fell_at.is_some(),
-        "fell_at_s": fell_at,
+        "mean_speed_mps": mean(&m.speeds),
+        "fell": m.fell_at.is_some(),
+        "fell_at_s": m.fell_at,
         "pitch_amp_rad": amp,
-        "peak_fz_n": peak_fz,
-        "estimator_vx_rmse_mps": mean(&est_sq_err).sqrt(),
-        "estimator_vx_bias_mps": mean(&est_err),
-        "rtf": sim.time_s() / wall,
+        "peak_fz_n": m.peak_fz,
+        "estimator_vx_rmse_mps": rmse,
+        "estimator_vx_bias_mps": mean(&m.est_err),
+        "rtf": rtf,
+        "over_lcm": args.over_lcm,
+        "run_dir": run_dir.as_ref().map(|d| d.display().to_string()),
         "log": args.log.as_ref().map(|p| p.display().to_string()),
     });
     println!(
-        "{}: commanded {:.2} m/s, held {:.2} m/s over the last half, {}; pitch amplitude {:.3} rad, peak foot force {:.0} N; estimator vx RMSE {:.3} m/s; {:.1}x real time",
+        "{}: commanded {:.2} m/s, held {:.2} m/s over the last half, {}; pitch amplitude {:.3} rad, peak foot force {:.0} N; estimator vx RMSE {:.3} m/s; {:.1}x real time{}",
         args.template,
         args.speed,
-        mean(&speeds),
-        match fell_at { Some(t) => format!("fell at {t:.2} s"), None => "did not fall".into() },
+        mean(&m.speeds),
+        match m.fell_at { Some(t) => format!("fell at {t:.2} s"), None => "did not fall".into() },
         amp,
-        peak_fz,
-        mean(&est_sq_err).sqrt(),
-        sim.time_s() / wall
+        m.peak_fz,
+        rmse,
+        rtf,
+        if args.over_lcm { " (over LCM)" } else { "" }
     );
     if let Some(f) = &args.json {
         std::fs::write(f, serde_json::to_string_pretty(&out)? + "\n")

@@ -16,6 +16,8 @@ use std::time::{Duration, Instant};
 
 const STATUS_PERIOD: Duration = Duration::from_millis(500);
 const QUEUE: usize = 256;
+/// User commands kept to find the one of an estimate's time.
+const RECENT_COMMANDS: usize = 64;
 
 /// What a run did.
 #[derive(Debug, Clone, Default, PartialEq)]
@@ -24,26 +26,62 @@ pub struct RunReport {
     pub plans: u64,
     pub qp_infeasible: u64,
     pub qp_failed: u64,
+    pub lockstep_timeouts: u64,
 }
 
-/// Plans on the bus until `stop` is set (or `max_plans` are sent).
-pub fn run(mut planner: Planner, lcm: &Lcm, max_plans: Option<u64>, stop: &AtomicBool) -> Result<RunReport, BusError> {
+/// Plans on the bus until `stop` is set (or `max_plans` are sent). In
+/// lockstep it waits (up to `timeout`) for the `USER_COMMAND` stamped with
+/// the estimate's utime before planning, so the plan does not depend on
+/// which message happened to arrive first.
+pub fn run(
+    mut planner: Planner,
+    lcm: &Lcm,
+    max_plans: Option<u64>,
+    lockstep: Option<Duration>,
+    stop: &AtomicBool,
+) -> Result<RunReport, BusError> {
     let estimates = lcm.subscribe::<StateEstimate>(channels::STATE_ESTIMATE, QUEUE)?;
     let commands = lcm.subscribe::<UserCommand>(channels::USER_COMMAND, 16)?;
     let every = (1000.0 / planner.config().rate_hz).round().max(1.0) as i64;
     let mut cmd = UserCommand { mode: UserCommand::MODE_DAMPING, ..Default::default() };
     let mut report = RunReport::default();
+    let mut recent: std::collections::VecDeque<UserCommand> = Default::default();
     let (mut last_status, mut plans_at_status) = (Instant::now(), 0u64);
     while !stop.load(Ordering::Relaxed) && max_plans.is_none_or(|m| report.plans < m) {
-        if let Some(c) = commands.try_iter().last() {
-            cmd = c.msg;
+        if lockstep.is_none() {
+            if let Some(c) = commands.try_iter().last() {
+                cmd = c.msg;
+            }
         }
         if let Ok(e) = estimates.recv_timeout(Duration::from_millis(50)) {
             report.estimates += 1;
             if e.msg.tick % every == 0 {
                 // A command sent just before this estimate must apply to it.
-                if let Some(c) = commands.try_iter().last() {
-                    cmd = c.msg;
+                recent.extend(commands.try_iter().map(|c| c.msg));
+                if let Some(timeout) = lockstep {
+                    // Wait for the command of this estimate's time, then use exactly it
+                    // (not a newer one that may already have arrived).
+                    let end = Instant::now() + timeout;
+                    while !recent.iter().any(|c| c.utime >= e.msg.utime) {
+                        match end
+                            .checked_duration_since(Instant::now())
+                            .and_then(|left| commands.recv_timeout(left).ok())
+                        {
+                            Some(c) => recent.push_back(c.msg),
+                            None => {
+                                report.lockstep_timeouts += 1;
+                                break;
+                            }
+                        }
+                    }
+                    if let Some(c) = recent.iter().filter(|c| c.utime <= e.msg.utime).max_by_key(|c| c.utime) {
+                        cmd = c.clone();
+                    }
+                } else if let Some(c) = recent.back() {
+                    cmd = c.clone();
+                }
+                while recent.len() > RECENT_COMMANDS {
+                    recent.pop_front();
                 }
                 let plan = planner.step(&e.msg, &cmd);
                 lcm.publish(channels::LEG_PLAN, &plan)?;

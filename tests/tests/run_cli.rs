@@ -65,3 +65,43 @@ fn an_unknown_template_is_named() {
     let out = bound().args(["run", "--template", "spring"]).output().unwrap();
     assert!(String::from_utf8_lossy(&out.stderr).contains("use com, lip or slip"));
 }
+
+/// The payloads on `channel` in a log, in order.
+fn payloads(path: &std::path::Path, channel: &str) -> Vec<Vec<u8>> {
+    bound_bus::log::LogReader::open(path)
+        .unwrap()
+        .map(|e| e.unwrap())
+        .filter(|e| e.channel == channel)
+        .map(|e| e.data)
+        .collect()
+}
+
+#[test]
+fn over_lcm_in_lockstep_equals_in_process() {
+    bound_tests::require_private_netns();
+    let _machine = bound_tests::exclusive();
+    let dir = tempfile::tempdir().unwrap();
+    let (inproc, over) = (dir.path().join("in.lcm"), dir.path().join("over.lcm"));
+    let common = ["run", "--speed", "1", "--stand", "0.5", "--duration", "1.5"];
+    run_ok(bound().args(common).arg("--log").arg(&inproc));
+    let out = run_ok(
+        bound_tests::bound_on("udpm://239.255.76.67:17901?ttl=0")
+            .args(common)
+            .args(["--over-lcm", "--run-dir"])
+            .arg(dir.path().join("run"))
+            .arg("--log")
+            .arg(&over),
+    );
+    assert!(String::from_utf8_lossy(&out.stdout).contains("(over LCM)"));
+    for channel in ["A1_STATE", "A1_COMMAND", "STATE_ESTIMATE"] {
+        let (a, b) = (payloads(&inproc, channel), payloads(&over, channel));
+        assert_eq!(a.len(), 2000, "{channel}: in process");
+        assert!(b.len() >= a.len(), "{channel}: {} over LCM, {} in process", b.len(), a.len());
+        let first = a.iter().zip(&b).position(|(x, y)| x != y);
+        assert_eq!(first, None, "{channel}: over LCM and in process differ at message {first:?}");
+    }
+    for name in ["sim", "wbc", "planner"] {
+        let log = std::fs::read_to_string(dir.path().join("run").join(format!("{name}.log"))).unwrap();
+        assert!(log.contains("0 lockstep timeouts"), "{name}: {log}");
+    }
+}

@@ -12,6 +12,7 @@
 
 mod config;
 pub mod estimator;
+pub mod process;
 
 pub use config::WbcConfig;
 

@@ -1,0 +1,139 @@
+//! The `wbc` process: [`Wbc`](crate::Wbc) on LCM, driven by `A1_STATE`.
+//!
+//! On every state it answers with `A1_COMMAND` (tagged with the state's
+//! tick) and `STATE_ESTIMATE`. Real time: it uses the latest `LEG_PLAN` and
+//! `USER_COMMAND`. Lockstep: before answering tick k it waits (bounded) for
+//! the `USER_COMMAND` stamped with the state's utime and for the plan the
+//! planner made from the last even tick before k, exactly the data the
+//! in-process loop uses, so a lockstep run over LCM equals one in process.
+
+use crate::Wbc;
+use bound_bus::{BusError, Lcm, Received};
+use bound_types::bound::{A1State, LegPlan, ProcessStatus, UserCommand};
+use bound_types::channels;
+use crossbeam_channel::Receiver;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::{Duration, Instant};
+
+const STATUS_PERIOD: Duration = Duration::from_millis(500);
+
+/// What a run did.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct RunReport {
+    pub states: u64,
+    pub lockstep_timeouts: u64,
+}
+
+/// Waits until `pick` finds what it wants among the messages of `rx` (keeping
+/// the newest in `latest`), or `timeout` passes; returns whether it was found.
+fn wait_for<T: Clone>(
+    rx: &Receiver<Received<T>>,
+    latest: &mut Option<T>,
+    timeout: Duration,
+    want: impl Fn(&T) -> bool,
+) -> bool {
+    if latest.as_ref().is_some_and(&want) {
+        return true;
+    }
+    let end = Instant::now() + timeout;
+    while let Some(left) = end.checked_duration_since(Instant::now()) {
+        match rx.recv_timeout(left) {
+            Ok(r) => {
+                let hit = want(&r.msg);
+                *latest = Some(r.msg);
+                if hit {
+                    return true;
+                }
+            }
+            Err(_) => break,
+        }
+    }
+    false
+}
+
+/// Runs the controller on the bus until `stop` is set.
+pub fn run(
+    mut wbc: Wbc,
+    lcm: &Lcm,
+    lockstep: bool,
+    timeout: Duration,
+    stop: &AtomicBool,
+) -> Result<RunReport, BusError> {
+    let states = lcm.subscribe::<A1State>(channels::A1_STATE, 256)?;
+    let plans = lcm.subscribe::<LegPlan>(channels::LEG_PLAN, 256)?;
+    let commands = lcm.subscribe::<UserCommand>(channels::USER_COMMAND, 256)?;
+    let (mut plan, mut user): (Option<LegPlan>, Option<UserCommand>) = (None, None);
+    let mut recent: std::collections::VecDeque<UserCommand> = Default::default();
+    let mut report = RunReport::default();
+    let mut last_status = Instant::now();
+    while !stop.load(Ordering::Relaxed) {
+        let Ok(s) = states.recv_timeout(Duration::from_millis(50)) else {
+            continue;
+        };
+        let s = s.msg;
+        report.states += 1;
+        if lockstep {
+            // The command of this state's time exactly (the operator may send ahead).
+            let utime = s.utime;
+            recent.extend(commands.try_iter().map(|c| c.msg));
+            let end = Instant::now() + timeout;
+            while !recent.iter().any(|c| c.utime >= utime) {
+                match end.checked_duration_since(Instant::now()).and_then(|left| commands.recv_timeout(left).ok()) {
+                    Some(c) => recent.push_back(c.msg),
+                    None => {
+                        report.lockstep_timeouts += 1;
+                        break;
+                    }
+                }
+            }
+            if let Some(c) = recent.iter().filter(|c| c.utime <= utime).max_by_key(|c| c.utime) {
+                user = Some(c.clone());
+            }
+            while recent.len() > 64 {
+                recent.pop_front();
+            }
+            if s.tick >= 1 {
+                let want = (s.tick - 1) / 2 * 2;
+                if !wait_for(&plans, &mut plan, timeout, |p| p.tick >= want) {
+                    report.lockstep_timeouts += 1;
+                }
+            }
+        } else {
+            if let Some(c) = commands.try_iter().last() {
+                user = Some(c.msg);
+            }
+            if let Some(p) = plans.try_iter().last() {
+                plan = Some(p.msg);
+            }
+        }
+        let u = user.clone().unwrap_or(UserCommand { mode: UserCommand::MODE_DAMPING, ..Default::default() });
+        let (command, estimate) = wbc.step(&s, plan.as_ref(), &u);
+        lcm.publish(channels::A1_COMMAND, &command)?;
+        lcm.publish(channels::STATE_ESTIMATE, &estimate)?;
+        if last_status.elapsed() >= STATUS_PERIOD {
+            let st = &wbc.stats;
+            let counters = [
+                ("states", report.states as i64),
+                ("lockstep_timeouts", report.lockstep_timeouts as i64),
+                ("bad_states", st.bad_states as i64),
+                ("stale_plans", st.stale_plans as i64),
+                ("source_changes", st.source_changes as i64),
+            ];
+            let status = ProcessStatus {
+                utime: bound_bus::now_utime(),
+                name: "wbc".into(),
+                pid: std::process::id() as i32,
+                state: ProcessStatus::RUNNING,
+                detail: format!("{:?}", wbc.mode()).split([' ', '{']).next().unwrap_or("").to_string(),
+                loop_hz: 0.0,
+                overruns: 0,
+                n_counters: counters.len() as i32,
+                counter_names: counters.iter().map(|(n, _)| n.to_string()).collect(),
+                counter_values: counters.iter().map(|(_, v)| *v).collect(),
+            };
+            lcm.publish(channels::BOUND_STATUS, &status)?;
+            last_status = Instant::now();
+        }
+    }
+    Ok(report)
+}
