@@ -92,6 +92,49 @@ pub struct Lcm {
     seq: AtomicU32,
     shared: Arc<Shared>,
     thread: Option<JoinHandle<()>>,
+    /// Polled mode: the socket is read by the caller's thread (see [`Lcm::new_polled`]).
+    poller: Option<Mutex<Receiver_>>,
+}
+
+/// The receiving side, owned by a thread or by a polled [`Lcm`].
+struct Receiver_ {
+    socket: UdpSocket,
+    buf: Vec<u8>,
+    reassembler: Reassembler,
+}
+
+impl Receiver_ {
+    fn new(socket: UdpSocket) -> Self {
+        Receiver_ { socket, buf: vec![0u8; DATAGRAM_MAX], reassembler: Reassembler::default() }
+    }
+
+    /// Reads and dispatches one datagram, waiting up to the socket's read timeout;
+    /// false when none came. A socket error (not a timeout) also waits a poll period,
+    /// so a broken socket cannot spin.
+    fn once(&mut self, shared: &Shared) -> bool {
+        let (n, from) = match self.socket.recv_from(&mut self.buf) {
+            Ok(r) => r,
+            Err(e) => {
+                use std::io::ErrorKind::{Interrupted, TimedOut, WouldBlock};
+                if !matches!(e.kind(), WouldBlock | TimedOut | Interrupted) {
+                    std::thread::sleep(RECV_POLL);
+                }
+                return false;
+            }
+        };
+        let recv_utime = now_utime();
+        match wire::parse(&self.buf[..n]) {
+            Ok(Datagram::Short { channel, payload, .. }) => dispatch(shared, channel, recv_utime, payload),
+            Ok(Datagram::Fragment(f)) => match self.reassembler.push(from, &f, Instant::now()) {
+                Ok(Some((channel, payload))) => dispatch(shared, &channel, recv_utime, &payload),
+                Ok(None) => {}
+                Err(_) => shared.stats.lock().expect("stats lock").malformed_datagrams += 1,
+            },
+            Err(_) => shared.stats.lock().expect("stats lock").malformed_datagrams += 1,
+        }
+        shared.stats.lock().expect("stats lock").incomplete_messages = self.reassembler.dropped;
+        true
+    }
 }
 
 fn socket_err(url: &LcmUrl, cause: std::io::Error) -> BusError {
@@ -128,8 +171,20 @@ fn open_receiver(url: &LcmUrl) -> Result<UdpSocket, BusError> {
 }
 
 impl Lcm {
-    /// Connects to the bus at `url`.
+    /// Connects to the bus at `url`; a background thread receives.
     pub fn new(url: &LcmUrl) -> Result<Lcm, BusError> {
+        Lcm::open(url, false)
+    }
+
+    /// Connects to the bus at `url` without a receive thread: messages are read
+    /// when the caller waits in [`Lcm::recv_timeout`] or calls [`Lcm::pump`].
+    /// For the stack's loops, which only ever wait for the bus: it saves a
+    /// thread wake-up per message (the lockstep loops' latency).
+    pub fn new_polled(url: &LcmUrl) -> Result<Lcm, BusError> {
+        Lcm::open(url, true)
+    }
+
+    fn open(url: &LcmUrl, polled: bool) -> Result<Lcm, BusError> {
         check_route(url)?;
         let recv = open_receiver(url)?;
         let send = UdpSocket::bind((Ipv4Addr::UNSPECIFIED, 0)).map_err(|e| socket_err(url, e))?;
@@ -137,24 +192,63 @@ impl Lcm {
         send.set_multicast_loop_v4(true).map_err(|e| socket_err(url, e))?;
         let shared =
             Arc::new(Shared { subs: Mutex::new(Vec::new()), stats: Mutex::default(), stop: AtomicBool::new(false) });
-        let thread_shared = Arc::clone(&shared);
-        let thread = std::thread::Builder::new()
-            .name("lcm-recv".into())
-            .spawn(move || receive_loop(recv, &thread_shared))
-            .map_err(|e| socket_err(url, e))?;
+        let (thread, poller) = if polled {
+            (None, Some(Mutex::new(Receiver_::new(recv))))
+        } else {
+            let thread_shared = Arc::clone(&shared);
+            let thread = std::thread::Builder::new()
+                .name("lcm-recv".into())
+                .spawn(move || receive_loop(Receiver_::new(recv), &thread_shared))
+                .map_err(|e| socket_err(url, e))?;
+            (Some(thread), None)
+        };
         Ok(Lcm {
             url: url.clone(),
             send,
             dest: SocketAddrV4::new(url.group, url.port),
             seq: AtomicU32::new(0),
             shared,
-            thread: Some(thread),
+            thread,
+            poller,
         })
+    }
+
+    /// The next message of `rx` within `timeout`; in polled mode this reads the
+    /// socket meanwhile (dispatching to every subscription).
+    pub fn recv_timeout<T>(&self, rx: &Receiver<T>, timeout: Duration) -> Option<T> {
+        let Some(poller) = &self.poller else {
+            return rx.recv_timeout(timeout).ok();
+        };
+        let end = Instant::now() + timeout;
+        loop {
+            if let Ok(m) = rx.try_recv() {
+                return Some(m);
+            }
+            let left = end.checked_duration_since(Instant::now())?;
+            let mut p = poller.lock().expect("poller lock");
+            let _ = p.socket.set_read_timeout(Some(left.max(Duration::from_micros(1)).min(RECV_POLL)));
+            p.once(&self.shared);
+        }
+    }
+
+    /// Polled mode: dispatches whatever has arrived, without waiting.
+    pub fn pump(&self) {
+        if let Some(poller) = &self.poller {
+            let mut p = poller.lock().expect("poller lock");
+            let _ = p.socket.set_nonblocking(true);
+            while p.once(&self.shared) {}
+            let _ = p.socket.set_nonblocking(false);
+        }
     }
 
     /// Connects using `--lcm-url`, `$LCM_DEFAULT_URL` or the default.
     pub fn from_env(cli_url: Option<&str>) -> Result<Lcm, BusError> {
         Lcm::new(&LcmUrl::resolve(cli_url)?)
+    }
+
+    /// [`Lcm::new_polled`] on `--lcm-url`, `$LCM_DEFAULT_URL` or the default.
+    pub fn from_env_polled(cli_url: Option<&str>) -> Result<Lcm, BusError> {
+        Lcm::new_polled(&LcmUrl::resolve(cli_url)?)
     }
 
     pub fn url(&self) -> &LcmUrl {
@@ -255,36 +349,9 @@ fn offer<T>(tx: &Sender<T>, drain: &Receiver<T>, item: T) -> Delivery {
     }
 }
 
-fn receive_loop(socket: UdpSocket, shared: &Shared) {
-    let mut buf = vec![0u8; DATAGRAM_MAX];
-    let mut reassembler = Reassembler::default();
+fn receive_loop(mut receiver: Receiver_, shared: &Shared) {
     while !shared.stop.load(Ordering::Relaxed) {
-        let (n, from) = match socket.recv_from(&mut buf) {
-            Ok(r) => r,
-            Err(e)
-                if matches!(
-                    e.kind(),
-                    std::io::ErrorKind::WouldBlock | std::io::ErrorKind::TimedOut | std::io::ErrorKind::Interrupted
-                ) =>
-            {
-                continue
-            }
-            Err(_) => {
-                std::thread::sleep(RECV_POLL);
-                continue;
-            }
-        };
-        let recv_utime = now_utime();
-        match wire::parse(&buf[..n]) {
-            Ok(Datagram::Short { channel, payload, .. }) => dispatch(shared, channel, recv_utime, payload),
-            Ok(Datagram::Fragment(f)) => match reassembler.push(from, &f, Instant::now()) {
-                Ok(Some((channel, payload))) => dispatch(shared, &channel, recv_utime, &payload),
-                Ok(None) => {}
-                Err(_) => shared.stats.lock().expect("stats lock").malformed_datagrams += 1,
-            },
-            Err(_) => shared.stats.lock().expect("stats lock").malformed_datagrams += 1,
-        }
-        shared.stats.lock().expect("stats lock").incomplete_messages = reassembler.dropped;
+        receiver.once(shared);
     }
 }
 

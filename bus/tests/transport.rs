@@ -118,3 +118,26 @@ fn bad_channel_names_are_refused() {
     assert!(lcm.publish_raw(&"C".repeat(64), b"").is_err());
     assert!(lcm.subscribe_raw("(", 1).unwrap_err().to_string().contains("bad channel pattern"));
 }
+
+#[test]
+fn a_polled_connection_receives_in_the_callers_thread() {
+    require_private_netns();
+    let url: LcmUrl = "udpm://239.255.76.67:17608?ttl=0".parse().unwrap();
+    let polled = Lcm::new_polled(&url).unwrap();
+    let sender = Lcm::new(&url).unwrap();
+    let cmds = polled.subscribe::<A1Command>("CMD", 8).unwrap();
+    let other = polled.subscribe_raw("OTHER", 8).unwrap();
+    sender.publish_raw("OTHER", b"x").unwrap();
+    sender.publish("CMD", &A1Command { tick: 3, ..Default::default() }).unwrap();
+    // Nothing is read until the caller waits or pumps.
+    std::thread::sleep(Duration::from_millis(50));
+    assert!(cmds.try_recv().is_err());
+    let got = polled.recv_timeout(&cmds, WAIT).expect("the command arrives");
+    assert_eq!(got.msg.tick, 3);
+    assert_eq!(other.try_recv().unwrap().data, b"x", "dispatched on the way");
+    sender.publish_raw("OTHER", b"y").unwrap();
+    std::thread::sleep(Duration::from_millis(50));
+    polled.pump();
+    assert_eq!(other.try_recv().unwrap().data, b"y");
+    assert!(polled.recv_timeout(&cmds, Duration::from_millis(30)).is_none(), "a timeout, not a hang");
+}

@@ -30,7 +30,7 @@ pub fn load_planner(config: Option<&std::path::Path>, urdf: Option<&std::path::P
 
 pub fn run(url: Option<&str>, args: PlannerArgs) -> Result<()> {
     let planner = load_planner(args.config.as_deref(), args.urdf.as_deref())?;
-    let lcm = Lcm::from_env(url)?;
+    let lcm = Lcm::from_env_polled(url)?;
     let stop = crate::stop_flag()?;
     eprintln!(
         "planner: planning on STATE_ESTIMATE at {} Hz on {} (Ctrl-C to stop)",

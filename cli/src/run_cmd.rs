@@ -106,6 +106,8 @@ struct Metrics {
     peak_fz: f64,
     fell_at: Option<f64>,
     sim_s: f64,
+    /// Over LCM: wall time from the first state to the last, s.
+    stepping_s: Option<f64>,
 }
 
 impl Metrics {
@@ -236,7 +238,7 @@ fn over_lcm(args: &RunArgs, sc: &Scenario, steps: u64, m: &mut Metrics) -> Resul
         .clone()
         .unwrap_or_else(|| PathBuf::from(format!("runs/run-{}", bound_bus::now_utime() / 1_000_000)));
     std::fs::create_dir_all(&dir).with_context(|| format!("cannot create {}", dir.display()))?;
-    let lcm = bound_bus::Lcm::from_env(None)?;
+    let lcm = bound_bus::Lcm::from_env_polled(None)?;
     let states = lcm.subscribe::<A1State>(channels::A1_STATE, 65_536)?;
     let truths = lcm.subscribe::<SimTruth>(channels::SIM_TRUTH, 65_536)?;
     let estimates = lcm.subscribe::<StateEstimate>(channels::STATE_ESTIMATE, 65_536)?;
@@ -264,17 +266,22 @@ fn over_lcm(args: &RunArgs, sc: &Scenario, steps: u64, m: &mut Metrics) -> Resul
     let mut pending_truth: std::collections::BTreeMap<i64, SimTruth> = Default::default();
     let mut failure = None;
     let mut observing = true;
+    let (mut stepping, mut last_state): (Option<Instant>, Option<Instant>) = (None, None);
     loop {
         if stop.load(std::sync::atomic::Ordering::Relaxed) {
             failure = Some("stopped by Ctrl-C".to_string());
             break;
         }
-        if let Ok(s) = states.recv_timeout(std::time::Duration::from_millis(20)) {
+        if let Some(s) = lcm.recv_timeout(&states, std::time::Duration::from_millis(20)) {
             lcm.publish(channels::USER_COMMAND, &sc.user(s.msg.tick + 1))?;
+            let now = Instant::now();
+            stepping.get_or_insert(now);
+            last_state = Some(now);
             if s.msg.tick % 200 == 0 {
                 pb.set_position(s.msg.tick as u64);
             }
         }
+        lcm.pump();
         for t in truths.try_iter() {
             pending_truth.insert(t.msg.tick, t.msg);
         }
@@ -305,6 +312,7 @@ fn over_lcm(args: &RunArgs, sc: &Scenario, steps: u64, m: &mut Metrics) -> Resul
         }
     }
     std::thread::sleep(std::time::Duration::from_millis(200));
+    lcm.pump();
     for e in estimates.try_iter() {
         if let Some(t) = pending_truth.remove(&e.msg.tick) {
             if observing && !m.observe(e.msg.tick as f64 * sc.dt, &t, &e.msg) {
@@ -323,6 +331,10 @@ fn over_lcm(args: &RunArgs, sc: &Scenario, steps: u64, m: &mut Metrics) -> Resul
     if let Some(f) = failure {
         bail!("{f}; each process's output is in {}", dir.display());
     }
+    m.stepping_s = match (stepping, last_state) {
+        (Some(a), Some(b)) => Some((b - a).as_secs_f64()),
+        _ => None,
+    };
     Ok(dir)
 }
 
@@ -347,7 +359,8 @@ pub fn run(args: RunArgs) -> Result<()> {
         (m.pitches.iter().cloned().fold(f64::MIN, f64::max) - m.pitches.iter().cloned().fold(f64::MAX, f64::min)) / 2.0
     };
     let rmse = mean(&m.est_err.iter().map(|e| e * e).collect::<Vec<_>>()).sqrt();
-    let rtf = m.sim_s / wall;
+    // Simulated seconds per wall second while stepping (over LCM, without the processes' start-up).
+    let rtf = m.sim_s / m.stepping_s.unwrap_or(wall);
     let out = json!({
         "template": args.template,
         "cmd_speed_mps": args.speed,
@@ -360,6 +373,7 @@ pub fn run(args: RunArgs) -> Result<()> {
         "estimator_vx_rmse_mps": rmse,
         "estimator_vx_bias_mps": mean(&m.est_err),
         "rtf": rtf,
+        "wall_s": wall,
         "over_lcm": args.over_lcm,
         "run_dir": run_dir.as_ref().map(|d| d.display().to_string()),
         "log": args.log.as_ref().map(|p| p.display().to_string()),

@@ -32,7 +32,7 @@ pub fn load_sim(config: Option<&std::path::Path>, urdf: Option<&std::path::Path>
 
 pub fn run(url: Option<&str>, args: SimArgs) -> Result<()> {
     let sim = load_sim(args.config.as_deref(), args.urdf.as_deref())?;
-    let lcm = Lcm::from_env(url)?;
+    let lcm = Lcm::from_env_polled(url)?;
     let stop = crate::stop_flag()?;
     let clock = if args.lockstep { Clock::Lockstep } else { Clock::RealTime };
     eprintln!("sim: {} on {} (Ctrl-C to stop)", if args.lockstep { "lockstep" } else { "real time, 1 kHz" }, lcm.url());

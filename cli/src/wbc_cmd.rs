@@ -23,7 +23,7 @@ pub struct WbcArgs {
 pub fn run(url: Option<&str>, args: WbcArgs) -> Result<()> {
     let cfg = WbcConfig::from_config(&bound_config::Config::load(args.config.as_deref())?)?;
     let wbc = Wbc::new(cfg, crate::load_robot(args.urdf.as_deref())?);
-    let lcm = Lcm::from_env(url)?;
+    let lcm = Lcm::from_env_polled(url)?;
     let stop = crate::stop_flag()?;
     eprintln!(
         "wbc: answering A1_STATE on {}{} (Ctrl-C to stop)",

@@ -49,11 +49,12 @@ pub fn run(
     let (mut last_status, mut plans_at_status) = (Instant::now(), 0u64);
     while !stop.load(Ordering::Relaxed) && max_plans.is_none_or(|m| report.plans < m) {
         if lockstep.is_none() {
+            lcm.pump();
             if let Some(c) = commands.try_iter().last() {
                 cmd = c.msg;
             }
         }
-        if let Ok(e) = estimates.recv_timeout(Duration::from_millis(50)) {
+        if let Some(e) = lcm.recv_timeout(&estimates, Duration::from_millis(50)) {
             report.estimates += 1;
             if e.msg.tick % every == 0 {
                 // A command sent just before this estimate must apply to it.
@@ -65,7 +66,7 @@ pub fn run(
                     while !recent.iter().any(|c| c.utime >= e.msg.utime) {
                         match end
                             .checked_duration_since(Instant::now())
-                            .and_then(|left| commands.recv_timeout(left).ok())
+                            .and_then(|left| lcm.recv_timeout(&commands, left))
                         {
                             Some(c) => recent.push_back(c.msg),
                             None => {

@@ -71,6 +71,7 @@ impl Loop<'_> {
 
     /// Applies pending SIM_CONTROL messages; a reset republishes the state.
     fn controls(&mut self) -> Result<(), BusError> {
+        self.lcm.pump();
         for c in self.controls.try_iter().map(|r| r.msg).collect::<Vec<_>>() {
             match c.command {
                 SimControl::PAUSE => self.paused = true,
@@ -102,7 +103,7 @@ impl Loop<'_> {
                 let deadline = Instant::now() + timeout;
                 loop {
                     let left = deadline.saturating_duration_since(Instant::now());
-                    match self.commands.recv_timeout(left) {
+                    match self.lcm.recv_timeout(&self.commands, left).ok_or(RecvTimeoutError::Timeout) {
                         Ok(r) if r.msg.tick == want => {
                             self.report.commands += 1;
                             self.last = r.msg;

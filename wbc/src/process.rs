@@ -27,6 +27,7 @@ pub struct RunReport {
 /// Waits until `pick` finds what it wants among the messages of `rx` (keeping
 /// the newest in `latest`), or `timeout` passes; returns whether it was found.
 fn wait_for<T: Clone>(
+    lcm: &Lcm,
     rx: &Receiver<Received<T>>,
     latest: &mut Option<T>,
     timeout: Duration,
@@ -37,7 +38,7 @@ fn wait_for<T: Clone>(
     }
     let end = Instant::now() + timeout;
     while let Some(left) = end.checked_duration_since(Instant::now()) {
-        match rx.recv_timeout(left) {
+        match lcm.recv_timeout(rx, left).ok_or(()) {
             Ok(r) => {
                 let hit = want(&r.msg);
                 *latest = Some(r.msg);
@@ -67,7 +68,7 @@ pub fn run(
     let mut report = RunReport::default();
     let mut last_status = Instant::now();
     while !stop.load(Ordering::Relaxed) {
-        let Ok(s) = states.recv_timeout(Duration::from_millis(50)) else {
+        let Some(s) = lcm.recv_timeout(&states, Duration::from_millis(50)) else {
             continue;
         };
         let s = s.msg;
@@ -78,7 +79,7 @@ pub fn run(
             recent.extend(commands.try_iter().map(|c| c.msg));
             let end = Instant::now() + timeout;
             while !recent.iter().any(|c| c.utime >= utime) {
-                match end.checked_duration_since(Instant::now()).and_then(|left| commands.recv_timeout(left).ok()) {
+                match end.checked_duration_since(Instant::now()).and_then(|left| lcm.recv_timeout(&commands, left)) {
                     Some(c) => recent.push_back(c.msg),
                     None => {
                         report.lockstep_timeouts += 1;
@@ -94,11 +95,12 @@ pub fn run(
             }
             if s.tick >= 1 {
                 let want = (s.tick - 1) / 2 * 2;
-                if !wait_for(&plans, &mut plan, timeout, |p| p.tick >= want) {
+                if !wait_for(lcm, &plans, &mut plan, timeout, |p| p.tick >= want) {
                     report.lockstep_timeouts += 1;
                 }
             }
         } else {
+            lcm.pump();
             if let Some(c) = commands.try_iter().last() {
                 user = Some(c.msg);
             }
