@@ -7,6 +7,7 @@ mod bench_cmd;
 mod log_cmd;
 mod model_cmd;
 mod planner_cmd;
+mod report_cmd;
 mod run_cmd;
 mod schema;
 mod send_cmd;
@@ -57,6 +58,8 @@ enum Command {
     Sim(sim_cmd::SimArgs),
     /// A closed-loop run in the simulator (sim, wbc and planner in process, deterministic).
     Run(run_cmd::RunArgs),
+    /// Plots of a run from its LCM log.
+    Report(report_cmd::ReportArgs),
     /// The whole-body controller (estimator and leg control) as a process on the bus.
     Wbc(wbc_cmd::WbcArgs),
     /// The planner as a process on the bus (gait, templates, force QP, footholds).
@@ -130,6 +133,7 @@ fn run(cli: Cli) -> Result<()> {
         Command::Planner(args) => planner_cmd::run(url, args),
         Command::Run(args) => run_cmd::run(args),
         Command::Wbc(args) => wbc_cmd::run(url, args),
+        Command::Report(args) => report_cmd::run(args),
         Command::Bench { command } => bench_cmd::run(command),
     }
 }

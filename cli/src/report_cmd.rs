@@ -1,0 +1,179 @@
+//! `bound report`: plots of a run from its LCM log.
+//!
+//! Speed against command, pitch, hip height against the planner's reference
+//! (front and rear pairs), and the vertical ground force of each pair over
+//! the last strides, as PNG files. Times are the messages' own (simulated)
+//! time stamps, so a log recorded over LCM plots like one written in process.
+
+use anyhow::{bail, Context, Result};
+use bound_bus::log::LogReader;
+use bound_model::Robot;
+use bound_types::bound::{LegPlan, SimTruth, UserCommand};
+use bound_types::channels;
+use clap::Args;
+use lcm_codec::Message;
+use nalgebra::{Quaternion, UnitQuaternion, Vector3};
+use plotters::prelude::*;
+use std::path::{Path, PathBuf};
+
+/// The font the plots use, from Debian's fonts-dejavu-core.
+const FONT_FILE: &str = "/usr/share/fonts/truetype/dejavu/DejaVuSans.ttf";
+const SIZE: (u32, u32) = (960, 480);
+/// The GRF plot shows this much of the end of the run, s.
+const GRF_WINDOW_S: f64 = 1.0;
+
+#[derive(Args, Debug)]
+pub struct ReportArgs {
+    /// An LCM log of a run (bound run --log, bound log record, lcm-logger).
+    log: PathBuf,
+    /// Where the PNG files go.
+    #[arg(long, default_value = ".")]
+    out: PathBuf,
+}
+
+/// The time series of a run.
+#[derive(Default)]
+pub struct Series {
+    pub t_cmd: Vec<(f64, f64)>,
+    pub speed: Vec<(f64, f64)>,
+    pub pitch: Vec<(f64, f64)>,
+    pub hip_front: Vec<(f64, f64)>,
+    pub hip_rear: Vec<(f64, f64)>,
+    pub hip_ref_front: Vec<(f64, f64)>,
+    pub hip_ref_rear: Vec<(f64, f64)>,
+    pub grf_front: Vec<(f64, f64)>,
+    pub grf_rear: Vec<(f64, f64)>,
+}
+
+fn secs(utime: i64) -> f64 {
+    utime as f64 * 1e-6
+}
+
+/// Reads the series out of a log.
+pub fn read_series(log: &Path) -> Result<Series> {
+    let robot = Robot::a1();
+    let hips: Vec<Vector3<f64>> = bound_model::Leg::ALL.iter().map(|&l| robot.leg(l).hip_position()).collect();
+    let (front_hip, rear_hip) = ((hips[0] + hips[1]) / 2.0, (hips[2] + hips[3]) / 2.0);
+    let mut s = Series::default();
+    let reader = LogReader::open(log).with_context(|| format!("cannot open {}", log.display()))?;
+    for ev in reader {
+        let ev = ev?;
+        match ev.channel.as_str() {
+            channels::USER_COMMAND => {
+                if let Ok(c) = UserCommand::decode(&ev.data) {
+                    s.t_cmd.push((secs(c.utime), c.vx_mps.into()));
+                }
+            }
+            channels::SIM_TRUTH => {
+                let Ok(t) = SimTruth::decode(&ev.data) else { continue };
+                let x = secs(t.utime);
+                let rot = UnitQuaternion::from_quaternion(Quaternion::new(t.quat[0], t.quat[1], t.quat[2], t.quat[3]));
+                let p = Vector3::from(t.p_world_m);
+                s.speed.push((x, t.v_world_mps[0]));
+                s.pitch.push((x, rot.euler_angles().1));
+                s.hip_front.push((x, (p + rot * front_hip).z));
+                s.hip_rear.push((x, (p + rot * rear_hip).z));
+                s.grf_front.push((x, f64::from(t.f_foot_world_n[0][2] + t.f_foot_world_n[1][2])));
+                s.grf_rear.push((x, f64::from(t.f_foot_world_n[2][2] + t.f_foot_world_n[3][2])));
+            }
+            channels::LEG_PLAN => {
+                let Ok(p) = LegPlan::decode(&ev.data) else { continue };
+                let x = secs(p.utime);
+                if p.stance[0] && p.stance[1] {
+                    s.hip_ref_front.push((x, f64::from(p.p_hip_des_world_m[0][2] + p.p_hip_des_world_m[1][2]) / 2.0));
+                }
+                if p.stance[2] && p.stance[3] {
+                    s.hip_ref_rear.push((x, f64::from(p.p_hip_des_world_m[2][2] + p.p_hip_des_world_m[3][2]) / 2.0));
+                }
+            }
+            _ => {}
+        }
+    }
+    if s.speed.is_empty() {
+        bail!("{} has no SIM_TRUTH messages to plot", log.display());
+    }
+    Ok(s)
+}
+
+fn register_font() -> Result<()> {
+    static DONE: std::sync::OnceLock<Result<(), String>> = std::sync::OnceLock::new();
+    DONE.get_or_init(|| {
+        let bytes = std::fs::read(FONT_FILE).map_err(|e| format!("cannot read {FONT_FILE} ({e}): install fonts-dejavu-core"))?;
+        plotters::style::register_font("sans-serif", FontStyle::Normal, Box::leak(bytes.into_boxed_slice()))
+            .map_err(|_| format!("{FONT_FILE} is not a usable font"))
+    })
+    .clone()
+    .map_err(anyhow::Error::msg)
+}
+
+fn range(series: &[&[(f64, f64)]]) -> (f64, f64, f64, f64) {
+    let pts = series.iter().flat_map(|s| s.iter());
+    let (mut x0, mut x1, mut y0, mut y1) = (f64::MAX, f64::MIN, f64::MAX, f64::MIN);
+    for &(x, y) in pts {
+        x0 = x0.min(x);
+        x1 = x1.max(x);
+        y0 = y0.min(y);
+        y1 = y1.max(y);
+    }
+    let pad = ((y1 - y0) * 0.05).max(1e-3);
+    (x0, x1.max(x0 + 1e-3), y0 - pad, y1 + pad)
+}
+
+/// One PNG with several named lines (points drawn as dots where `dots`).
+fn plot(path: &Path, title: &str, y_label: &str, lines: &[(&str, &[(f64, f64)], RGBColor, bool)]) -> Result<()> {
+    let all: Vec<&[(f64, f64)]> = lines.iter().map(|l| l.1).filter(|l| !l.is_empty()).collect();
+    let (x0, x1, y0, y1) = range(&all);
+    let root = BitMapBackend::new(path, SIZE).into_drawing_area();
+    root.fill(&WHITE)?;
+    let mut chart = ChartBuilder::on(&root)
+        .caption(title, ("sans-serif", 22))
+        .margin(12)
+        .x_label_area_size(40)
+        .y_label_area_size(60)
+        .build_cartesian_2d(x0..x1, y0..y1)?;
+    chart.configure_mesh().x_desc("time (s)").y_desc(y_label).label_style(("sans-serif", 14)).draw()?;
+    for (name, data, color, dots) in lines {
+        let style = ShapeStyle::from(color).stroke_width(2);
+        if *dots {
+            chart.draw_series(data.iter().map(|&p| Circle::new(p, 1, style.filled())))?.label(*name).legend(move |(x, y)| Circle::new((x + 10, y), 3, style.filled()));
+        } else {
+            chart.draw_series(LineSeries::new(data.iter().copied(), style))?.label(*name).legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], style));
+        }
+    }
+    chart.configure_series_labels().background_style(WHITE.mix(0.8)).border_style(BLACK).label_font(("sans-serif", 14)).draw()?;
+    root.present().with_context(|| format!("cannot write {}", path.display()))?;
+    Ok(())
+}
+
+/// Writes the four plots of a run into `out`; returns their paths.
+pub fn plots(log: &Path, out: &Path) -> Result<Vec<PathBuf>> {
+    register_font()?;
+    let s = read_series(log)?;
+    std::fs::create_dir_all(out).with_context(|| format!("cannot create {}", out.display()))?;
+    let end = s.speed.last().map_or(0.0, |p| p.0);
+    let tail = |v: &[(f64, f64)]| v.iter().copied().filter(|p| p.0 >= end - GRF_WINDOW_S).collect::<Vec<_>>();
+    let (gf, gr) = (tail(&s.grf_front), tail(&s.grf_rear));
+    let files = [out.join("speed.png"), out.join("pitch.png"), out.join("hip_height.png"), out.join("grf.png")];
+    plot(&files[0], "Forward speed against the command", "m/s", &[("commanded", &s.t_cmd, RED, false), ("true", &s.speed, BLUE, false)])?;
+    plot(&files[1], "Trunk pitch", "rad", &[("pitch", &s.pitch, BLUE, false)])?;
+    plot(
+        &files[2],
+        "Hip height against the planner's reference (stance)",
+        "m",
+        &[
+            ("front hips", &s.hip_front, BLUE, false),
+            ("rear hips", &s.hip_rear, GREEN, false),
+            ("front reference", &s.hip_ref_front, RED, true),
+            ("rear reference", &s.hip_ref_rear, MAGENTA, true),
+        ],
+    )?;
+    plot(&files[3], "Vertical ground force per leg pair (last second)", "N", &[("front pair", &gf, BLUE, false), ("rear pair", &gr, GREEN, false)])?;
+    Ok(files.to_vec())
+}
+
+pub fn run(args: ReportArgs) -> Result<()> {
+    for f in plots(&args.log, &args.out)? {
+        println!("{}", f.display());
+    }
+    Ok(())
+}
