@@ -4,6 +4,7 @@
 //! the `tests` crate builds the same entry point for its cross-process tests.
 
 mod bench_cmd;
+mod demo_cmd;
 mod log_cmd;
 mod model_cmd;
 mod planner_cmd;
@@ -56,6 +57,8 @@ enum Command {
     Model(model_cmd::ModelArgs),
     /// The Bullet simulation of the A1 as a process on the bus.
     Sim(sim_cmd::SimArgs),
+    /// The whole stack over LCM, isolated, SLIP bounding ramping to 3 m/s: a run folder with log, summary and plots.
+    Demo(demo_cmd::DemoArgs),
     /// A closed-loop run in the simulator (sim, wbc and planner in process, deterministic).
     Run(run_cmd::RunArgs),
     /// Plots of a run from its LCM log.
@@ -75,7 +78,9 @@ enum Command {
 pub fn main() {
     let cli = Cli::parse();
     // A namespace bound made (with its multicast route) is not made twice.
-    if cli.isolated && std::env::var_os(isolation::ISOLATED_ENV).is_none() {
+    // The demo always runs in a namespace of its own: its multicast stays there.
+    let isolate = cli.isolated || matches!(cli.command, Command::Demo(_));
+    if isolate && std::env::var_os(isolation::ISOLATED_ENV).is_none() {
         std::process::exit(rerun_isolated());
     }
     if let Err(e) = run(cli) {
@@ -132,6 +137,7 @@ fn run(cli: Cli) -> Result<()> {
         Command::Sim(args) => sim_cmd::run(url, args),
         Command::Planner(args) => planner_cmd::run(url, args),
         Command::Run(args) => run_cmd::run(args),
+        Command::Demo(args) => demo_cmd::run(args),
         Command::Wbc(args) => wbc_cmd::run(url, args),
         Command::Report(args) => report_cmd::run(args),
         Command::Bench { command } => bench_cmd::run(command),

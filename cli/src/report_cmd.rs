@@ -98,7 +98,8 @@ pub fn read_series(log: &Path) -> Result<Series> {
 fn register_font() -> Result<()> {
     static DONE: std::sync::OnceLock<Result<(), String>> = std::sync::OnceLock::new();
     DONE.get_or_init(|| {
-        let bytes = std::fs::read(FONT_FILE).map_err(|e| format!("cannot read {FONT_FILE} ({e}): install fonts-dejavu-core"))?;
+        let bytes = std::fs::read(FONT_FILE)
+            .map_err(|e| format!("cannot read {FONT_FILE} ({e}): install fonts-dejavu-core"))?;
         plotters::style::register_font("sans-serif", FontStyle::Normal, Box::leak(bytes.into_boxed_slice()))
             .map_err(|_| format!("{FONT_FILE} is not a usable font"))
     })
@@ -135,12 +136,23 @@ fn plot(path: &Path, title: &str, y_label: &str, lines: &[(&str, &[(f64, f64)], 
     for (name, data, color, dots) in lines {
         let style = ShapeStyle::from(color).stroke_width(2);
         if *dots {
-            chart.draw_series(data.iter().map(|&p| Circle::new(p, 1, style.filled())))?.label(*name).legend(move |(x, y)| Circle::new((x + 10, y), 3, style.filled()));
+            chart
+                .draw_series(data.iter().map(|&p| Circle::new(p, 1, style.filled())))?
+                .label(*name)
+                .legend(move |(x, y)| Circle::new((x + 10, y), 3, style.filled()));
         } else {
-            chart.draw_series(LineSeries::new(data.iter().copied(), style))?.label(*name).legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], style));
+            chart
+                .draw_series(LineSeries::new(data.iter().copied(), style))?
+                .label(*name)
+                .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], style));
         }
     }
-    chart.configure_series_labels().background_style(WHITE.mix(0.8)).border_style(BLACK).label_font(("sans-serif", 14)).draw()?;
+    chart
+        .configure_series_labels()
+        .background_style(WHITE.mix(0.8))
+        .border_style(BLACK)
+        .label_font(("sans-serif", 14))
+        .draw()?;
     root.present().with_context(|| format!("cannot write {}", path.display()))?;
     Ok(())
 }
@@ -154,7 +166,12 @@ pub fn plots(log: &Path, out: &Path) -> Result<Vec<PathBuf>> {
     let tail = |v: &[(f64, f64)]| v.iter().copied().filter(|p| p.0 >= end - GRF_WINDOW_S).collect::<Vec<_>>();
     let (gf, gr) = (tail(&s.grf_front), tail(&s.grf_rear));
     let files = [out.join("speed.png"), out.join("pitch.png"), out.join("hip_height.png"), out.join("grf.png")];
-    plot(&files[0], "Forward speed against the command", "m/s", &[("commanded", &s.t_cmd, RED, false), ("true", &s.speed, BLUE, false)])?;
+    plot(
+        &files[0],
+        "Forward speed against the command",
+        "m/s",
+        &[("commanded", &s.t_cmd, RED, false), ("true", &s.speed, BLUE, false)],
+    )?;
     plot(&files[1], "Trunk pitch", "rad", &[("pitch", &s.pitch, BLUE, false)])?;
     plot(
         &files[2],
@@ -167,7 +184,12 @@ pub fn plots(log: &Path, out: &Path) -> Result<Vec<PathBuf>> {
             ("rear reference", &s.hip_ref_rear, MAGENTA, true),
         ],
     )?;
-    plot(&files[3], "Vertical ground force per leg pair (last second)", "N", &[("front pair", &gf, BLUE, false), ("rear pair", &gr, GREEN, false)])?;
+    plot(
+        &files[3],
+        "Vertical ground force per leg pair (last second)",
+        "N",
+        &[("front pair", &gf, BLUE, false), ("rear pair", &gr, GREEN, false)],
+    )?;
     Ok(files.to_vec())
 }
 

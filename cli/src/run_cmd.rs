@@ -28,38 +28,38 @@ const FALLEN_TILT_RAD: f64 = 1.0;
 /// Log time origin: sim time 0 is this utime (2026-01-01), so logs look like logs.
 const LOG_EPOCH_UTIME: i64 = 1_767_225_600_000_000;
 
-#[derive(Args, Debug)]
+#[derive(Args, Debug, Clone)]
 pub struct RunArgs {
     /// Hip template: com, lip or slip.
     #[arg(long, default_value = "slip")]
-    template: String,
+    pub template: String,
     /// Commanded forward speed to ramp to, m/s.
     #[arg(long, default_value_t = 1.0)]
-    speed: f64,
+    pub speed: f64,
     /// Ramp of the commanded speed, m/s².
     #[arg(long, default_value_t = 0.5)]
-    ramp: f64,
+    pub ramp: f64,
     /// Bounding time after standing, s.
     #[arg(long, default_value_t = 10.0)]
-    duration: f64,
+    pub duration: f64,
     /// Standing time before bounding, s.
     #[arg(long, default_value_t = 2.0)]
-    stand: f64,
+    pub stand: f64,
     /// Settings over config/bound.toml.
     #[arg(long, value_name = "FILE")]
-    config: Option<PathBuf>,
+    pub config: Option<PathBuf>,
     /// Write the figures as JSON.
     #[arg(long, value_name = "FILE")]
-    json: Option<PathBuf>,
+    pub json: Option<PathBuf>,
     /// Write every message to this LCM log.
     #[arg(long, value_name = "FILE")]
-    log: Option<PathBuf>,
+    pub log: Option<PathBuf>,
     /// Run sim (lockstep), wbc and planner as separate processes on the bus instead of in one process.
     #[arg(long)]
-    over_lcm: bool,
+    pub over_lcm: bool,
     /// With --over-lcm: where each process's output goes (default runs/run-<time>).
     #[arg(long, value_name = "DIR")]
-    run_dir: Option<PathBuf>,
+    pub run_dir: Option<PathBuf>,
 }
 
 fn template_id(name: &str) -> Result<i8> {
@@ -218,7 +218,13 @@ fn spawn(dir: &std::path::Path, name: &'static str, args: &[String]) -> Result<C
 
 fn terminate(children: &mut [Child]) {
     for c in children.iter_mut() {
-        let _ = std::process::Command::new("kill").args(["-INT", &c.child.id().to_string()]).status();
+        if c.child.try_wait().ok().flatten().is_some() {
+            continue;
+        }
+        let _ = std::process::Command::new("kill")
+            .args(["-INT", &c.child.id().to_string()])
+            .stderr(std::process::Stdio::null())
+            .status();
     }
     for c in children.iter_mut() {
         let end = Instant::now() + std::time::Duration::from_secs(3);

@@ -105,3 +105,33 @@ fn over_lcm_in_lockstep_equals_in_process() {
         assert!(log.contains("0 lockstep timeouts"), "{name}: {log}");
     }
 }
+
+#[test]
+fn the_demo_leaves_a_run_folder_with_log_summary_and_plots() {
+    let _machine = bound_tests::exclusive();
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("demo");
+    // The demo isolates itself; from inside ./bound test's namespace it runs there.
+    run_ok(bound().args(["demo", "--duration", "2", "--out"]).arg(&out));
+    for f in [
+        "summary.json",
+        "summary.md",
+        "run.lcm",
+        "speed.png",
+        "pitch.png",
+        "hip_height.png",
+        "grf.png",
+        "sim.log",
+        "wbc.log",
+        "planner.log",
+    ] {
+        let p = out.join(f);
+        assert!(p.is_file() && std::fs::metadata(&p).unwrap().len() > 0, "{f} missing from the run folder");
+    }
+    let v: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(v["over_lcm"], true);
+    assert_eq!(v["fell"], false, "{v}");
+    let png = std::fs::read(out.join("speed.png")).unwrap();
+    assert_eq!(&png[..8], b"\x89PNG\r\n\x1a\n");
+}
