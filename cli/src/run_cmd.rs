@@ -273,6 +273,30 @@ fn over_lcm(args: &RunArgs, sc: &Scenario, steps: u64, m: &mut Metrics) -> Resul
     let mut failure = None;
     let mut observing = true;
     let (mut stepping, mut last_state): (Option<Instant>, Option<Instant>) = (None, None);
+    // Takes in what has arrived: truths paired with the estimates of their tick, and the log.
+    let drain = |pending: &mut std::collections::BTreeMap<i64, SimTruth>,
+                 observing: &mut bool,
+                 m: &mut Metrics,
+                 log: &mut Option<LogWriter<std::io::BufWriter<std::fs::File>>>|
+     -> Result<()> {
+        lcm.pump();
+        for t in truths.try_iter() {
+            pending.insert(t.msg.tick, t.msg);
+        }
+        for e in estimates.try_iter() {
+            if let Some(t) = pending.remove(&e.msg.tick) {
+                if *observing && !m.observe(e.msg.tick as f64 * sc.dt, &t, &e.msg) {
+                    *observing = false;
+                }
+            }
+        }
+        if let (Some(log), Some(raw)) = (log.as_mut(), &raw) {
+            for r in raw.try_iter() {
+                log.write(r.recv_utime, &r.channel, &r.data)?;
+            }
+        }
+        Ok(())
+    };
     loop {
         if stop.load(std::sync::atomic::Ordering::Relaxed) {
             failure = Some("stopped by Ctrl-C".to_string());
@@ -287,22 +311,7 @@ fn over_lcm(args: &RunArgs, sc: &Scenario, steps: u64, m: &mut Metrics) -> Resul
                 pb.set_position(s.msg.tick as u64);
             }
         }
-        lcm.pump();
-        for t in truths.try_iter() {
-            pending_truth.insert(t.msg.tick, t.msg);
-        }
-        for e in estimates.try_iter() {
-            if let Some(t) = pending_truth.remove(&e.msg.tick) {
-                if observing && !m.observe(e.msg.tick as f64 * sc.dt, &t, &e.msg) {
-                    observing = false;
-                }
-            }
-        }
-        if let (Some(log), Some(raw)) = (&mut log, &raw) {
-            for r in raw.try_iter() {
-                log.write(r.recv_utime, &r.channel, &r.data)?;
-            }
-        }
+        drain(&mut pending_truth, &mut observing, m, &mut log)?;
         let sim_done = children.last_mut().and_then(|c| c.child.try_wait().ok().flatten());
         if let Some(status) = sim_done {
             if !status.success() {
@@ -318,18 +327,8 @@ fn over_lcm(args: &RunArgs, sc: &Scenario, steps: u64, m: &mut Metrics) -> Resul
         }
     }
     std::thread::sleep(std::time::Duration::from_millis(200));
-    lcm.pump();
-    for e in estimates.try_iter() {
-        if let Some(t) = pending_truth.remove(&e.msg.tick) {
-            if observing && !m.observe(e.msg.tick as f64 * sc.dt, &t, &e.msg) {
-                observing = false;
-            }
-        }
-    }
-    if let (Some(log), Some(raw)) = (&mut log, &raw) {
-        for r in raw.try_iter() {
-            log.write(r.recv_utime, &r.channel, &r.data)?;
-        }
+    drain(&mut pending_truth, &mut observing, m, &mut log)?;
+    if let Some(log) = &mut log {
         log.flush()?;
     }
     terminate(&mut children);

@@ -100,6 +100,8 @@ impl Config {
 mod tests {
     use super::*;
 
+    /// Only deserialized, to see that unknown fields are refused.
+    #[allow(dead_code)]
     #[derive(serde::Deserialize, Debug)]
     #[serde(deny_unknown_fields)]
     struct Probe {

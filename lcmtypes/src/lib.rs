@@ -51,6 +51,35 @@ pub mod channels {
     ];
 }
 
+impl bound::ProcessStatus {
+    /// A heartbeat of process `name` now, with named counters.
+    pub fn heartbeat(
+        name: &str,
+        state: i8,
+        detail: String,
+        loop_hz: f64,
+        overruns: i64,
+        counters: &[(&str, i64)],
+    ) -> Self {
+        let utime = std::time::SystemTime::now()
+            .duration_since(std::time::UNIX_EPOCH)
+            .map(|d| d.as_micros() as i64)
+            .unwrap_or(0);
+        bound::ProcessStatus {
+            utime,
+            name: name.to_string(),
+            pid: std::process::id() as i32,
+            state,
+            detail,
+            loop_hz: loop_hz as f32,
+            overruns,
+            n_counters: counters.len() as i32,
+            counter_names: counters.iter().map(|(n, _)| n.to_string()).collect(),
+            counter_values: counters.iter().map(|(_, v)| *v).collect(),
+        }
+    }
+}
+
 /// The schema parsed at run time, for schema-driven tools (spy, log info),
 /// optionally with a user's own `.lcm` files added.
 pub fn schema_with(extra_files: &[std::path::PathBuf]) -> Result<lcm_gen_rs::Schema, lcm_gen_rs::SchemaError> {

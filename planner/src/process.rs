@@ -102,18 +102,14 @@ pub fn run(
                     lcm.stats().channels.get(channels::STATE_ESTIMATE).map_or(0, |c| c.decode_errors as i64),
                 ),
             ];
-            let status = ProcessStatus {
-                utime: bound_bus::now_utime(),
-                name: "planner".into(),
-                pid: std::process::id() as i32,
-                state: if s.qp_failed > 0 { ProcessStatus::DEGRADED } else { ProcessStatus::RUNNING },
-                detail: String::new(),
-                loop_hz: hz as f32,
-                overruns: 0,
-                n_counters: counters.len() as i32,
-                counter_names: counters.iter().map(|(n, _)| n.to_string()).collect(),
-                counter_values: counters.iter().map(|(_, v)| *v).collect(),
-            };
+            let status = ProcessStatus::heartbeat(
+                "planner",
+                if s.qp_failed > 0 { ProcessStatus::DEGRADED } else { ProcessStatus::RUNNING },
+                String::new(),
+                hz,
+                0,
+                &counters,
+            );
             lcm.publish(channels::BOUND_STATUS, &status)?;
             last_status = Instant::now();
             plans_at_status = report.plans;

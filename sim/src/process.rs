@@ -139,22 +139,13 @@ impl Loop<'_> {
                 self.lcm.stats().channels.get(channels::A1_COMMAND).map_or(0, |c| c.decode_errors as i64),
             ),
         ];
-        let status = ProcessStatus {
-            utime: bound_bus::now_utime(),
-            name: "sim".into(),
-            pid: std::process::id() as i32,
-            state: if self.paused { ProcessStatus::DEGRADED } else { ProcessStatus::RUNNING },
-            detail: format!(
-                "{}{}",
-                if self.clock == Clock::Lockstep { "lockstep" } else { "real time" },
-                if self.paused { ", paused" } else { "" }
-            ),
-            loop_hz: hz as f32,
-            overruns: self.report.overruns as i64,
-            n_counters: counters.len() as i32,
-            counter_names: counters.iter().map(|(n, _)| n.to_string()).collect(),
-            counter_values: counters.iter().map(|(_, v)| *v).collect(),
-        };
+        let detail = format!(
+            "{}{}",
+            if self.clock == Clock::Lockstep { "lockstep" } else { "real time" },
+            if self.paused { ", paused" } else { "" }
+        );
+        let state = if self.paused { ProcessStatus::DEGRADED } else { ProcessStatus::RUNNING };
+        let status = ProcessStatus::heartbeat("sim", state, detail, hz, self.report.overruns as i64, &counters);
         self.last_status = Instant::now();
         self.steps_at_status = self.report.steps;
         self.lcm.publish(channels::BOUND_STATUS, &status)

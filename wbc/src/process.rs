@@ -121,18 +121,14 @@ pub fn run(
                 ("stale_plans", st.stale_plans as i64),
                 ("source_changes", st.source_changes as i64),
             ];
-            let status = ProcessStatus {
-                utime: bound_bus::now_utime(),
-                name: "wbc".into(),
-                pid: std::process::id() as i32,
-                state: ProcessStatus::RUNNING,
-                detail: format!("{:?}", wbc.mode()).split([' ', '{']).next().unwrap_or("").to_string(),
-                loop_hz: 0.0,
-                overruns: 0,
-                n_counters: counters.len() as i32,
-                counter_names: counters.iter().map(|(n, _)| n.to_string()).collect(),
-                counter_values: counters.iter().map(|(_, v)| *v).collect(),
-            };
+            let status = ProcessStatus::heartbeat(
+                "wbc",
+                ProcessStatus::RUNNING,
+                format!("{:?}", wbc.mode()).split([' ', '{']).next().unwrap_or("").to_string(),
+                0.0,
+                0,
+                &counters,
+            );
             lcm.publish(channels::BOUND_STATUS, &status)?;
             last_status = Instant::now();
         }
