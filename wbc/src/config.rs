@@ -33,6 +33,7 @@ pub struct WbcConfig {
     pub measure_noise_foot_m: f64,
     pub measure_noise_foot_mps: f64,
     pub measure_noise_height_m: f64,
+    pub slip_gate_mps: f64,
     pub contact_force_n: f64,
 }
 

@@ -125,6 +125,12 @@ impl Estimator {
             let trust = if contact[leg] >= 0.5 { 1.0 } else { c.swing_noise_scale };
             let rel = r * fk[leg];
             let vel = -(r * (foot_vel_body[leg] + rolling[leg]));
+            // A foot that slides breaks the fixed-contact assumption: one whose implied
+            // base velocity disagrees with the prediction by more than the gate is not
+            // trusted for velocity this step.
+            let predicted = self.x.fixed_rows::<3>(3).into_owned();
+            let slipping = c.slip_gate_mps > 0.0 && (vel - predicted).xy().norm() > c.slip_gate_mps;
+            let vel_trust = if slipping { c.swing_noise_scale } else { trust };
             for k in 0..3 {
                 let (row_p, row_v) = (3 * leg + k, 12 + 3 * leg + k);
                 h[(row_p, k)] = -1.0;
@@ -133,7 +139,7 @@ impl Estimator {
                 r_diag[row_p] = c.measure_noise_foot_m.powi(2) * trust.min(10.0);
                 h[(row_v, 3 + k)] = 1.0;
                 y[row_v] = vel[k];
-                r_diag[row_v] = (c.measure_noise_foot_mps * trust).powi(2);
+                r_diag[row_v] = (c.measure_noise_foot_mps * vel_trust).powi(2);
             }
             let row_z = 24 + leg;
             h[(row_z, 6 + 3 * leg + 2)] = 1.0;
