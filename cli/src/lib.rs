@@ -59,7 +59,7 @@ enum Command {
     Sim(sim_cmd::SimArgs),
     /// The whole stack over LCM, isolated, SLIP bounding ramping to 3 m/s: a run folder with log, summary and plots.
     Demo(demo_cmd::DemoArgs),
-    /// A closed-loop run in the simulator (sim, wbc and planner in process, deterministic).
+    /// A closed-loop run in the simulator: sim, wbc and planner in one process, or over LCM with --over-lcm (deterministic).
     Run(run_cmd::RunArgs),
     /// Plots of a run from its LCM log.
     Report(report_cmd::ReportArgs),
