@@ -12,11 +12,13 @@
 //! - [`Lcm`]: publish and subscribe on a `udpm://` URL ([`LcmUrl`]).
 //! - [`wire`]: the LC02/LC03 datagram framing and fragment reassembly.
 //! - [`log`]: the LCM log file format of `lcm-logger` and `lcm-logplayer`.
+//! - [`stamped`]: the message in force at a time, for lockstep loops.
 //! - [`isolation`]: private network namespaces, so multicast never leaves
 //!   a test or demo.
 
 pub mod isolation;
 pub mod log;
+pub mod stamped;
 mod udpm;
 mod url;
 pub mod wire;

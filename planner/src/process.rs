@@ -8,6 +8,7 @@
 //! in lockstep. A heartbeat goes to `BOUND_STATUS` twice a second.
 
 use crate::Planner;
+use bound_bus::stamped::Stamped;
 use bound_bus::{BusError, Lcm};
 use bound_types::bound::{ProcessStatus, StateEstimate, UserCommand};
 use bound_types::channels;
@@ -16,8 +17,6 @@ use std::time::{Duration, Instant};
 
 const STATUS_PERIOD: Duration = Duration::from_millis(500);
 const QUEUE: usize = 256;
-/// User commands kept to find the one of an estimate's time.
-const RECENT_COMMANDS: usize = 64;
 
 /// What a run did.
 #[derive(Debug, Clone, Default, PartialEq)]
@@ -45,44 +44,35 @@ pub fn run(
     let every = (1000.0 / planner.config().rate_hz).round().max(1.0) as i64;
     let mut cmd = UserCommand { mode: UserCommand::MODE_DAMPING, ..Default::default() };
     let mut report = RunReport::default();
-    let mut recent: std::collections::VecDeque<UserCommand> = Default::default();
+    let mut recent = Stamped::new(|c: &UserCommand| c.utime);
     let (mut last_status, mut plans_at_status) = (Instant::now(), 0u64);
     while !stop.load(Ordering::Relaxed) && max_plans.is_none_or(|m| report.plans < m) {
         if lockstep.is_none() {
             lcm.pump();
-            if let Some(c) = commands.try_iter().last() {
-                cmd = c.msg;
+            recent.take(&commands);
+            if let Some(c) = recent.latest() {
+                cmd = c.clone();
             }
         }
         if let Some(e) = lcm.recv_timeout(&estimates, Duration::from_millis(50)) {
             report.estimates += 1;
             if e.msg.tick % every == 0 {
-                // A command sent just before this estimate must apply to it.
-                recent.extend(commands.try_iter().map(|c| c.msg));
-                if let Some(timeout) = lockstep {
-                    // Wait for the command of this estimate's time, then use exactly it
-                    // (not a newer one that may already have arrived).
-                    let end = Instant::now() + timeout;
-                    while !recent.iter().any(|c| c.utime >= e.msg.utime) {
-                        match end
-                            .checked_duration_since(Instant::now())
-                            .and_then(|left| lcm.recv_timeout(&commands, left))
-                        {
-                            Some(c) => recent.push_back(c.msg),
-                            None => {
-                                report.lockstep_timeouts += 1;
-                                break;
-                            }
+                // A command sent just before this estimate must apply to it; in lockstep,
+                // exactly the one of this estimate's time (a newer one may have arrived).
+                match lockstep {
+                    Some(timeout) => {
+                        let (found, timed_out) = recent.at(lcm, &commands, e.msg.utime, timeout);
+                        report.lockstep_timeouts += u64::from(timed_out);
+                        if let Some(c) = found {
+                            cmd = c;
                         }
                     }
-                    if let Some(c) = recent.iter().filter(|c| c.utime <= e.msg.utime).max_by_key(|c| c.utime) {
-                        cmd = c.clone();
+                    None => {
+                        recent.take(&commands);
+                        if let Some(c) = recent.latest() {
+                            cmd = c.clone();
+                        }
                     }
-                } else if let Some(c) = recent.back() {
-                    cmd = c.clone();
-                }
-                while recent.len() > RECENT_COMMANDS {
-                    recent.pop_front();
                 }
                 let plan = planner.step(&e.msg, &cmd);
                 lcm.publish(channels::LEG_PLAN, &plan)?;

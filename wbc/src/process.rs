@@ -8,6 +8,7 @@
 //! in-process loop uses, so a lockstep run over LCM equals one in process.
 
 use crate::Wbc;
+use bound_bus::stamped::Stamped;
 use bound_bus::{BusError, Lcm, Received};
 use bound_types::bound::{A1State, LegPlan, ProcessStatus, UserCommand};
 use bound_types::channels;
@@ -64,7 +65,7 @@ pub fn run(
     let plans = lcm.subscribe::<LegPlan>(channels::LEG_PLAN, 256)?;
     let commands = lcm.subscribe::<UserCommand>(channels::USER_COMMAND, 256)?;
     let (mut plan, mut user): (Option<LegPlan>, Option<UserCommand>) = (None, None);
-    let mut recent: std::collections::VecDeque<UserCommand> = Default::default();
+    let mut recent = Stamped::new(|c: &UserCommand| c.utime);
     let mut report = RunReport::default();
     let mut last_status = Instant::now();
     while !stop.load(Ordering::Relaxed) {
@@ -75,23 +76,10 @@ pub fn run(
         report.states += 1;
         if lockstep {
             // The command of this state's time exactly (the operator may send ahead).
-            let utime = s.utime;
-            recent.extend(commands.try_iter().map(|c| c.msg));
-            let end = Instant::now() + timeout;
-            while !recent.iter().any(|c| c.utime >= utime) {
-                match end.checked_duration_since(Instant::now()).and_then(|left| lcm.recv_timeout(&commands, left)) {
-                    Some(c) => recent.push_back(c.msg),
-                    None => {
-                        report.lockstep_timeouts += 1;
-                        break;
-                    }
-                }
-            }
-            if let Some(c) = recent.iter().filter(|c| c.utime <= utime).max_by_key(|c| c.utime) {
-                user = Some(c.clone());
-            }
-            while recent.len() > 64 {
-                recent.pop_front();
+            let (found, timed_out) = recent.at(lcm, &commands, s.utime, timeout);
+            report.lockstep_timeouts += u64::from(timed_out);
+            if found.is_some() {
+                user = found;
             }
             if s.tick >= 1 {
                 let want = (s.tick - 1) / 2 * 2;
