@@ -118,6 +118,28 @@ pub(crate) fn stop_flag() -> Result<std::sync::Arc<std::sync::atomic::AtomicBool
     Ok(stop)
 }
 
+/// `--config` and `--urdf`, as every process of the stack takes them.
+#[derive(clap::Args, Debug, Clone)]
+pub(crate) struct Setup {
+    /// Settings over config/bound.toml (only the keys you change).
+    #[arg(long, value_name = "FILE")]
+    config: Option<PathBuf>,
+    /// Use this URDF instead of the bundled model/a1.urdf.
+    #[arg(long, value_name = "FILE")]
+    urdf: Option<PathBuf>,
+}
+
+impl Setup {
+    /// config/bound.toml with the `--config` file laid over it.
+    pub(crate) fn config(&self) -> Result<bound_config::Config> {
+        Ok(bound_config::Config::load(self.config.as_deref())?)
+    }
+
+    pub(crate) fn robot(&self) -> Result<bound_model::Robot> {
+        load_robot(self.urdf.as_deref())
+    }
+}
+
 /// The robot from `--urdf FILE`, or the bundled A1.
 pub(crate) fn load_robot(urdf: Option<&std::path::Path>) -> Result<bound_model::Robot> {
     Ok(match urdf {

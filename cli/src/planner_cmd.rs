@@ -4,16 +4,11 @@ use anyhow::Result;
 use bound_bus::Lcm;
 use bound_planner::{Planner, PlannerConfig};
 use clap::Args;
-use std::path::PathBuf;
 
 #[derive(Args, Debug)]
 pub struct PlannerArgs {
-    /// Settings over config/bound.toml (only the keys you change).
-    #[arg(long, value_name = "FILE")]
-    config: Option<PathBuf>,
-    /// Use this URDF instead of the bundled model/a1.urdf.
-    #[arg(long, value_name = "FILE")]
-    urdf: Option<PathBuf>,
+    #[command(flatten)]
+    setup: crate::Setup,
     /// Stop after this many plans.
     #[arg(long)]
     plans: Option<u64>,
@@ -22,14 +17,8 @@ pub struct PlannerArgs {
     lockstep: bool,
 }
 
-pub fn load_planner(config: Option<&std::path::Path>, urdf: Option<&std::path::Path>) -> Result<Planner> {
-    let cfg = PlannerConfig::from_config(&bound_config::Config::load(config)?)?;
-    let robot = crate::load_robot(urdf)?;
-    Ok(Planner::new(cfg, &robot))
-}
-
 pub fn run(url: Option<&str>, args: PlannerArgs) -> Result<()> {
-    let planner = load_planner(args.config.as_deref(), args.urdf.as_deref())?;
+    let planner = Planner::new(PlannerConfig::from_config(&args.setup.config()?)?, &args.setup.robot()?);
     let lcm = Lcm::from_env_polled(url)?;
     let stop = crate::stop_flag()?;
     eprintln!(

@@ -4,7 +4,6 @@ use anyhow::Result;
 use bound_bus::Lcm;
 use bound_wbc::{Wbc, WbcConfig};
 use clap::Args;
-use std::path::PathBuf;
 use std::time::Duration;
 
 #[derive(Args, Debug)]
@@ -12,17 +11,12 @@ pub struct WbcArgs {
     /// Wait for each state's user command and plan before answering (deterministic runs).
     #[arg(long)]
     lockstep: bool,
-    /// Settings over config/bound.toml.
-    #[arg(long, value_name = "FILE")]
-    config: Option<PathBuf>,
-    /// Use this URDF instead of the bundled model/a1.urdf.
-    #[arg(long, value_name = "FILE")]
-    urdf: Option<PathBuf>,
+    #[command(flatten)]
+    setup: crate::Setup,
 }
 
 pub fn run(url: Option<&str>, args: WbcArgs) -> Result<()> {
-    let cfg = WbcConfig::from_config(&bound_config::Config::load(args.config.as_deref())?)?;
-    let wbc = Wbc::new(cfg, crate::load_robot(args.urdf.as_deref())?);
+    let wbc = Wbc::new(WbcConfig::from_config(&args.setup.config()?)?, args.setup.robot()?);
     let lcm = Lcm::from_env_polled(url)?;
     let stop = crate::stop_flag()?;
     eprintln!(
