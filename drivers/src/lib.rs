@@ -1,0 +1,6 @@
+//! The real Unitree A1 for bound.
+//!
+//! - [`protocol`]: the low-level UDP datagrams, every offset named once.
+//! - [`safety`]: the layer between the bus and the robot (arming, limits,
+//!   the SDK's protections ending in damping, the command watchdog).
+pub mod protocol;
