@@ -37,6 +37,10 @@ pub mod channels {
     pub const SIM_CONTROL: &str = "SIM_CONTROL";
     /// `bound.process_status_t`, every process's heartbeat.
     pub const BOUND_STATUS: &str = "BOUND_STATUS";
+    /// `bound.driver_control_t`, to the A1 driver (arm, disarm).
+    pub const DRIVER_CONTROL: &str = "DRIVER_CONTROL";
+    /// `bound.launch_control_t`, to a running `bound launch` (swap the state source).
+    pub const BOUND_LAUNCH: &str = "BOUND_LAUNCH";
 
     /// Every channel with the full name of its type.
     pub const ALL: &[(&str, &str)] = &[
@@ -48,6 +52,8 @@ pub mod channels {
         (SIM_TRUTH, "bound.sim_truth_t"),
         (SIM_CONTROL, "bound.sim_control_t"),
         (BOUND_STATUS, "bound.process_status_t"),
+        (DRIVER_CONTROL, "bound.driver_control_t"),
+        (BOUND_LAUNCH, "bound.launch_control_t"),
     ];
 }
 

@@ -1,0 +1,243 @@
+//! The `a1-driver`: `A1_COMMAND` in, the robot's LowCmd out every cycle;
+//! each valid LowState back out as `A1_STATE` (source "a1").
+//!
+//! [`Driver`] is the pure core (datagrams and messages in, datagrams and
+//! messages out, time passed in), so every rule is testable without a
+//! robot or a socket; [`run`] is the fixed-rate loop around it: at each
+//! cycle it takes the newest command, sends one LowCmd, then waits for the
+//! reply until the next cycle, publishing each valid state as it arrives.
+
+use crate::config::DriverConfig;
+use crate::protocol::{FrameError, LowCmd, LowState, MOTORS};
+use crate::safety::{Output, Safety};
+use bound_bus::{BusError, Lcm};
+use bound_model::Robot;
+use bound_types::bound::{A1Command, A1State, DriverControl, ProcessStatus};
+use bound_types::channels;
+use std::net::{SocketAddr, UdpSocket};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::{Duration, Instant};
+
+/// `source` of the states the driver publishes.
+pub const SOURCE: &str = "a1";
+/// Process name on BOUND_STATUS.
+pub const NAME: &str = "a1-driver";
+const STATUS_PERIOD: Duration = Duration::from_millis(500);
+
+/// Counters of the driver (published in its heartbeat).
+#[derive(Debug, Clone, Default, PartialEq, Eq)]
+pub struct DriverCounters {
+    pub commands_sent: u64,
+    pub states: u64,
+    pub crc_errors: u64,
+    pub bad_length: u64,
+    /// Cycles whose command got no reply before the next one was sent.
+    pub lost_replies: u64,
+    /// Cycles whose newest A1_COMMAND answered a state older than the newest one published.
+    pub late_commands: u64,
+    pub overruns: u64,
+    pub bus_commands: u64,
+}
+
+/// The driver's core.
+pub struct Driver {
+    pub safety: Safety,
+    tick: i64,
+    latest: Option<(A1Command, i64)>,
+    replied: bool,
+    last_output: Output,
+    pub counters: DriverCounters,
+}
+
+impl Driver {
+    pub fn new(cfg: DriverConfig, robot: &Robot, armed: bool) -> Driver {
+        let mut safety = Safety::new(cfg, robot);
+        if armed {
+            safety.arm();
+        }
+        Driver {
+            safety,
+            tick: 0,
+            latest: None,
+            replied: true,
+            last_output: Output::NoCommand,
+            counters: DriverCounters::default(),
+        }
+    }
+
+    /// An `A1_COMMAND` from the bus, received at `now_us`.
+    pub fn on_command(&mut self, c: A1Command, now_us: i64) {
+        self.counters.bus_commands += 1;
+        self.latest = Some((c, now_us));
+    }
+
+    /// A `DRIVER_CONTROL` request.
+    pub fn on_control(&mut self, c: &DriverControl) {
+        match c.command {
+            DriverControl::ARM => self.safety.arm(),
+            DriverControl::DISARM => self.safety.disarm(),
+            _ => {}
+        }
+    }
+
+    /// A datagram from the robot at `now_us`: the state to publish, or why it was dropped.
+    pub fn on_datagram(&mut self, bytes: &[u8], now_us: i64) -> Result<A1State, FrameError> {
+        let low = LowState::decode(bytes).inspect_err(|e| match e {
+            FrameError::Length { .. } => self.counters.bad_length += 1,
+            FrameError::Crc { .. } => self.counters.crc_errors += 1,
+        })?;
+        self.safety.observe(&low);
+        self.replied = true;
+        self.tick += 1;
+        self.counters.states += 1;
+        Ok(a1_state(&low, self.tick, now_us))
+    }
+
+    /// The LowCmd datagram of the cycle starting at `now_us`.
+    pub fn cycle(&mut self, now_us: i64) -> [u8; crate::protocol::cmd::LEN] {
+        if !self.replied {
+            self.counters.lost_replies += 1;
+        }
+        if let Some((c, _)) = &self.latest {
+            if self.counters.states > 0 && c.tick < self.tick {
+                self.counters.late_commands += 1;
+            }
+        }
+        let (motors, why) = self.safety.output(now_us, self.latest.as_ref().map(|(c, t)| (c, *t)));
+        self.last_output = why;
+        self.replied = false;
+        self.counters.commands_sent += 1;
+        LowCmd { motors, ..Default::default() }.encode()
+    }
+
+    /// What the motors got in the last cycle.
+    pub fn last_output(&self) -> Output {
+        self.last_output
+    }
+
+    /// One line for the heartbeat's `detail`.
+    pub fn detail(&self) -> String {
+        let arming = match (self.safety.armed(), self.safety.trip()) {
+            (true, _) => "armed".to_string(),
+            (false, Some(t)) => format!("disarmed after {t}"),
+            (false, None) => "disarmed (bound arm to arm)".to_string(),
+        };
+        format!("{arming}; output {:?}", self.last_output)
+    }
+
+    /// The heartbeat.
+    pub fn status(&self, loop_hz: f64, silent: bool) -> ProcessStatus {
+        let (c, s) = (&self.counters, &self.safety.counters);
+        let counters = [
+            ("commands_sent", c.commands_sent as i64),
+            ("states", c.states as i64),
+            ("crc_errors", c.crc_errors as i64),
+            ("bad_length", c.bad_length as i64),
+            ("lost_replies", c.lost_replies as i64),
+            ("late_commands", c.late_commands as i64),
+            ("bus_commands", c.bus_commands as i64),
+            ("watchdog_cycles", s.watchdog_cycles as i64),
+            ("clamped_torques", s.clamped_torques as i64),
+            ("clamped_positions", s.clamped_positions as i64),
+            ("bad_commands", s.bad_commands as i64),
+            ("trips", s.trips as i64),
+        ];
+        let state = if silent || self.safety.trip().is_some() { ProcessStatus::DEGRADED } else { ProcessStatus::RUNNING };
+        let mut detail = self.detail();
+        if silent {
+            detail = format!("no reply from the robot; {detail}");
+        }
+        ProcessStatus::heartbeat(NAME, state, detail, loop_hz, c.overruns as i64, &counters)
+    }
+}
+
+/// The bus message of a robot state.
+pub fn a1_state(low: &LowState, tick: i64, utime: i64) -> A1State {
+    let m = &low.motors;
+    A1State {
+        utime,
+        tick,
+        source: SOURCE.to_string(),
+        q: std::array::from_fn(|i| m[i].q_rad),
+        dq: std::array::from_fn(|i| m[i].dq_radps),
+        tau_est: std::array::from_fn(|i| m[i].tau_est_nm),
+        quat: low.imu.quaternion,
+        gyro: low.imu.gyroscope_radps,
+        accel: low.imu.accelerometer_mps2,
+        foot_force: low.foot_force,
+    }
+}
+
+const _: () = assert!(MOTORS == bound_model::NUM_JOINTS);
+
+/// Where the driver talks to the robot.
+#[derive(Debug, Clone)]
+pub struct Endpoints {
+    pub robot: SocketAddr,
+    pub bind: SocketAddr,
+}
+
+/// Opens the socket: bound to `bind`, connected to the robot (as the SDK does).
+pub fn open(e: &Endpoints) -> std::io::Result<UdpSocket> {
+    let s = UdpSocket::bind(e.bind)?;
+    s.connect(e.robot)?;
+    Ok(s)
+}
+
+/// Runs the driver until `stop` is set; `max_cycles` bounds it for tests.
+pub fn run(
+    mut driver: Driver,
+    cfg: &DriverConfig,
+    socket: &UdpSocket,
+    lcm: &Lcm,
+    max_cycles: Option<u64>,
+    stop: &AtomicBool,
+) -> Result<DriverCounters, BusError> {
+    let commands = lcm.subscribe::<A1Command>(channels::A1_COMMAND, 64)?;
+    let controls = lcm.subscribe::<DriverControl>(channels::DRIVER_CONTROL, 16)?;
+    let period = Duration::from_secs_f64(1.0 / cfg.rate_hz);
+    let clock = Instant::now();
+    let now_us = || clock.elapsed().as_micros() as i64;
+    let mut deadline = clock;
+    let (mut last_status, mut states_at_status, mut cycles) = (Instant::now(), 0u64, 0u64);
+    let mut buf = [0u8; 2048];
+    while !stop.load(Ordering::Relaxed) && max_cycles.is_none_or(|m| cycles < m) {
+        lcm.pump();
+        for c in controls.try_iter() {
+            driver.on_control(&c.msg);
+        }
+        if let Some(c) = commands.try_iter().last() {
+            driver.on_command(c.msg, now_us());
+        }
+        // A failed send (robot unreachable) shows as lost replies; the loop goes on.
+        let _ = socket.send(&driver.cycle(now_us()));
+        cycles += 1;
+        deadline += period;
+        let now = Instant::now();
+        if now > deadline + period {
+            driver.counters.overruns += 1;
+            deadline = now;
+        }
+        while let Some(left) = deadline.checked_duration_since(Instant::now()).filter(|d| !d.is_zero()) {
+            socket.set_read_timeout(Some(left)).ok();
+            match socket.recv(&mut buf) {
+                Ok(n) => {
+                    if let Ok(state) = driver.on_datagram(&buf[..n], now_us()) {
+                        lcm.publish(channels::A1_STATE, &state)?;
+                    }
+                }
+                Err(e) if matches!(e.kind(), std::io::ErrorKind::WouldBlock | std::io::ErrorKind::TimedOut) => break,
+                // ECONNREFUSED from an earlier send to a closed port: nothing to read yet.
+                Err(_) => std::thread::sleep(left.min(Duration::from_micros(200))),
+            }
+        }
+        if last_status.elapsed() >= STATUS_PERIOD {
+            let dt = last_status.elapsed().as_secs_f64();
+            let hz = (driver.counters.states - states_at_status) as f64 / dt;
+            lcm.publish(channels::BOUND_STATUS, &driver.status(hz, driver.counters.states == states_at_status))?;
+            last_status = Instant::now();
+            states_at_status = driver.counters.states;
+        }
+    }
+    Ok(driver.counters)
+}
