@@ -15,12 +15,14 @@
 //!   down to the limit.
 //!
 //! [`Safety::observe`] runs the SDK's protections on each measured state
-//! while armed: PositionProtect (a joint within `position_margin_rad` of a
-//! limit) and PowerProtect (the SDK's up/down counter on `Σ|τ·dq|`). The SDK
-//! stops the program on a trip; here a trip disarms (damping) and is kept,
-//! with its reason, until the operator arms again. A joint already inside
-//! the margin when arming (a leg folded at start-up, a1.md) is exempt until
-//! it leaves the margin, so a folded robot can still be stood up.
+//! while the servo command is going out: PositionProtect (a joint within
+//! `position_margin_rad` of a limit) and PowerProtect (the SDK's up/down
+//! counter on `Σ|τ·dq|`). The SDK stops the program on a trip; here a trip
+//! disarms (damping) and is kept, with its reason, until the operator arms
+//! again. A joint already inside the margin when servoing starts (a folded
+//! leg at start-up sags to about -149.5° under damping, a1.md's pitfall) is
+//! exempt until it leaves the margin, so a folded robot can still stand up.
+//! While damping, nothing drives the joints, so nothing is checked.
 
 use crate::config::DriverConfig;
 use crate::protocol::{LowState, MotorCmd, KD_MAX, KP_MAX, MODE_SERVO, MOTORS};
@@ -90,6 +92,8 @@ pub struct Safety {
     trip: Option<Trip>,
     power_count: u32,
     exempt: [bool; MOTORS],
+    /// The last output was the servo command (the protections watch only then).
+    servoing: bool,
     measured: Option<([f32; MOTORS], [f32; MOTORS])>,
     pub counters: SafetyCounters,
 }
@@ -109,6 +113,7 @@ impl Safety {
             trip: None,
             power_count: 0,
             exempt: [false; MOTORS],
+            servoing: false,
             measured: None,
             counters: SafetyCounters::default(),
         }
@@ -123,15 +128,11 @@ impl Safety {
         self.trip.as_ref()
     }
 
-    /// Allows servo commands; clears a trip. Joints inside the margin now are
-    /// exempt from PositionProtect until they leave it.
+    /// Allows servo commands; clears a trip.
     pub fn arm(&mut self) {
         self.armed = true;
         self.trip = None;
         self.power_count = 0;
-        if let Some((q, _)) = self.measured {
-            self.exempt = std::array::from_fn(|i| self.near_limit(i, q[i]));
-        }
     }
 
     pub fn disarm(&mut self) {
@@ -155,7 +156,7 @@ impl Safety {
         let q: [f32; MOTORS] = std::array::from_fn(|i| s.motors[i].q_rad);
         let dq: [f32; MOTORS] = std::array::from_fn(|i| s.motors[i].dq_radps);
         self.measured = Some((q, dq));
-        if !self.armed {
+        if !(self.armed && self.servoing) {
             return;
         }
         for i in 0..MOTORS {
@@ -183,6 +184,16 @@ impl Safety {
     /// The motor commands for this cycle at `now_us`, from the latest command
     /// and the time it was received (same clock).
     pub fn output(&mut self, now_us: i64, latest: Option<(&A1Command, i64)>) -> ([MotorCmd; MOTORS], Output) {
+        let (motors, why) = self.decide(now_us, latest);
+        let starting = why == Output::Servo && !self.servoing;
+        if let (true, Some((q, _))) = (starting, self.measured) {
+            self.exempt = std::array::from_fn(|i| self.near_limit(i, q[i]));
+        }
+        self.servoing = why == Output::Servo;
+        (motors, why)
+    }
+
+    fn decide(&mut self, now_us: i64, latest: Option<(&A1Command, i64)>) -> ([MotorCmd; MOTORS], Output) {
         let Some((c, received_us)) = latest else {
             return (self.damping(), Output::NoCommand);
         };

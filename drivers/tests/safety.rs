@@ -111,6 +111,8 @@ fn position_protection_damps_and_disarms_until_armed_again() {
     let mut st = standing();
     s.observe(&st);
     s.arm();
+    let c = servo(0.0, 20.0, 0.0);
+    assert_eq!(s.output(0, Some((&c, 0))).1, Output::Servo);
     st.motors[4].q_rad = -1.0; // FL thigh: limit -1.047, within 0.087
     s.observe(&st);
     assert!(!s.armed());
@@ -121,6 +123,7 @@ fn position_protection_damps_and_disarms_until_armed_again() {
     assert!(s.trip().unwrap().to_string().contains("FL_thigh"), "{}", s.trip().unwrap());
     // Arming again with the joint still inside the margin: exempt until it leaves it.
     s.arm();
+    assert_eq!(s.output(0, Some((&c, 0))).1, Output::Servo);
     s.observe(&st);
     assert!(s.armed());
     st.motors[4].q_rad = 0.67;
@@ -137,6 +140,7 @@ fn power_protection_trips_after_six_cycles_over_1000_w() {
     let mut st = standing();
     s.observe(&st);
     s.arm();
+    s.output(0, Some((&servo(0.0, 20.0, 0.0), 0)));
     // 12 motors x 10 N m x 10 rad/s = 1200 W.
     for m in st.motors.iter_mut().take(12) {
         m.tau_est_nm = 10.0;
@@ -152,10 +156,22 @@ fn power_protection_trips_after_six_cycles_over_1000_w() {
     let mut s = safety();
     s.observe(&standing());
     s.arm();
+    s.output(0, Some((&servo(0.0, 20.0, 0.0), 0)));
     for _ in 0..5 {
         s.observe(&st);
     }
     s.observe(&standing());
+    s.observe(&st);
+    assert!(s.armed());
+}
+
+#[test]
+fn nothing_trips_while_damping() {
+    let mut s = safety();
+    let mut st = standing();
+    s.arm();
+    s.output(0, None);
+    st.motors[2].q_rad = -2.65; // a folded calf sagging onto its stop
     s.observe(&st);
     assert!(s.armed());
 }

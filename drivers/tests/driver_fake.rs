@@ -1,0 +1,130 @@
+//! The driver against the fake robot, in one process and without sockets:
+//! the datagrams go straight from one core to the other, so these tests
+//! exercise the whole protocol path (encode, CRC, fixed point, motor law)
+//! deterministically.
+
+use bound_drivers::driver::Driver;
+use bound_drivers::fake::FakeRobot;
+use bound_drivers::protocol::{cmd, LowCmd, LowState, MODE_SERVO, POS_STOP_F};
+use bound_drivers::safety::Output;
+use bound_drivers::DriverConfig;
+use bound_model::Robot;
+use bound_sim::{Sim, SimConfig, StartPose};
+use bound_types::bound::{A1Command, DriverControl, UserCommand};
+use bound_wbc::Wbc;
+
+fn fake(pose: StartPose) -> FakeRobot {
+    let mut cfg = SimConfig::from_config(&bound_config::Config::defaults()).unwrap();
+    cfg.start_pose = pose;
+    FakeRobot::new(Sim::new(cfg, Robot::a1()).unwrap())
+}
+
+fn driver(armed: bool) -> Driver {
+    Driver::new(DriverConfig::defaults(), &Robot::a1(), armed)
+}
+
+#[test]
+fn bad_crc_and_short_datagrams_are_dropped_and_counted() {
+    let mut d = driver(false);
+    let good = LowState::default().encode();
+    assert!(d.on_datagram(&good, 0).is_ok());
+    let mut bad = good;
+    bad[300] ^= 0x10;
+    assert!(d.on_datagram(&bad, 1).is_err());
+    assert!(d.on_datagram(&good[..700], 2).is_err());
+    assert!(d.on_datagram(&[0u8; 891], 3).is_err(), "the SDK's C struct size is not the wire form");
+    assert_eq!((d.counters.crc_errors, d.counters.bad_length, d.counters.states), (1, 2, 1));
+    let s = d.on_datagram(&good, 4).unwrap();
+    assert_eq!((s.tick, s.source.as_str()), (2, "a1"), "ticks count valid states only");
+    // The fake drops bad commands the same way, and answers nothing for them.
+    let mut f = fake(StartPose::Stand);
+    let c = LowCmd::default().encode();
+    let mut bad = c;
+    bad[20] ^= 1;
+    assert!(f.on_datagram(&bad).is_err());
+    assert!(f.on_datagram(&c[..cmd::LEN - 4]).is_err());
+    let mut high = LowCmd::default();
+    high.header.level_flag = 0x00;
+    assert!(f.on_datagram(&high.encode()).is_err());
+    assert!(f.on_datagram(&c).is_ok());
+    let k = &f.counters;
+    assert_eq!((k.crc_errors, k.bad_length, k.not_low_level, k.replies), (1, 1, 1, 1));
+}
+
+#[test]
+fn lost_replies_and_late_commands_are_counted() {
+    let mut d = driver(true);
+    let state = LowState::default().encode();
+    d.cycle(0);
+    d.cycle(1000); // no reply to the first
+    assert_eq!(d.counters.lost_replies, 1);
+    d.on_datagram(&state, 1100).unwrap(); // tick 1
+    d.on_command(A1Command { tick: 1, mode: A1Command::MODE_DAMPING, ..Default::default() }, 1200);
+    d.cycle(2000);
+    d.on_datagram(&state, 2100).unwrap(); // tick 2, no command answers it before the next cycle
+    d.cycle(3000);
+    assert_eq!(d.counters.late_commands, 1);
+    assert_eq!(d.counters.lost_replies, 1);
+}
+
+#[test]
+fn watchdog_reaches_damping_within_one_cycle_after_20_ms_of_silence() {
+    let mut d = driver(true);
+    let state = LowState::default().encode();
+    d.on_datagram(&state, 0).unwrap();
+    let c = A1Command { tick: 1, mode: A1Command::MODE_SERVO, kp: [20.0; 12], ..Default::default() };
+    d.on_command(c, 0);
+    // 1 kHz cycles: servo while the command is younger than 20 ms, damping from the first cycle at 20 ms.
+    for t in (1000..=25_000).step_by(1000) {
+        let bytes = d.cycle(t);
+        let low = LowCmd::decode(&bytes).unwrap();
+        if t < 20_000 {
+            assert_eq!(d.last_output(), Output::Servo, "{t} us");
+            assert_eq!(low.motors[0].kp, 20.0);
+        } else {
+            assert_eq!(d.last_output(), Output::Watchdog, "{t} us");
+            assert!(low.motors.iter().all(|m| m.mode == MODE_SERVO && m.kp == 0.0 && m.q_rad == POS_STOP_F && m.kd == 2.0));
+        }
+    }
+}
+
+#[test]
+fn arming_over_the_bus_request() {
+    let mut d = driver(false);
+    assert!(!d.safety.armed());
+    d.on_control(&DriverControl { command: DriverControl::ARM, ..Default::default() });
+    assert!(d.safety.armed());
+    assert!(d.detail().starts_with("armed"));
+    d.on_control(&DriverControl { command: DriverControl::DISARM, ..Default::default() });
+    assert!(!d.safety.armed());
+}
+
+/// wbc, the driver and the fake robot at 1 kHz, datagrams passed directly;
+/// one fake physics step per cycle. Returns the fake's trunk height.
+fn stand_up(armed: bool, pose: StartPose, seconds: f64) -> (f64, Driver) {
+    let mut f = fake(pose);
+    let mut d = driver(armed);
+    let mut wbc = Wbc::a1_default();
+    let user = UserCommand { mode: UserCommand::MODE_STAND, ..Default::default() };
+    for k in 0..(seconds * 1000.0) as i64 {
+        let now_us = k * 1000;
+        let reply = f.on_datagram(&d.cycle(now_us)).expect("the fake takes the driver's datagrams");
+        let state = d.on_datagram(&reply, now_us + 100).expect("the driver takes the fake's");
+        let (command, _) = wbc.step(&state, None, &user);
+        d.on_command(command, now_us + 200);
+        f.step();
+    }
+    (f.sim().truth().p_world_m[2], d)
+}
+
+#[test]
+fn the_stack_stands_the_fake_robot_up_over_the_protocol_only_when_armed() {
+    let (z, d) = stand_up(true, StartPose::Lie, 3.0);
+    assert_eq!(d.safety.trip(), None);
+    assert!(z > 0.26, "armed: trunk at {z:.3} m after standing up from lying");
+    assert_eq!((d.counters.crc_errors, d.counters.lost_replies), (0, 0));
+    assert_eq!(d.safety.counters.trips, 0, "{:?}", d.safety.trip());
+    let (z, d) = stand_up(false, StartPose::Lie, 3.0);
+    assert!(z < 0.15, "not armed: the robot stays down ({z:.3} m)");
+    assert_eq!(d.last_output(), Output::NotArmed);
+}
