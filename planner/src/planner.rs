@@ -56,7 +56,13 @@ pub struct PlannerStats {
     pub qp_infeasible: u64,
     pub qp_failed: u64,
     pub bad_estimates: u64,
+    /// Times the estimates jumped (a new state source, a restart) and the gait started over.
+    pub resets: u64,
 }
+
+/// Estimates further apart than this (or going back in time) come from a new
+/// state source: the planner starts over, µs.
+const DISCONTINUITY_US: i64 = 100_000;
 
 /// The planner's memory between steps.
 pub struct Planner {
@@ -72,6 +78,7 @@ pub struct Planner {
     f_prev: [Vector3<f64>; 4],
     yaw_des: Option<f64>,
     last_utime: Option<i64>,
+    last_tick: Option<i64>,
     solver: QpSolver,
     pub stats: PlannerStats,
 }
@@ -125,9 +132,25 @@ impl Planner {
             f_prev: [Vector3::zeros(); 4],
             yaw_des: None,
             last_utime: None,
+            last_tick: None,
             solver: QpSolver::default(),
             stats: PlannerStats::default(),
         }
+    }
+
+    /// Forgets the gait, touchdowns, swing starts and heading: after a swap of
+    /// the state source the world frame and the clock are new.
+    fn restart(&mut self) {
+        self.stats.resets += 1;
+        self.bound_start_utime = None;
+        self.prev_stance = [true; 4];
+        self.touchdown = [None; 2];
+        self.front_touchdown_t = 0.0;
+        self.swing_start = [None; 4];
+        self.f_prev = [Vector3::zeros(); 4];
+        self.yaw_des = None;
+        self.last_utime = None;
+        self.last_tick = None;
     }
 
     pub fn a1_default() -> Planner {
@@ -170,6 +193,12 @@ impl Planner {
             plan.stance = [true; 4];
             return plan;
         }
+        let jumped = self.last_utime.is_some_and(|u| est.utime <= u || est.utime - u > DISCONTINUITY_US)
+            || self.last_tick.is_some_and(|t| est.tick <= t || est.tick - t > DISCONTINUITY_US / 1000);
+        if jumped {
+            self.restart();
+        }
+        self.last_tick = Some(est.tick);
         let dt = self.last_utime.map_or(0.0, |u| (est.utime - u) as f64 * 1e-6).clamp(0.0, 0.1);
         self.last_utime = Some(est.utime);
         let q = est.quat;

@@ -139,3 +139,23 @@ fn a_nan_estimate_is_counted_and_plans_nothing() {
     assert_eq!(net_force(&plan), Vector3::zeros());
     assert_eq!(plan.qp_status, LegPlan::QP_NOT_RUN);
 }
+
+/// A swap of the state source: estimates going back in time (or far ahead)
+/// restart the gait from its beginning instead of planning from a stale clock.
+#[test]
+fn a_jump_in_the_estimates_restarts_the_gait() {
+    let mut planner = Planner::a1_default();
+    let h = stand_height(&planner);
+    let bound = UserCommand { mode: UserCommand::MODE_BOUND, template_id: UserCommand::TEMPLATE_SLIP, ..Default::default() };
+    planner.step(&estimate(&planner, 0, h, 0.0), &bound);
+    for k in 1..100 {
+        planner.step(&estimate(&planner, 50_000 + 2 * k, h, 0.0), &bound);
+    }
+    assert_eq!(planner.stats.resets, 1, "0 -> 50 s is a jump");
+    let again = planner.step(&estimate(&planner, 10, h, 0.0), &bound);
+    assert_eq!(planner.stats.resets, 2, "back in time is a jump");
+    // Exactly what a planner that never saw the old source plans.
+    let mut fresh = Planner::a1_default();
+    let expected = fresh.step(&estimate(&fresh, 10, h, 0.0), &bound);
+    assert_eq!((again.phase, again.stance, again.f_world_n), (expected.phase, expected.stance, expected.f_world_n));
+}

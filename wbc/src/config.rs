@@ -35,6 +35,7 @@ pub struct WbcConfig {
     pub measure_noise_height_m: f64,
     pub slip_gate_mps: f64,
     pub contact_force_n: f64,
+    pub swap_damping_s: f64,
 }
 
 impl WbcConfig {

@@ -8,7 +8,9 @@
 //! compensation, swing legs follow the plan's cycloid with the eq 8 foot PD).
 //! Safety before everything: a non-finite or absurd state means damping; a
 //! plan older than `plan_stale_ms` is never tracked (the robot stands); a
-//! new state source or a jump in ticks resets the estimator and damps.
+//! new state source or a jump in ticks (a live swap) resets the estimator and
+//! damps for `swap_damping_s`, then the robot stands up and follows the user
+//! command again.
 
 mod config;
 pub mod estimator;
@@ -44,7 +46,13 @@ pub struct WbcStats {
     pub bad_states: u64,
     pub stale_plans: u64,
     pub source_changes: u64,
+    /// States missing between two consecutive ones (lost on the bus).
+    pub missed_states: u64,
 }
+
+/// A tick this far past the previous one (or not after it) is a new source,
+/// not lost messages: 50 ms at 1 kHz.
+const MAX_TICK_GAP: i64 = 50;
 
 pub struct Wbc {
     cfg: WbcConfig,
@@ -55,6 +63,8 @@ pub struct Wbc {
     effort_nm: [f64; NUM_JOINTS],
     last_source: Option<String>,
     last_tick: Option<i64>,
+    /// After a new source or a tick jump: damping until this utime (of the new source).
+    damp_until_utime: Option<i64>,
     stance_ticks: [u32; 4],
     pub stats: WbcStats,
 }
@@ -75,6 +85,7 @@ impl Wbc {
             effort_nm,
             last_source: None,
             last_tick: None,
+            damp_until_utime: None,
             stance_ticks: [0; 4],
             stats: WbcStats::default(),
         }
@@ -120,12 +131,15 @@ impl Wbc {
     /// One control step.
     pub fn step(&mut self, s: &A1State, plan: Option<&LegPlan>, cmd: &UserCommand) -> (A1Command, StateEstimate) {
         self.stats.steps += 1;
-        let jumped = self.last_tick.is_some_and(|t| s.tick != t + 1);
+        // A few lost states are not a new source; going back or far ahead is.
+        let jumped = self.last_tick.is_some_and(|t| s.tick <= t || s.tick > t + MAX_TICK_GAP);
+        self.stats.missed_states += self.last_tick.map_or(0, |t| (s.tick - t - 1).clamp(0, MAX_TICK_GAP) as u64);
         let switched = self.last_source.as_deref().is_some_and(|src| src != s.source);
         if jumped || switched {
             self.stats.source_changes += 1;
             self.estimator.reset();
             self.mode = Mode::Damping;
+            self.damp_until_utime = Some(s.utime + (self.cfg.swap_damping_s * 1e6) as i64);
         }
         self.last_tick = Some(s.tick);
         self.last_source = Some(s.source.clone());
@@ -161,6 +175,13 @@ impl Wbc {
     }
 
     fn transition(&mut self, s: &A1State, cmd: &UserCommand) {
+        if let Some(until) = self.damp_until_utime {
+            if s.utime < until {
+                self.mode = Mode::Damping;
+                return;
+            }
+            self.damp_until_utime = None;
+        }
         let standing_up_done = matches!(&self.mode, Mode::StandingUp { start_utime, .. } if (s.utime - start_utime) as f64 * 1e-6 >= self.cfg.stand_up_s);
         if standing_up_done {
             self.mode = Mode::Standing;

@@ -108,6 +108,7 @@ pub fn run(
                 ("bad_states", st.bad_states as i64),
                 ("stale_plans", st.stale_plans as i64),
                 ("source_changes", st.source_changes as i64),
+                ("missed_states", st.missed_states as i64),
             ];
             let status = ProcessStatus::heartbeat(
                 "wbc",

@@ -3,7 +3,7 @@
 use bound_planner::Planner;
 use bound_sim::{Sim, StartPose};
 use bound_types::bound::{LegPlan, StateEstimate, UserCommand};
-use bound_wbc::{Mode, Wbc};
+use bound_wbc::{Mode, Wbc, WbcConfig};
 
 fn cmd(mode: i8) -> UserCommand {
     UserCommand { mode, template_id: UserCommand::TEMPLATE_SLIP, ..Default::default() }
@@ -150,10 +150,26 @@ fn a_new_state_source_resets_to_damping() {
     let mut other = state.clone();
     other.source = "a1".into();
     other.tick = 7;
-    let (_, _) = wbc.step(&other, None, &user);
+    let (c, _) = wbc.step(&other, None, &user);
     assert_eq!(wbc.stats.source_changes, 1);
-    // Damping for that step, then standing up again from where the legs are.
-    assert!(matches!(wbc.mode(), Mode::StandingUp { .. }));
+    assert_eq!(c.mode, bound_types::bound::A1Command::MODE_DAMPING);
+    // Damping for swap_damping_s (0.5 s), then standing up again from where the legs are.
+    let swap_us = (WbcConfig::defaults().swap_damping_s * 1e6) as i64;
+    for k in 1..=swap_us / 1000 {
+        other.tick += 1;
+        other.utime += 1000;
+        let (c, _) = wbc.step(&other, None, &user);
+        if other.utime - state.utime < swap_us {
+            assert_eq!(c.mode, bound_types::bound::A1Command::MODE_DAMPING, "{k} ms after the swap");
+        }
+    }
+    assert!(matches!(wbc.mode(), Mode::StandingUp { .. }), "{:?}", wbc.mode());
+    // A lost message or two is not a new source.
+    other.tick += 3;
+    other.utime += 3000;
+    wbc.step(&other, None, &user);
+    assert_eq!(wbc.stats.source_changes, 1);
+    assert_eq!(wbc.stats.missed_states, 2);
 }
 
 /// Stance legs push with -Jᵀ f: given the weight as the plan's forces (and
