@@ -5,6 +5,8 @@
 
 mod bench_cmd;
 mod demo_cmd;
+mod driver_cmd;
+mod launch_cmd;
 mod log_cmd;
 mod model_cmd;
 mod planner_cmd;
@@ -14,6 +16,8 @@ mod schema;
 mod send_cmd;
 mod sim_cmd;
 mod spy;
+mod status_cmd;
+mod supervise;
 mod types_cmd;
 mod wbc_cmd;
 
@@ -67,6 +71,19 @@ enum Command {
     Wbc(wbc_cmd::WbcArgs),
     /// The planner as a process on the bus (gait, templates, force QP, footholds).
     Planner(planner_cmd::PlannerArgs),
+    /// The A1 driver: the robot's low-level UDP protocol <-> A1_COMMAND / A1_STATE, with the safety layer.
+    Driver(driver_cmd::DriverArgs),
+    /// A fake A1 on UDP: the robot's side of the protocol, backed by the Bullet sim.
+    #[command(name = "fake-a1")]
+    FakeA1(driver_cmd::FakeArgs),
+    /// Arm (or --disarm) the A1 driver: servo commands reach the robot only when armed.
+    Arm(driver_cmd::ArmArgs),
+    /// Each process's health, from the heartbeats on BOUND_STATUS.
+    Status(status_cmd::StatusArgs),
+    /// Start and supervise the processes of a launch file: sim, fake, hardware or FILE.toml.
+    Launch(launch_cmd::LaunchArgs),
+    /// Swap the state source of a running `bound launch` (sim or driver); wbc and planner keep running.
+    Swap(launch_cmd::SwapArgs),
     /// Benchmarks that print figures (and JSON with --json FILE).
     Bench {
         #[command(subcommand)]
@@ -163,5 +180,11 @@ fn run(cli: Cli) -> Result<()> {
         Command::Wbc(args) => wbc_cmd::run(url, args),
         Command::Report(args) => report_cmd::run(args),
         Command::Bench { command } => bench_cmd::run(command),
+        Command::Driver(args) => driver_cmd::run_driver(url, args),
+        Command::FakeA1(args) => driver_cmd::run_fake(url, args),
+        Command::Arm(args) => driver_cmd::run_arm(url, args),
+        Command::Status(args) => status_cmd::run(url, args),
+        Command::Launch(args) => launch_cmd::run(url, args),
+        Command::Swap(args) => launch_cmd::swap(url, args),
     }
 }

@@ -21,6 +21,7 @@ use nalgebra::{Quaternion, UnitQuaternion};
 use serde_json::json;
 use std::path::PathBuf;
 use std::time::Instant;
+use crate::supervise::{spawn, terminate};
 
 /// A trunk lower than this or tilted more than this has fallen, m / rad.
 const FALLEN_HEIGHT_M: f64 = 0.15;
@@ -105,6 +106,8 @@ struct Metrics {
     est_err: Vec<f64>,
     peak_fz: f64,
     fell_at: Option<f64>,
+    /// Closest approach of any joint to its URDF limit while bounding, rad, and the joint.
+    limit_margin: Option<(f64, usize)>,
     sim_s: f64,
     /// Over LCM: wall time from the first state to the last, s.
     stepping_s: Option<f64>,
@@ -131,6 +134,17 @@ impl Metrics {
     }
 }
 
+impl Metrics {
+    fn joint_margins(&mut self, limits: &[(f64, f64)], q: &[f32; 12]) {
+        for (i, (lo, hi)) in limits.iter().enumerate() {
+            let margin = (f64::from(q[i]) - lo).min(hi - f64::from(q[i]));
+            if self.limit_margin.is_none_or(|(m, _)| margin < m) {
+                self.limit_margin = Some((margin, i));
+            }
+        }
+    }
+}
+
 fn mean(x: &[f64]) -> f64 {
     if x.is_empty() {
         f64::NAN
@@ -149,6 +163,8 @@ fn in_process(args: &RunArgs, cfg: &bound_config::Config, sc: &Scenario, steps: 
         None => None,
     };
     let pb = progress(steps);
+    let robot = bound_model::Robot::a1();
+    let limits: Vec<(f64, f64)> = bound_model::Leg::ALL.iter().flat_map(|&l| robot.leg_limits(l)).collect();
     let mut state = sim.state();
     let mut plan: Option<LegPlan> = None;
     for k in 0..steps {
@@ -169,6 +185,9 @@ fn in_process(args: &RunArgs, cfg: &bound_config::Config, sc: &Scenario, steps: 
             if planned {
                 log.write(at, channels::LEG_PLAN, &plan.as_ref().expect("just planned").encode()?)?;
             }
+        }
+        if user.mode == UserCommand::MODE_BOUND {
+            m.joint_margins(&limits, &state.q);
         }
         if !m.observe(state.tick as f64 * sc.dt, &truth, &estimate) {
             break;
@@ -197,45 +216,6 @@ fn progress(steps: u64) -> indicatif::ProgressBar {
     pb
 }
 
-/// A child process of the run, its output in the run folder.
-struct Child {
-    name: &'static str,
-    child: std::process::Child,
-}
-
-fn spawn(dir: &std::path::Path, name: &'static str, args: &[String]) -> Result<Child> {
-    let exe = std::env::current_exe().context("cannot find this program to start the processes")?;
-    let out = std::fs::File::create(dir.join(format!("{name}.log")))?;
-    let child = std::process::Command::new(exe)
-        .args(args)
-        .stdout(out.try_clone()?)
-        .stderr(out)
-        .stdin(std::process::Stdio::null())
-        .spawn()
-        .with_context(|| format!("cannot start {name}"))?;
-    Ok(Child { name, child })
-}
-
-fn terminate(children: &mut [Child]) {
-    for c in children.iter_mut() {
-        if c.child.try_wait().ok().flatten().is_some() {
-            continue;
-        }
-        let _ = std::process::Command::new("kill")
-            .args(["-INT", &c.child.id().to_string()])
-            .stderr(std::process::Stdio::null())
-            .status();
-    }
-    for c in children.iter_mut() {
-        let end = Instant::now() + std::time::Duration::from_secs(3);
-        while c.child.try_wait().ok().flatten().is_none() && Instant::now() < end {
-            std::thread::sleep(std::time::Duration::from_millis(20));
-        }
-        let _ = c.child.kill();
-        let _ = c.child.wait();
-    }
-}
-
 /// The three processes on the bus, supervised from here.
 fn over_lcm(args: &RunArgs, sc: &Scenario, steps: u64, m: &mut Metrics) -> Result<PathBuf> {
     use bound_types::bound::A1State;
@@ -260,13 +240,13 @@ fn over_lcm(args: &RunArgs, sc: &Scenario, steps: u64, m: &mut Metrics) -> Resul
         args.config.iter().flat_map(|c| ["--config".to_string(), c.display().to_string()]).collect();
     let with = |base: &[&str]| base.iter().map(|s| s.to_string()).chain(config.iter().cloned()).collect::<Vec<_>>();
     let mut children = vec![
-        spawn(&dir, "planner", &with(&["planner", "--lockstep"]))?,
-        spawn(&dir, "wbc", &with(&["wbc", "--lockstep"]))?,
+        spawn(&dir, "planner", None, &with(&["planner", "--lockstep"]))?,
+        spawn(&dir, "wbc", None, &with(&["wbc", "--lockstep"]))?,
     ];
     std::thread::sleep(std::time::Duration::from_millis(500));
     // The operator's commands go one tick ahead, so no process waits for them.
     lcm.publish(channels::USER_COMMAND, &sc.user(0))?;
-    children.push(spawn(&dir, "sim", &with(&["sim", "--lockstep", "--steps", &steps.to_string()]))?);
+    children.push(spawn(&dir, "sim", None, &with(&["sim", "--lockstep", "--steps", &steps.to_string()]))?);
     let stop = crate::stop_flag()?;
     let pb = progress(steps);
     let mut pending_truth: std::collections::BTreeMap<i64, SimTruth> = Default::default();
@@ -320,7 +300,7 @@ fn over_lcm(args: &RunArgs, sc: &Scenario, steps: u64, m: &mut Metrics) -> Resul
             break;
         }
         if let Some(c) =
-            children.iter_mut().take(2).find_map(|c| c.child.try_wait().ok().flatten().map(|s| (c.name, s)))
+            children.iter_mut().take(2).find_map(|c| c.exited().map(|s| (c.name.clone(), s)))
         {
             failure = Some(format!("{} exited early with {}", c.0, c.1));
             break;
@@ -375,6 +355,8 @@ pub fn run(args: RunArgs) -> Result<()> {
         "fell_at_s": m.fell_at,
         "pitch_amp_rad": amp,
         "peak_fz_n": m.peak_fz,
+        "min_joint_limit_margin_rad": m.limit_margin.map(|(v, _)| v),
+        "min_joint_limit_margin_joint": m.limit_margin.map(|(_, i)| bound_model::Leg::ALL[i / 3].joint_name(i % 3)),
         "estimator_vx_rmse_mps": rmse,
         "estimator_vx_bias_mps": mean(&m.est_err),
         "rtf": rtf,

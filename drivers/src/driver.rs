@@ -170,6 +170,21 @@ pub fn a1_state(low: &LowState, tick: i64, utime: i64) -> A1State {
 
 const _: () = assert!(MOTORS == bound_model::NUM_JOINTS);
 
+/// Tells the operator (on stderr, the driver's log) when the output changes
+/// for a safety reason, and when it comes back.
+fn report_change(driver: &Driver, before: Output, now_us: i64) {
+    let now = driver.last_output();
+    let t = now_us as f64 * 1e-6;
+    match (before, now) {
+        (a, b) if a == b => {}
+        (_, Output::Watchdog) => eprintln!("a1-driver: {t:.3} s: no A1_COMMAND for the watchdog time: damping"),
+        (_, Output::Tripped) => eprintln!("a1-driver: {t:.3} s: {}: damping, disarmed", driver.detail()),
+        (_, Output::BadCommand) => eprintln!("a1-driver: {t:.3} s: bad A1_COMMAND (non-finite or unknown mode): damping"),
+        (Output::Watchdog, b) => eprintln!("a1-driver: {t:.3} s: commands are back ({b:?})"),
+        _ => {}
+    }
+}
+
 /// Where the driver talks to the robot.
 #[derive(Debug, Clone)]
 pub struct Endpoints {
@@ -181,6 +196,7 @@ pub struct Endpoints {
 pub fn open(e: &Endpoints) -> std::io::Result<UdpSocket> {
     let s = UdpSocket::bind(e.bind)?;
     s.connect(e.robot)?;
+    s.set_nonblocking(true)?;
     Ok(s)
 }
 
@@ -209,8 +225,10 @@ pub fn run(
         if let Some(c) = commands.try_iter().last() {
             driver.on_command(c.msg, now_us());
         }
+        let before = driver.last_output();
         // A failed send (robot unreachable) shows as lost replies; the loop goes on.
         let _ = socket.send(&driver.cycle(now_us()));
+        report_change(&driver, before, now_us());
         cycles += 1;
         deadline += period;
         let now = Instant::now();
@@ -219,14 +237,16 @@ pub fn run(
             deadline = now;
         }
         while let Some(left) = deadline.checked_duration_since(Instant::now()).filter(|d| !d.is_zero()) {
-            socket.set_read_timeout(Some(left)).ok();
+            if !crate::wait::readable(socket, left) {
+                break;
+            }
             match socket.recv(&mut buf) {
                 Ok(n) => {
                     if let Ok(state) = driver.on_datagram(&buf[..n], now_us()) {
                         lcm.publish(channels::A1_STATE, &state)?;
                     }
                 }
-                Err(e) if matches!(e.kind(), std::io::ErrorKind::WouldBlock | std::io::ErrorKind::TimedOut) => break,
+                Err(e) if e.kind() == std::io::ErrorKind::WouldBlock => continue,
                 // ECONNREFUSED from an earlier send to a closed port: nothing to read yet.
                 Err(_) => std::thread::sleep(left.min(Duration::from_micros(200))),
             }

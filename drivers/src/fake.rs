@@ -153,17 +153,23 @@ pub fn run(mut fake: FakeRobot, socket: &UdpSocket, lcm: Option<&Lcm>, stop: &At
     let mut deadline = Instant::now() + dt;
     let mut buf = [0u8; 2048];
     let mut peer: Option<SocketAddr> = None;
+    socket.set_nonblocking(true).map_err(|cause| BusError::Socket { url: "the fake robot's UDP socket".into(), cause })?;
     let (mut last_status, mut commands_at_status) = (Instant::now(), 0u64);
+    let (mut last_step, mut max_step_gap_us) = (Instant::now(), 0i64);
     while !stop.load(Ordering::Relaxed) {
         while let Some(left) = deadline.checked_duration_since(Instant::now()).filter(|d| !d.is_zero()) {
-            socket.set_read_timeout(Some(left)).ok();
-            let Ok((n, from)) = socket.recv_from(&mut buf) else { break };
+            if !crate::wait::readable(socket, left) {
+                break;
+            }
+            let Ok((n, from)) = socket.recv_from(&mut buf) else { continue };
             if let Ok(reply) = fake.on_datagram(&buf[..n]) {
                 peer = Some(from);
                 let _ = socket.send_to(&reply, from);
             }
         }
         fake.step();
+        max_step_gap_us = max_step_gap_us.max(last_step.elapsed().as_micros() as i64);
+        last_step = Instant::now();
         deadline += dt;
         let now = Instant::now();
         if now > deadline + dt {
@@ -182,6 +188,7 @@ pub fn run(mut fake: FakeRobot, socket: &UdpSocket, lcm: Option<&Lcm>, stop: &At
                 ("bad_length", c.bad_length as i64),
                 ("not_low_level", c.not_low_level as i64),
                 ("steps", c.steps as i64),
+                ("max_step_gap_us", std::mem::take(&mut max_step_gap_us)),
             ];
             let detail = match peer {
                 Some(p) => format!("serving {p}"),

@@ -9,3 +9,4 @@ pub mod config;
 pub use config::DriverConfig;
 pub mod driver;
 pub mod fake;
+pub mod wait;

@@ -19,9 +19,10 @@
 //! `position_margin_rad` of a limit) and PowerProtect (the SDK's up/down
 //! counter on `Σ|τ·dq|`). The SDK stops the program on a trip; here a trip
 //! disarms (damping) and is kept, with its reason, until the operator arms
-//! again. A joint already inside the margin when servoing starts (a folded
-//! leg at start-up sags to about -149.5° under damping, a1.md's pitfall) is
-//! exempt until it leaves the margin, so a folded robot can still stand up.
+//! again. A joint already within twice the margin when servoing starts (a
+//! folded leg at start-up sags to about -149.5° under damping, a1.md's
+//! pitfall) is exempt until it is twice the margin out, so a folded robot
+//! can still stand up.
 //! While damping, nothing drives the joints, so nothing is checked.
 
 use crate::config::DriverConfig;
@@ -98,6 +99,12 @@ pub struct Safety {
     pub counters: SafetyCounters,
 }
 
+/// A joint within this many margins of a limit when servoing starts is exempt
+/// from PositionProtect until it is that far out: standing up from a folded
+/// pose first pushes the calves further into their stops (measured with the
+/// fake robot: from -2.60 to -2.615 rad, inside the -2.61 margin).
+const EXEMPT_BAND: f32 = 2.0;
+
 /// Largest value of PowerProtect's counter (safety.h).
 const POWER_COUNT_MAX: u32 = 10;
 
@@ -139,8 +146,9 @@ impl Safety {
         self.armed = false;
     }
 
-    fn near_limit(&self, i: usize, q: f32) -> bool {
-        let m = self.cfg.position_margin_rad as f32;
+    /// Whether joint `i` at `q` is within `margins` protection margins of a limit.
+    fn near_limit(&self, i: usize, q: f32, margins: f32) -> bool {
+        let m = margins * self.cfg.position_margin_rad as f32;
         q < self.lower_rad[i] + m || q > self.upper_rad[i] - m
     }
 
@@ -160,9 +168,9 @@ impl Safety {
             return;
         }
         for i in 0..MOTORS {
-            let near = self.near_limit(i, q[i]);
+            let near = self.near_limit(i, q[i], 1.0);
             if self.exempt[i] {
-                self.exempt[i] = near;
+                self.exempt[i] = self.near_limit(i, q[i], EXEMPT_BAND);
             } else if near {
                 let (lower_rad, upper_rad) = (self.lower_rad[i], self.upper_rad[i]);
                 return self.trip_now(Trip::Position { joint: i, q_rad: q[i], lower_rad, upper_rad });
@@ -187,7 +195,7 @@ impl Safety {
         let (motors, why) = self.decide(now_us, latest);
         let starting = why == Output::Servo && !self.servoing;
         if let (true, Some((q, _))) = (starting, self.measured) {
-            self.exempt = std::array::from_fn(|i| self.near_limit(i, q[i]));
+            self.exempt = std::array::from_fn(|i| self.near_limit(i, q[i], EXEMPT_BAND));
         }
         self.servoing = why == Output::Servo;
         (motors, why)

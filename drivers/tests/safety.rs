@@ -126,6 +126,9 @@ fn position_protection_damps_and_disarms_until_armed_again() {
     assert_eq!(s.output(0, Some((&c, 0))).1, Output::Servo);
     s.observe(&st);
     assert!(s.armed());
+    st.motors[4].q_rad = -1.02; // further in: still exempt
+    s.observe(&st);
+    assert!(s.armed());
     st.motors[4].q_rad = 0.67;
     s.observe(&st);
     st.motors[4].q_rad = -1.0;
@@ -163,6 +166,24 @@ fn power_protection_trips_after_six_cycles_over_1000_w() {
     s.observe(&standing());
     s.observe(&st);
     assert!(s.armed());
+}
+
+#[test]
+fn a_joint_just_outside_the_margin_at_servo_start_is_exempt_too() {
+    let mut s = safety();
+    let mut st = standing();
+    st.motors[2].q_rad = -2.60; // folded calf, 0.097 from the stop (margin 0.087)
+    s.observe(&st);
+    s.arm();
+    s.output(0, Some((&servo(-1.3, 20.0, 0.0), 0)));
+    st.motors[2].q_rad = -2.615; // standing up pushes it in first
+    s.observe(&st);
+    assert!(s.armed(), "{:?}", s.trip());
+    st.motors[2].q_rad = -1.3;
+    s.observe(&st);
+    st.motors[2].q_rad = -2.62;
+    s.observe(&st);
+    assert!(!s.armed(), "protected again once it has left the band");
 }
 
 #[test]

@@ -61,8 +61,9 @@ pub struct PlannerStats {
 }
 
 /// Estimates further apart than this (or going back in time) come from a new
-/// state source: the planner starts over, µs.
-const DISCONTINUITY_US: i64 = 100_000;
+/// state source: the planner starts over, µs. (wbc uses the same 0.5 s: a
+/// machine stalling for tens of ms is not a new source.)
+const DISCONTINUITY_US: i64 = 500_000;
 
 /// The planner's memory between steps.
 pub struct Planner {

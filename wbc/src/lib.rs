@@ -51,8 +51,10 @@ pub struct WbcStats {
 }
 
 /// A tick this far past the previous one (or not after it) is a new source,
-/// not lost messages: 50 ms at 1 kHz.
-const MAX_TICK_GAP: i64 = 50;
+/// not lost or skipped states: 0.5 s at 1 kHz. (A restarted source counts
+/// from 0 again and a swapped one changes `source`; a machine that stalls for
+/// tens of ms must not reset the estimator in the middle of a stride.)
+const MAX_TICK_GAP: i64 = 500;
 
 pub struct Wbc {
     cfg: WbcConfig,

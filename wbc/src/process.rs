@@ -23,6 +23,8 @@ const STATUS_PERIOD: Duration = Duration::from_millis(500);
 pub struct RunReport {
     pub states: u64,
     pub lockstep_timeouts: u64,
+    /// Real time: states passed over because a newer one was already queued.
+    pub skipped_states: u64,
 }
 
 /// Waits until `pick` finds what it wants among the messages of `rx` (keeping
@@ -68,11 +70,25 @@ pub fn run(
     let mut recent = Stamped::new(|c: &UserCommand| c.utime);
     let mut report = RunReport::default();
     let mut last_status = Instant::now();
+    // The longest wait between two states in this heartbeat period (loop jitter), µs.
+    let (mut last_state_at, mut max_gap_us) = (None::<Instant>, 0i64);
     while !stop.load(Ordering::Relaxed) {
         let Some(s) = lcm.recv_timeout(&states, Duration::from_millis(50)) else {
             continue;
         };
-        let s = s.msg;
+        let mut s = s.msg;
+        let now = Instant::now();
+        if let Some(t) = last_state_at.replace(now) {
+            max_gap_us = max_gap_us.max((now - t).as_micros() as i64);
+        }
+        if !lockstep {
+            // Behind (the machine stalled): answer the newest state, not a backlog of old ones.
+            lcm.pump();
+            for newer in states.try_iter() {
+                report.skipped_states += 1;
+                s = newer.msg;
+            }
+        }
         report.states += 1;
         if lockstep {
             // The command of this state's time exactly (the operator may send ahead).
@@ -105,10 +121,12 @@ pub fn run(
             let counters = [
                 ("states", report.states as i64),
                 ("lockstep_timeouts", report.lockstep_timeouts as i64),
+                ("skipped_states", report.skipped_states as i64),
                 ("bad_states", st.bad_states as i64),
                 ("stale_plans", st.stale_plans as i64),
                 ("source_changes", st.source_changes as i64),
                 ("missed_states", st.missed_states as i64),
+                ("max_state_gap_us", std::mem::take(&mut max_gap_us)),
             ];
             let status = ProcessStatus::heartbeat(
                 "wbc",

@@ -164,12 +164,20 @@ fn a_new_state_source_resets_to_damping() {
         }
     }
     assert!(matches!(wbc.mode(), Mode::StandingUp { .. }), "{:?}", wbc.mode());
-    // A lost message or two is not a new source.
+    // Lost or skipped states (a stalled machine) are not a new source; a long jump is.
     other.tick += 3;
     other.utime += 3000;
     wbc.step(&other, None, &user);
     assert_eq!(wbc.stats.source_changes, 1);
     assert_eq!(wbc.stats.missed_states, 2);
+    other.tick += 120;
+    other.utime += 120_000;
+    wbc.step(&other, None, &user);
+    assert_eq!(wbc.stats.source_changes, 1, "120 ms stall");
+    other.tick += 1000;
+    other.utime += 1_000_000;
+    wbc.step(&other, None, &user);
+    assert_eq!(wbc.stats.source_changes, 2, "1 s ahead");
 }
 
 /// Stance legs push with -Jᵀ f: given the weight as the plan's forces (and

@@ -1,0 +1,166 @@
+//! `bound driver`, `bound fake-a1` and `bound arm`: the real robot's side.
+
+use anyhow::{bail, Context, Result};
+use bound_bus::Lcm;
+use bound_drivers::driver::{self, Driver, Endpoints};
+use bound_drivers::fake::{self, FakeRobot};
+use bound_drivers::DriverConfig;
+use bound_sim::{Sim, SimConfig, StartPose};
+use bound_types::bound::{DriverControl, ProcessStatus};
+use bound_types::channels;
+use clap::Args;
+use std::io::{BufRead, IsTerminal, Write};
+use std::net::{SocketAddr, UdpSocket};
+use std::time::{Duration, Instant};
+
+#[derive(Args, Debug)]
+pub struct DriverArgs {
+    /// The robot's low-level controller (default from [driver] robot_addr: 192.168.123.10:8007).
+    #[arg(long, value_name = "ADDR:PORT")]
+    robot: Option<SocketAddr>,
+    /// Local address to bind (default from [driver] bind_addr: 0.0.0.0:8080).
+    #[arg(long, value_name = "ADDR:PORT")]
+    bind: Option<SocketAddr>,
+    /// Commands per second: 500 or 1000 (default from [driver] rate_hz).
+    #[arg(long, value_parser = ["500", "1000"])]
+    rate: Option<String>,
+    /// Arm at start: servo commands reach the robot (otherwise damping at most until `bound arm`).
+    #[arg(long)]
+    armed: bool,
+    #[command(flatten)]
+    setup: crate::Setup,
+}
+
+fn parse_addr(text: &str, key: &str) -> Result<SocketAddr> {
+    text.parse().with_context(|| format!("[driver] {key} = '{text}' is not ADDR:PORT"))
+}
+
+pub fn run_driver(url: Option<&str>, args: DriverArgs) -> Result<()> {
+    let mut cfg = DriverConfig::from_config(&args.setup.config()?)?;
+    if let Some(r) = &args.rate {
+        cfg.rate_hz = r.parse()?;
+    }
+    let ends = Endpoints {
+        robot: args.robot.map_or_else(|| parse_addr(&cfg.robot_addr, "robot_addr"), Ok)?,
+        bind: args.bind.map_or_else(|| parse_addr(&cfg.bind_addr, "bind_addr"), Ok)?,
+    };
+    let socket = driver::open(&ends).with_context(|| {
+        format!(
+            "cannot open the robot's UDP socket (bind {}, robot {}): is another driver running, or is {} not an address of this machine?",
+            ends.bind, ends.robot, ends.bind.ip()
+        )
+    })?;
+    let lcm = Lcm::from_env(url)?;
+    let stop = crate::stop_flag()?;
+    let d = Driver::new(cfg.clone(), &args.setup.robot()?, args.armed);
+    eprintln!(
+        "a1-driver: robot {} from {}, {} Hz, {}; bus {} (Ctrl-C to stop)",
+        ends.robot,
+        socket.local_addr()?,
+        cfg.rate_hz,
+        if args.armed { "ARMED" } else { "not armed: damping at most until `bound arm`" },
+        lcm.url()
+    );
+    let c = driver::run(d, &cfg, &socket, &lcm, None, &stop)?;
+    eprintln!(
+        "a1-driver: {} commands sent, {} states, {} lost replies, {} CRC errors, {} wrong-size datagrams, {} overruns",
+        c.commands_sent, c.states, c.lost_replies, c.crc_errors, c.bad_length, c.overruns
+    );
+    Ok(())
+}
+
+#[derive(Args, Debug)]
+pub struct FakeArgs {
+    /// Where the fake robot listens (the driver's --robot).
+    #[arg(long, value_name = "ADDR:PORT", default_value = "127.0.0.1:8007")]
+    bind: SocketAddr,
+    /// Start pose: lie (legs folded, as a robot is switched on) or stand.
+    #[arg(long, default_value = "lie", value_parser = ["lie", "stand"])]
+    pose: String,
+    /// Stay off the bus (no heartbeat, no SIM_TRUTH).
+    #[arg(long)]
+    no_bus: bool,
+    #[command(flatten)]
+    setup: crate::Setup,
+}
+
+pub fn run_fake(url: Option<&str>, args: FakeArgs) -> Result<()> {
+    let mut cfg = SimConfig::from_config(&args.setup.config()?)?;
+    cfg.start_pose = if args.pose == "stand" { StartPose::Stand } else { StartPose::Lie };
+    let robot = FakeRobot::new(Sim::new(cfg, args.setup.robot()?)?);
+    let socket = UdpSocket::bind(args.bind).with_context(|| format!("cannot bind the fake robot to {}", args.bind))?;
+    let lcm = if args.no_bus { None } else { Some(Lcm::from_env(url)?) };
+    let stop = crate::stop_flag()?;
+    eprintln!(
+        "a1-fake: the A1's low-level protocol on {} backed by the Bullet sim{} (Ctrl-C to stop)",
+        socket.local_addr()?,
+        if lcm.is_some() { ", truth on SIM_TRUTH" } else { "" }
+    );
+    let c = fake::run(robot, &socket, lcm.as_ref(), &stop)?;
+    eprintln!(
+        "a1-fake: {} commands answered, {} physics steps, {} CRC errors, {} wrong-size, {} not low level, {} overruns",
+        c.replies, c.steps, c.crc_errors, c.bad_length, c.not_low_level, c.overruns
+    );
+    Ok(())
+}
+
+#[derive(Args, Debug)]
+pub struct ArmArgs {
+    /// Disarm instead: the driver sends damping at most.
+    #[arg(long)]
+    disarm: bool,
+    /// Do not ask for confirmation.
+    #[arg(long)]
+    yes: bool,
+    /// How long to wait for the driver to confirm, s.
+    #[arg(long, default_value_t = 3.0)]
+    timeout: f64,
+}
+
+fn confirm() -> Result<()> {
+    if !std::io::stdin().is_terminal() {
+        bail!("refusing to arm without a confirmation: run `bound arm` in a terminal, or pass --yes");
+    }
+    eprint!("Arming lets the controller move the robot. Is it clear of people and objects? Type 'arm' to confirm: ");
+    std::io::stderr().flush().ok();
+    let mut line = String::new();
+    std::io::stdin().lock().read_line(&mut line)?;
+    if line.trim() != "arm" {
+        bail!("not armed (answer was '{}')", line.trim());
+    }
+    Ok(())
+}
+
+pub fn run_arm(url: Option<&str>, args: ArmArgs) -> Result<()> {
+    if !args.disarm && !args.yes {
+        confirm()?;
+    }
+    let lcm = Lcm::from_env_polled(url)?;
+    let status = lcm.subscribe::<ProcessStatus>(channels::BOUND_STATUS, 64)?;
+    let who = format!("bound arm by {}", std::env::var("USER").unwrap_or_else(|_| "?".into()));
+    let request = DriverControl {
+        utime: bound_bus::now_utime(),
+        command: if args.disarm { DriverControl::DISARM } else { DriverControl::ARM },
+        origin: who,
+    };
+    let want_armed = !args.disarm;
+    let end = Instant::now() + Duration::from_secs_f64(args.timeout);
+    let mut last_send = Instant::now() - Duration::from_secs(1);
+    while Instant::now() < end {
+        if last_send.elapsed() >= Duration::from_millis(250) {
+            lcm.publish(channels::DRIVER_CONTROL, &request)?;
+            last_send = Instant::now();
+        }
+        let Some(s) = lcm.recv_timeout(&status, Duration::from_millis(100)) else { continue };
+        // The heartbeat says "armed" or "disarmed ..." first.
+        if s.msg.name == driver::NAME && s.msg.utime > request.utime && s.msg.detail.starts_with("armed") == want_armed {
+            println!("{} (pid {}): {}", s.msg.name, s.msg.pid, s.msg.detail);
+            return Ok(());
+        }
+    }
+    bail!(
+        "no a1-driver confirmed within {:.1} s: is `bound driver` running on this bus ({})? `bound status` lists the processes heard",
+        args.timeout,
+        lcm.url()
+    )
+}
