@@ -42,6 +42,7 @@ pub fn run(args: DemoArgs) -> Result<()> {
         json: Some(summary.clone()),
         log: Some(log.clone()),
         over_lcm: true,
+        via_driver: false,
         run_dir: Some(dir.clone()),
     };
     run_cmd::run(run)?;

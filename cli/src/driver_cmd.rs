@@ -27,6 +27,10 @@ pub struct DriverArgs {
     /// Arm at start: servo commands reach the robot (otherwise damping at most until `bound arm`).
     #[arg(long)]
     armed: bool,
+    /// Send the next command only once wbc has answered the last state (with `fake-a1 --lockstep`:
+    /// simulation runs over the protocol, deterministic; never with a real robot).
+    #[arg(long)]
+    lockstep: bool,
     #[command(flatten)]
     setup: crate::Setup,
 }
@@ -61,7 +65,12 @@ pub fn run_driver(url: Option<&str>, args: DriverArgs) -> Result<()> {
         if args.armed { "ARMED" } else { "not armed: damping at most until `bound arm`" },
         lcm.url()
     );
-    let c = driver::run(d, &cfg, &socket, &lcm, None, &stop)?;
+    let pacing = if args.lockstep {
+        driver::Pacing::Lockstep { timeout: Duration::from_secs(1) }
+    } else {
+        driver::Pacing::RealTime
+    };
+    let c = driver::run(d, &cfg, &socket, &lcm, pacing, &stop)?;
     eprintln!(
         "a1-driver: {} commands sent, {} states, {} lost replies, {} CRC errors, {} wrong-size datagrams, {} overruns",
         c.commands_sent, c.states, c.lost_replies, c.crc_errors, c.bad_length, c.overruns
@@ -80,6 +89,12 @@ pub struct FakeArgs {
     /// Stay off the bus (no heartbeat, no SIM_TRUTH).
     #[arg(long)]
     no_bus: bool,
+    /// One physics step per command instead of real time (with `driver --lockstep`).
+    #[arg(long)]
+    lockstep: bool,
+    /// Stop after this many physics steps.
+    #[arg(long)]
+    steps: Option<u64>,
     #[command(flatten)]
     setup: crate::Setup,
 }
@@ -96,7 +111,8 @@ pub fn run_fake(url: Option<&str>, args: FakeArgs) -> Result<()> {
         socket.local_addr()?,
         if lcm.is_some() { ", truth on SIM_TRUTH" } else { "" }
     );
-    let c = fake::run(robot, &socket, lcm.as_ref(), &stop)?;
+    let clock = if args.lockstep { fake::Clock::Lockstep } else { fake::Clock::RealTime };
+    let c = fake::run(robot, &socket, lcm.as_ref(), clock, args.steps, &stop)?;
     eprintln!(
         "a1-fake: {} commands answered, {} physics steps, {} CRC errors, {} wrong-size, {} not low level, {} overruns",
         c.replies, c.steps, c.crc_errors, c.bad_length, c.not_low_level, c.overruns

@@ -58,6 +58,10 @@ pub struct RunArgs {
     /// Run sim (lockstep), wbc and planner as separate processes on the bus instead of in one process.
     #[arg(long)]
     pub over_lcm: bool,
+    /// Over LCM with the robot's side as `fake-a1 --lockstep` behind `driver --lockstep`: the whole
+    /// loop through the A1's UDP protocol on loopback (implies --over-lcm).
+    #[arg(long)]
+    pub via_driver: bool,
     /// With --over-lcm: where each process's output goes (default runs/run-<time>).
     #[arg(long, value_name = "DIR")]
     pub run_dir: Option<PathBuf>,
@@ -216,7 +220,12 @@ fn progress(steps: u64) -> indicatif::ProgressBar {
     pb
 }
 
-/// The three processes on the bus, supervised from here.
+/// A UDP port free on loopback now (for the fake robot).
+fn free_udp_port() -> Result<u16> {
+    Ok(std::net::UdpSocket::bind("127.0.0.1:0")?.local_addr()?.port())
+}
+
+/// The processes on the bus, supervised from here.
 fn over_lcm(args: &RunArgs, sc: &Scenario, steps: u64, m: &mut Metrics) -> Result<PathBuf> {
     use bound_types::bound::A1State;
     let dir = args
@@ -246,7 +255,25 @@ fn over_lcm(args: &RunArgs, sc: &Scenario, steps: u64, m: &mut Metrics) -> Resul
     std::thread::sleep(std::time::Duration::from_millis(500));
     // The operator's commands go one tick ahead, so no process waits for them.
     lcm.publish(channels::USER_COMMAND, &sc.user(0))?;
-    children.push(spawn(&dir, "sim", None, &with(&["sim", "--lockstep", "--steps", &steps.to_string()]))?);
+    let steps_arg = steps.to_string();
+    if args.via_driver {
+        let robot = free_udp_port()?;
+        let addr = format!("127.0.0.1:{robot}");
+        children.push(spawn(
+            &dir,
+            "a1-driver",
+            None,
+            &with(&["driver", "--lockstep", "--armed", "--robot", &addr, "--bind", "127.0.0.1:0"]),
+        )?);
+        children.push(spawn(
+            &dir,
+            "a1-fake",
+            None,
+            &with(&["fake-a1", "--lockstep", "--pose", "stand", "--bind", &addr, "--steps", &steps_arg]),
+        )?);
+    } else {
+        children.push(spawn(&dir, "sim", None, &with(&["sim", "--lockstep", "--steps", &steps_arg]))?);
+    }
     let stop = crate::stop_flag()?;
     let pb = progress(steps);
     let mut pending_truth: std::collections::BTreeMap<i64, SimTruth> = Default::default();
@@ -295,12 +322,13 @@ fn over_lcm(args: &RunArgs, sc: &Scenario, steps: u64, m: &mut Metrics) -> Resul
         let sim_done = children.last_mut().and_then(|c| c.child.try_wait().ok().flatten());
         if let Some(status) = sim_done {
             if !status.success() {
-                failure = Some(format!("sim exited with {status}"));
+                failure = Some(format!("{} exited with {status}", children.last().expect("the source").name));
             }
             break;
         }
+        let others = children.len() - 1;
         if let Some(c) =
-            children.iter_mut().take(2).find_map(|c| c.exited().map(|s| (c.name.clone(), s)))
+            children.iter_mut().take(others).find_map(|c| c.exited().map(|s| (c.name.clone(), s)))
         {
             failure = Some(format!("{} exited early with {}", c.0, c.1));
             break;
@@ -331,7 +359,7 @@ pub fn run(args: RunArgs) -> Result<()> {
     let steps = ((args.stand + args.duration) / dt).round() as u64;
     let mut m = Metrics { half_s: args.stand + args.duration / 2.0, ..Default::default() };
     let started = Instant::now();
-    let run_dir = if args.over_lcm {
+    let run_dir = if args.over_lcm || args.via_driver {
         Some(over_lcm(&args, &sc, steps, &mut m)?)
     } else {
         in_process(&args, &cfg, &sc, steps, &mut m)?;
@@ -361,7 +389,8 @@ pub fn run(args: RunArgs) -> Result<()> {
         "estimator_vx_bias_mps": mean(&m.est_err),
         "rtf": rtf,
         "wall_s": wall,
-        "over_lcm": args.over_lcm,
+        "over_lcm": args.over_lcm || args.via_driver,
+        "via_driver": args.via_driver,
         "run_dir": run_dir.as_ref().map(|d| d.display().to_string()),
         "log": args.log.as_ref().map(|p| p.display().to_string()),
     });
@@ -375,7 +404,13 @@ pub fn run(args: RunArgs) -> Result<()> {
         m.peak_fz,
         rmse,
         rtf,
-        if args.over_lcm { " (over LCM)" } else { "" }
+        if args.via_driver {
+            " (over LCM and the A1 protocol)"
+        } else if args.over_lcm {
+            " (over LCM)"
+        } else {
+            ""
+        }
     );
     if let Some(f) = &args.json {
         std::fs::write(f, serde_json::to_string_pretty(&out)? + "\n")

@@ -42,10 +42,13 @@ pub struct DriverCounters {
 /// The driver's core.
 pub struct Driver {
     pub safety: Safety,
+    /// Tick of the next state: states count from 0, +1 per valid reply.
     tick: i64,
     latest: Option<(A1Command, i64)>,
     replied: bool,
     last_output: Output,
+    /// States carry the robot's clock (LowState tick, µs) instead of the driver's.
+    pub robot_clock: bool,
     pub counters: DriverCounters,
 }
 
@@ -61,6 +64,7 @@ impl Driver {
             latest: None,
             replied: true,
             last_output: Output::NoCommand,
+            robot_clock: false,
             counters: DriverCounters::default(),
         }
     }
@@ -88,9 +92,11 @@ impl Driver {
         })?;
         self.safety.observe(&low);
         self.replied = true;
-        self.tick += 1;
         self.counters.states += 1;
-        Ok(a1_state(&low, self.tick, now_us))
+        let utime = if self.robot_clock { i64::from(low.tick_us) } else { now_us };
+        let state = a1_state(&low, self.tick, utime);
+        self.tick += 1;
+        Ok(state)
     }
 
     /// The LowCmd datagram of the cycle starting at `now_us`.
@@ -99,7 +105,7 @@ impl Driver {
             self.counters.lost_replies += 1;
         }
         if let Some((c, _)) = &self.latest {
-            if self.counters.states > 0 && c.tick < self.tick {
+            if self.counters.states > 0 && c.tick < self.tick - 1 {
                 self.counters.late_commands += 1;
             }
         }
@@ -185,6 +191,40 @@ fn report_change(driver: &Driver, before: Output, now_us: i64) {
     }
 }
 
+/// Takes the robot's replies until `until` (or the first valid one when
+/// `first_only`), publishing each valid state; returns the last one's tick.
+fn receive(
+    driver: &mut Driver,
+    socket: &UdpSocket,
+    lcm: &Lcm,
+    buf: &mut [u8],
+    until: Instant,
+    first_only: bool,
+    now_us: &dyn Fn() -> i64,
+) -> Result<Option<i64>, BusError> {
+    let mut published = None;
+    while let Some(left) = until.checked_duration_since(Instant::now()).filter(|d| !d.is_zero()) {
+        if !crate::wait::readable(socket, left) {
+            break;
+        }
+        match socket.recv(buf) {
+            Ok(n) => {
+                if let Ok(state) = driver.on_datagram(&buf[..n], now_us()) {
+                    lcm.publish(channels::A1_STATE, &state)?;
+                    published = Some(state.tick);
+                    if first_only {
+                        break;
+                    }
+                }
+            }
+            Err(e) if e.kind() == std::io::ErrorKind::WouldBlock => continue,
+            // ECONNREFUSED from an earlier send to a closed port: nothing to read yet.
+            Err(_) => std::thread::sleep(left.min(Duration::from_micros(200))),
+        }
+    }
+    Ok(published)
+}
+
 /// Where the driver talks to the robot.
 #[derive(Debug, Clone)]
 pub struct Endpoints {
@@ -200,13 +240,25 @@ pub fn open(e: &Endpoints) -> std::io::Result<UdpSocket> {
     Ok(s)
 }
 
+/// How the driver paces its cycles.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Pacing {
+    /// A command every `1 / rate_hz` s by the wall clock (the robot's way).
+    RealTime,
+    /// For simulation runs over the protocol (with `a1-fake --lockstep`): the
+    /// next command goes out once the `A1_COMMAND` answering the last state
+    /// has come (or `timeout` passed: then the watchdog damps), and states
+    /// carry the robot's own clock (LowState tick) as utime.
+    Lockstep { timeout: Duration },
+}
+
 /// Runs the driver until `stop` is set; `max_cycles` bounds it for tests.
 pub fn run(
     mut driver: Driver,
     cfg: &DriverConfig,
     socket: &UdpSocket,
     lcm: &Lcm,
-    max_cycles: Option<u64>,
+    pacing: Pacing,
     stop: &AtomicBool,
 ) -> Result<DriverCounters, BusError> {
     let commands = lcm.subscribe::<A1Command>(channels::A1_COMMAND, 64)?;
@@ -215,9 +267,10 @@ pub fn run(
     let clock = Instant::now();
     let now_us = || clock.elapsed().as_micros() as i64;
     let mut deadline = clock;
-    let (mut last_status, mut states_at_status, mut cycles) = (Instant::now(), 0u64, 0u64);
+    let (mut last_status, mut states_at_status) = (Instant::now(), 0u64);
     let mut buf = [0u8; 2048];
-    while !stop.load(Ordering::Relaxed) && max_cycles.is_none_or(|m| cycles < m) {
+    driver.robot_clock = matches!(pacing, Pacing::Lockstep { .. });
+    while !stop.load(Ordering::Relaxed) {
         lcm.pump();
         for c in controls.try_iter() {
             driver.on_control(&c.msg);
@@ -229,26 +282,30 @@ pub fn run(
         // A failed send (robot unreachable) shows as lost replies; the loop goes on.
         let _ = socket.send(&driver.cycle(now_us()));
         report_change(&driver, before, now_us());
-        cycles += 1;
-        deadline += period;
-        let now = Instant::now();
-        if now > deadline + period {
-            driver.counters.overruns += 1;
-            deadline = now;
-        }
-        while let Some(left) = deadline.checked_duration_since(Instant::now()).filter(|d| !d.is_zero()) {
-            if !crate::wait::readable(socket, left) {
-                break;
-            }
-            match socket.recv(&mut buf) {
-                Ok(n) => {
-                    if let Ok(state) = driver.on_datagram(&buf[..n], now_us()) {
-                        lcm.publish(channels::A1_STATE, &state)?;
-                    }
+        let reply_by = match pacing {
+            Pacing::RealTime => {
+                deadline += period;
+                let now = Instant::now();
+                if now > deadline + period {
+                    driver.counters.overruns += 1;
+                    deadline = now;
                 }
-                Err(e) if e.kind() == std::io::ErrorKind::WouldBlock => continue,
-                // ECONNREFUSED from an earlier send to a closed port: nothing to read yet.
-                Err(_) => std::thread::sleep(left.min(Duration::from_micros(200))),
+                deadline
+            }
+            Pacing::Lockstep { timeout } => Instant::now() + timeout,
+        };
+        let published = receive(&mut driver, socket, lcm, &mut buf, reply_by, pacing != Pacing::RealTime, &now_us)?;
+        if let (Pacing::Lockstep { timeout }, Some(tick)) = (pacing, published) {
+            let end = Instant::now() + timeout;
+            while let Some(left) = end.checked_duration_since(Instant::now()) {
+                match lcm.recv_timeout(&commands, left) {
+                    Some(c) if c.msg.tick == tick => {
+                        driver.on_command(c.msg, now_us());
+                        break;
+                    }
+                    Some(_) => {}
+                    None => break,
+                }
             }
         }
         if last_status.elapsed() >= STATUS_PERIOD {

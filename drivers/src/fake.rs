@@ -146,9 +146,29 @@ pub fn motor_law(low: &LowCmd, q_now: &[f32; MOTORS]) -> A1Command {
     c
 }
 
-/// Runs the fake robot on `socket` in real time until `stop` is set. With
-/// `lcm` it also publishes its heartbeat and the sim's truth (SIM_TRUTH).
-pub fn run(mut fake: FakeRobot, socket: &UdpSocket, lcm: Option<&Lcm>, stop: &AtomicBool) -> Result<FakeCounters, BusError> {
+/// How the fake robot keeps time.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Clock {
+    /// Physics in real time, whatever the command rate (the robot's way).
+    RealTime,
+    /// One physics step per valid LowCmd, answered with the state after it
+    /// (the first one with the state before any step, as the sim publishes
+    /// its tick 0): with `bound driver --lockstep`, deterministic and as fast
+    /// as the loop goes.
+    Lockstep,
+}
+
+/// Runs the fake robot on `socket` until `stop` is set (or `max_steps` are
+/// done). With `lcm` it also publishes its heartbeat and the sim's truth
+/// (SIM_TRUTH) after every step.
+pub fn run(
+    mut fake: FakeRobot,
+    socket: &UdpSocket,
+    lcm: Option<&Lcm>,
+    clock: Clock,
+    max_steps: Option<u64>,
+    stop: &AtomicBool,
+) -> Result<FakeCounters, BusError> {
     let dt = Duration::from_secs_f64(fake.sim.config().dt_s);
     let mut deadline = Instant::now() + dt;
     let mut buf = [0u8; 2048];
@@ -156,28 +176,54 @@ pub fn run(mut fake: FakeRobot, socket: &UdpSocket, lcm: Option<&Lcm>, stop: &At
     socket.set_nonblocking(true).map_err(|cause| BusError::Socket { url: "the fake robot's UDP socket".into(), cause })?;
     let (mut last_status, mut commands_at_status) = (Instant::now(), 0u64);
     let (mut last_step, mut max_step_gap_us) = (Instant::now(), 0i64);
-    while !stop.load(Ordering::Relaxed) {
-        while let Some(left) = deadline.checked_duration_since(Instant::now()).filter(|d| !d.is_zero()) {
-            if !crate::wait::readable(socket, left) {
-                break;
-            }
-            let Ok((n, from)) = socket.recv_from(&mut buf) else { continue };
-            if let Ok(reply) = fake.on_datagram(&buf[..n]) {
+    while !stop.load(Ordering::Relaxed) && max_steps.is_none_or(|m| fake.counters.steps < m) {
+        match clock {
+            Clock::Lockstep => {
+                if !crate::wait::readable(socket, Duration::from_millis(100)) {
+                    continue;
+                }
+                let Ok((n, from)) = socket.recv_from(&mut buf) else { continue };
+                if fake.on_datagram(&buf[..n]).is_err() {
+                    continue;
+                }
+                // The first command is answered with the state before any step (tick 0),
+                // each later one, which answers the last state, with the state after one step.
+                if fake.counters.commands > 1 {
+                    fake.step();
+                }
                 peer = Some(from);
-                let _ = socket.send_to(&reply, from);
+                // Truth before the reply, so a consumer has it when the state arrives.
+                if let Some(lcm) = lcm {
+                    lcm.publish(channels::SIM_TRUTH, &fake.sim.truth())?;
+                }
+                let _ = socket.send_to(&fake.low_state().encode(), from);
+            }
+            Clock::RealTime => {
+                while let Some(left) = deadline.checked_duration_since(Instant::now()).filter(|d| !d.is_zero()) {
+                    if !crate::wait::readable(socket, left) {
+                        break;
+                    }
+                    let Ok((n, from)) = socket.recv_from(&mut buf) else { continue };
+                    if let Ok(reply) = fake.on_datagram(&buf[..n]) {
+                        peer = Some(from);
+                        let _ = socket.send_to(&reply, from);
+                    }
+                }
+                fake.step();
+                deadline += dt;
+                let now = Instant::now();
+                if now > deadline + dt {
+                    fake.counters.overruns += 1;
+                    deadline = now;
+                }
+                if let Some(lcm) = lcm {
+                    lcm.publish(channels::SIM_TRUTH, &fake.sim.truth())?;
+                }
             }
         }
-        fake.step();
         max_step_gap_us = max_step_gap_us.max(last_step.elapsed().as_micros() as i64);
         last_step = Instant::now();
-        deadline += dt;
-        let now = Instant::now();
-        if now > deadline + dt {
-            fake.counters.overruns += 1;
-            deadline = now;
-        }
         let Some(lcm) = lcm else { continue };
-        lcm.publish(channels::SIM_TRUTH, &fake.sim.truth())?;
         if last_status.elapsed() >= STATUS_PERIOD {
             let hz = (fake.counters.commands - commands_at_status) as f64 / last_status.elapsed().as_secs_f64();
             let c = &fake.counters;

@@ -35,7 +35,7 @@ fn bad_crc_and_short_datagrams_are_dropped_and_counted() {
     assert!(d.on_datagram(&[0u8; 891], 3).is_err(), "the SDK's C struct size is not the wire form");
     assert_eq!((d.counters.crc_errors, d.counters.bad_length, d.counters.states), (1, 2, 1));
     let s = d.on_datagram(&good, 4).unwrap();
-    assert_eq!((s.tick, s.source.as_str()), (2, "a1"), "ticks count valid states only");
+    assert_eq!((s.tick, s.source.as_str()), (1, "a1"), "ticks count valid states only, from 0");
     // The fake drops bad commands the same way, and answers nothing for them.
     let mut f = fake(StartPose::Stand);
     let c = LowCmd::default().encode();
@@ -58,10 +58,10 @@ fn lost_replies_and_late_commands_are_counted() {
     d.cycle(0);
     d.cycle(1000); // no reply to the first
     assert_eq!(d.counters.lost_replies, 1);
-    d.on_datagram(&state, 1100).unwrap(); // tick 1
-    d.on_command(A1Command { tick: 1, mode: A1Command::MODE_DAMPING, ..Default::default() }, 1200);
+    d.on_datagram(&state, 1100).unwrap(); // tick 0
+    d.on_command(A1Command { tick: 0, mode: A1Command::MODE_DAMPING, ..Default::default() }, 1200);
     d.cycle(2000);
-    d.on_datagram(&state, 2100).unwrap(); // tick 2, no command answers it before the next cycle
+    d.on_datagram(&state, 2100).unwrap(); // tick 1, no command answers it before the next cycle
     d.cycle(3000);
     assert_eq!(d.counters.late_commands, 1);
     assert_eq!(d.counters.lost_replies, 1);
@@ -72,7 +72,7 @@ fn watchdog_reaches_damping_within_one_cycle_after_20_ms_of_silence() {
     let mut d = driver(true);
     let state = LowState::default().encode();
     d.on_datagram(&state, 0).unwrap();
-    let c = A1Command { tick: 1, mode: A1Command::MODE_SERVO, kp: [20.0; 12], ..Default::default() };
+    let c = A1Command { tick: 0, mode: A1Command::MODE_SERVO, kp: [20.0; 12], ..Default::default() };
     d.on_command(c, 0);
     // 1 kHz cycles: servo while the command is younger than 20 ms, damping from the first cycle at 20 ms.
     for t in (1000..=25_000).step_by(1000) {
