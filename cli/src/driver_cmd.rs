@@ -169,7 +169,8 @@ pub fn run_arm(url: Option<&str>, args: ArmArgs) -> Result<()> {
         }
         let Some(s) = lcm.recv_timeout(&status, Duration::from_millis(100)) else { continue };
         // The heartbeat says "armed" or "disarmed ..." first.
-        if s.msg.name == driver::NAME && s.msg.utime > request.utime && s.msg.detail.starts_with("armed") == want_armed {
+        if s.msg.name == driver::NAME && s.msg.utime > request.utime && s.msg.detail.starts_with("armed") == want_armed
+        {
             println!("{} (pid {}): {}", s.msg.name, s.msg.pid, s.msg.detail);
             return Ok(());
         }

@@ -190,10 +190,15 @@ impl Supervisor {
             return Ok(());
         }
         let old = self.source.clone();
-        let (mut leaving, staying): (Vec<Running>, Vec<Running>) =
-            std::mem::take(&mut self.running).into_iter().partition(|r| r.spec.source.is_some() && r.spec.source == old);
+        let (mut leaving, staying): (Vec<Running>, Vec<Running>) = std::mem::take(&mut self.running)
+            .into_iter()
+            .partition(|r| r.spec.source.is_some() && r.spec.source == old);
         self.running = staying;
-        eprintln!("launch: swap {} -> {to}: stopping {:?}", old.as_deref().unwrap_or("-"), leaving.iter().map(|r| &r.spec.name).collect::<Vec<_>>());
+        eprintln!(
+            "launch: swap {} -> {to}: stopping {:?}",
+            old.as_deref().unwrap_or("-"),
+            leaving.iter().map(|r| &r.spec.name).collect::<Vec<_>>()
+        );
         let mut children: Vec<Child> = leaving.drain(..).map(|r| r.child).collect();
         terminate(&mut children);
         self.start_group(Some(to), false)?;
@@ -213,7 +218,12 @@ impl Supervisor {
                 Restart::Never => false,
             };
             if again && r.restarts < r.spec.max_restarts {
-                eprintln!("launch: {} exited ({status}); restarting ({} of {})", r.spec.name, r.restarts + 1, r.spec.max_restarts);
+                eprintln!(
+                    "launch: {} exited ({status}); restarting ({} of {})",
+                    r.spec.name,
+                    r.restarts + 1,
+                    r.spec.max_restarts
+                );
                 std::thread::sleep(RESTART_PAUSE);
                 let spec = r.spec.clone();
                 let child = self.start(&spec)?;
@@ -233,7 +243,8 @@ impl Supervisor {
     fn heartbeat(&self) -> ProcessStatus {
         let names: Vec<&str> = self.running.iter().map(|r| r.spec.name.as_str()).collect();
         let detail = format!("source={}; running: {}", self.source.as_deref().unwrap_or("-"), names.join(" "));
-        let counters = [("processes", names.len() as i64), ("swaps", self.swaps as i64), ("restarts", self.restarts as i64)];
+        let counters =
+            [("processes", names.len() as i64), ("swaps", self.swaps as i64), ("restarts", self.restarts as i64)];
         ProcessStatus::heartbeat(NAME, ProcessStatus::RUNNING, detail, 0.0, 0, &counters)
     }
 }
@@ -256,7 +267,8 @@ pub fn run(url: Option<&str>, args: LaunchArgs) -> Result<()> {
         );
     }
     let source = file.launch.source.clone();
-    let mut sup = Supervisor { file, dir: dir.clone(), source: source.clone(), running: Vec::new(), restarts: 0, swaps: 0 };
+    let mut sup =
+        Supervisor { file, dir: dir.clone(), source: source.clone(), running: Vec::new(), restarts: 0, swaps: 0 };
     eprintln!("launch: {} in {} (Ctrl-C stops all)", args.which, dir.display());
     let mut outcome = sup.start_group(source.as_deref(), true);
     let mut last_status = Instant::now() - STATUS_PERIOD;
@@ -300,8 +312,11 @@ pub fn swap(url: Option<&str>, args: SwapArgs) -> Result<()> {
     let lcm = Lcm::from_env_polled(url)?;
     let status = lcm.subscribe::<ProcessStatus>(channels::BOUND_STATUS, 256)?;
     let states = lcm.subscribe::<A1State>(channels::A1_STATE, 4096)?;
-    let request =
-        LaunchControl { utime: bound_bus::now_utime(), command: LaunchControl::SWAP_SOURCE, source: args.source.clone() };
+    let request = LaunchControl {
+        utime: bound_bus::now_utime(),
+        command: LaunchControl::SWAP_SOURCE,
+        source: args.source.clone(),
+    };
     let end = Instant::now() + Duration::from_secs_f64(args.timeout);
     let want_detail = format!("source={};", args.source);
     let (mut confirmed, mut heard_launch) = (false, false);
@@ -331,10 +346,18 @@ pub fn swap(url: Option<&str>, args: SwapArgs) -> Result<()> {
         std::thread::sleep(Duration::from_millis(10));
     }
     if !heard_launch {
-        bail!("no `bound launch` heard on {} ({}): swap works on a stack started with `bound launch sim|fake|hardware`", channels::BOUND_STATUS, lcm.url());
+        bail!(
+            "no `bound launch` heard on {} ({}): swap works on a stack started with `bound launch sim|fake|hardware`",
+            channels::BOUND_STATUS,
+            lcm.url()
+        );
     }
     if !confirmed {
         bail!("`bound launch` did not switch to '{}' within {:.0} s: is it a source of its launch file? (its output says)", args.source, args.timeout);
     }
-    bail!("the launch runs '{}' but no A1_STATE came from it within {:.0} s: see that process's log in the run folder", args.source, args.timeout)
+    bail!(
+        "the launch runs '{}' but no A1_STATE came from it within {:.0} s: see that process's log in the run folder",
+        args.source,
+        args.timeout
+    )
 }

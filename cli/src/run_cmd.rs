@@ -8,6 +8,7 @@
 //! --lockstep` and `planner --lockstep` processes on the bus, supervised
 //! from here, and give the same trajectory.
 
+use crate::supervise::{spawn, terminate};
 use anyhow::{bail, Context, Result};
 use bound_bus::log::LogWriter;
 use bound_planner::Planner;
@@ -21,7 +22,6 @@ use nalgebra::{Quaternion, UnitQuaternion};
 use serde_json::json;
 use std::path::PathBuf;
 use std::time::Instant;
-use crate::supervise::{spawn, terminate};
 
 /// A trunk lower than this or tilted more than this has fallen, m / rad.
 const FALLEN_HEIGHT_M: f64 = 0.15;
@@ -327,9 +327,7 @@ fn over_lcm(args: &RunArgs, sc: &Scenario, steps: u64, m: &mut Metrics) -> Resul
             break;
         }
         let others = children.len() - 1;
-        if let Some(c) =
-            children.iter_mut().take(others).find_map(|c| c.exited().map(|s| (c.name.clone(), s)))
-        {
+        if let Some(c) = children.iter_mut().take(others).find_map(|c| c.exited().map(|s| (c.name.clone(), s))) {
             failure = Some(format!("{} exited early with {}", c.0, c.1));
             break;
         }

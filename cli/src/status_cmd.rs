@@ -47,11 +47,19 @@ impl Seen {
     }
 
     fn table(&self) -> String {
-        let mut out = format!("{:<10} {:>7} {:<9} {:>8} {:>8} {:>6}  detail / counters\n", "process", "pid", "state", "loop Hz", "overruns", "age s");
+        let mut out = format!(
+            "{:<10} {:>7} {:<9} {:>8} {:>8} {:>6}  detail / counters\n",
+            "process", "pid", "state", "loop Hz", "overruns", "age s"
+        );
         for (s, age) in self.rows() {
             let state = if age > SILENT_S { "SILENT" } else { state_name(s.state) };
-            let counters: Vec<String> =
-                s.counter_names.iter().zip(&s.counter_values).filter(|(_, v)| **v != 0).map(|(n, v)| format!("{n}={v}")).collect();
+            let counters: Vec<String> = s
+                .counter_names
+                .iter()
+                .zip(&s.counter_values)
+                .filter(|(_, v)| **v != 0)
+                .map(|(n, v)| format!("{n}={v}"))
+                .collect();
             out += &format!(
                 "{:<10} {:>7} {:<9} {:>8.1} {:>8} {:>6.1}  {}\n{:>54}{}\n",
                 s.name,

@@ -30,13 +30,16 @@ impl DriverConfig {
             return Err(invalid(format!("power_factor = {} is outside 1..10 (the SDK's range)", d.power_factor)));
         }
         if !(d.watchdog_ms > 0.0 && d.torque_limit_nm > 0.0 && d.damping_kd >= 0.0 && d.position_margin_rad >= 0.0) {
-            return Err(invalid("watchdog_ms and torque_limit_nm must be > 0, damping_kd and position_margin_rad >= 0".into()));
+            return Err(invalid(
+                "watchdog_ms and torque_limit_nm must be > 0, damping_kd and position_margin_rad >= 0".into(),
+            ));
         }
         Ok(d)
     }
 
     pub fn defaults() -> DriverConfig {
-        DriverConfig::from_config(&bound_config::Config::defaults()).expect("the bundled [driver] section is valid (tested)")
+        DriverConfig::from_config(&bound_config::Config::defaults())
+            .expect("the bundled [driver] section is valid (tested)")
     }
 
     /// PowerProtect's limit, W.

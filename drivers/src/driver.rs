@@ -37,6 +37,8 @@ pub struct DriverCounters {
     pub late_commands: u64,
     pub overruns: u64,
     pub bus_commands: u64,
+    /// Lockstep: states whose answer did not come within the timeout (damped).
+    pub lockstep_timeouts: u64,
 }
 
 /// The driver's core.
@@ -73,6 +75,11 @@ impl Driver {
     pub fn on_command(&mut self, c: A1Command, now_us: i64) {
         self.counters.bus_commands += 1;
         self.latest = Some((c, now_us));
+    }
+
+    /// Forgets the latest command: until a new one comes, damping.
+    pub fn forget_command(&mut self) {
+        self.latest = None;
     }
 
     /// A `DRIVER_CONTROL` request.
@@ -142,13 +149,15 @@ impl Driver {
             ("lost_replies", c.lost_replies as i64),
             ("late_commands", c.late_commands as i64),
             ("bus_commands", c.bus_commands as i64),
+            ("lockstep_timeouts", c.lockstep_timeouts as i64),
             ("watchdog_cycles", s.watchdog_cycles as i64),
             ("clamped_torques", s.clamped_torques as i64),
             ("clamped_positions", s.clamped_positions as i64),
             ("bad_commands", s.bad_commands as i64),
             ("trips", s.trips as i64),
         ];
-        let state = if silent || self.safety.trip().is_some() { ProcessStatus::DEGRADED } else { ProcessStatus::RUNNING };
+        let state =
+            if silent || self.safety.trip().is_some() { ProcessStatus::DEGRADED } else { ProcessStatus::RUNNING };
         let mut detail = self.detail();
         if silent {
             detail = format!("no reply from the robot; {detail}");
@@ -185,14 +194,40 @@ fn report_change(driver: &Driver, before: Output, now_us: i64) {
         (a, b) if a == b => {}
         (_, Output::Watchdog) => eprintln!("a1-driver: {t:.3} s: no A1_COMMAND for the watchdog time: damping"),
         (_, Output::Tripped) => eprintln!("a1-driver: {t:.3} s: {}: damping, disarmed", driver.detail()),
-        (_, Output::BadCommand) => eprintln!("a1-driver: {t:.3} s: bad A1_COMMAND (non-finite or unknown mode): damping"),
+        (_, Output::BadCommand) => {
+            eprintln!("a1-driver: {t:.3} s: bad A1_COMMAND (non-finite or unknown mode): damping")
+        }
         (Output::Watchdog, b) => eprintln!("a1-driver: {t:.3} s: commands are back ({b:?})"),
         _ => {}
     }
 }
 
+/// Lockstep: waits for the `A1_COMMAND` answering `tick`; false on a timeout.
+fn wait_for_answer(
+    driver: &mut Driver,
+    lcm: &Lcm,
+    commands: &crossbeam_channel::Receiver<bound_bus::Received<A1Command>>,
+    tick: i64,
+    robot_us: i64,
+    timeout: Duration,
+) -> bool {
+    let end = Instant::now() + timeout;
+    while let Some(left) = end.checked_duration_since(Instant::now()) {
+        match lcm.recv_timeout(commands, left) {
+            Some(c) if c.msg.tick == tick => {
+                driver.on_command(c.msg, robot_us);
+                return true;
+            }
+            Some(_) => {}
+            None => break,
+        }
+    }
+    false
+}
+
 /// Takes the robot's replies until `until` (or the first valid one when
-/// `first_only`), publishing each valid state; returns the last one's tick.
+/// `first_only`), publishing each valid state; returns the last one's tick
+/// and utime.
 fn receive(
     driver: &mut Driver,
     socket: &UdpSocket,
@@ -201,7 +236,7 @@ fn receive(
     until: Instant,
     first_only: bool,
     now_us: &dyn Fn() -> i64,
-) -> Result<Option<i64>, BusError> {
+) -> Result<Option<(i64, i64)>, BusError> {
     let mut published = None;
     while let Some(left) = until.checked_duration_since(Instant::now()).filter(|d| !d.is_zero()) {
         if !crate::wait::readable(socket, left) {
@@ -211,7 +246,7 @@ fn receive(
             Ok(n) => {
                 if let Ok(state) = driver.on_datagram(&buf[..n], now_us()) {
                     lcm.publish(channels::A1_STATE, &state)?;
-                    published = Some(state.tick);
+                    published = Some((state.tick, state.utime));
                     if first_only {
                         break;
                     }
@@ -269,19 +304,25 @@ pub fn run(
     let mut deadline = clock;
     let (mut last_status, mut states_at_status) = (Instant::now(), 0u64);
     let mut buf = [0u8; 2048];
-    driver.robot_clock = matches!(pacing, Pacing::Lockstep { .. });
+    let lockstep = matches!(pacing, Pacing::Lockstep { .. });
+    driver.robot_clock = lockstep;
+    // Lockstep keeps the safety layer on the robot's clock (a stall of this
+    // machine is not silence of the controller); a command that does not come
+    // within the lockstep timeout is forgotten, which damps.
+    let mut robot_us = 0i64;
     while !stop.load(Ordering::Relaxed) {
         lcm.pump();
         for c in controls.try_iter() {
             driver.on_control(&c.msg);
         }
         if let Some(c) = commands.try_iter().last() {
-            driver.on_command(c.msg, now_us());
+            driver.on_command(c.msg, if lockstep { robot_us } else { now_us() });
         }
         let before = driver.last_output();
+        let t = if lockstep { robot_us } else { now_us() };
         // A failed send (robot unreachable) shows as lost replies; the loop goes on.
-        let _ = socket.send(&driver.cycle(now_us()));
-        report_change(&driver, before, now_us());
+        let _ = socket.send(&driver.cycle(t));
+        report_change(&driver, before, t);
         let reply_by = match pacing {
             Pacing::RealTime => {
                 deadline += period;
@@ -294,18 +335,12 @@ pub fn run(
             }
             Pacing::Lockstep { timeout } => Instant::now() + timeout,
         };
-        let published = receive(&mut driver, socket, lcm, &mut buf, reply_by, pacing != Pacing::RealTime, &now_us)?;
-        if let (Pacing::Lockstep { timeout }, Some(tick)) = (pacing, published) {
-            let end = Instant::now() + timeout;
-            while let Some(left) = end.checked_duration_since(Instant::now()) {
-                match lcm.recv_timeout(&commands, left) {
-                    Some(c) if c.msg.tick == tick => {
-                        driver.on_command(c.msg, now_us());
-                        break;
-                    }
-                    Some(_) => {}
-                    None => break,
-                }
+        let published = receive(&mut driver, socket, lcm, &mut buf, reply_by, lockstep, &now_us)?;
+        if let (Pacing::Lockstep { timeout }, Some((tick, utime))) = (pacing, published) {
+            robot_us = utime;
+            if !wait_for_answer(&mut driver, lcm, &commands, tick, robot_us, timeout) {
+                driver.counters.lockstep_timeouts += 1;
+                driver.forget_command();
             }
         }
         if last_status.elapsed() >= STATUS_PERIOD {

@@ -17,7 +17,9 @@
 //! 0x00 (or any other) no torque. The values are the ones decoded from the
 //! fixed point, so the robot sees the same quantised gains and torques.
 
-use crate::protocol::{FrameError, Imu, LowCmd, LowState, MotorState, LEVEL_LOW, MODE_SERVO, MOTORS, POS_STOP_F, VEL_STOP_F};
+use crate::protocol::{
+    FrameError, Imu, LowCmd, LowState, MotorState, LEVEL_LOW, MODE_SERVO, MOTORS, POS_STOP_F, VEL_STOP_F,
+};
 use bound_bus::{BusError, Lcm};
 use bound_sim::Sim;
 use bound_types::bound::{A1Command, A1State, ProcessStatus};
@@ -101,7 +103,8 @@ impl FakeRobot {
     pub fn low_state(&self) -> LowState {
         let s = &self.state;
         let q = s.quat;
-        let (roll, pitch, yaw) = UnitQuaternion::from_quaternion(Quaternion::new(q[0], q[1], q[2], q[3])).euler_angles();
+        let (roll, pitch, yaw) =
+            UnitQuaternion::from_quaternion(Quaternion::new(q[0], q[1], q[2], q[3])).euler_angles();
         let motors = std::array::from_fn(|i| MotorState {
             mode: self.motor_modes[i],
             q_rad: s.q[i],
@@ -173,7 +176,9 @@ pub fn run(
     let mut deadline = Instant::now() + dt;
     let mut buf = [0u8; 2048];
     let mut peer: Option<SocketAddr> = None;
-    socket.set_nonblocking(true).map_err(|cause| BusError::Socket { url: "the fake robot's UDP socket".into(), cause })?;
+    socket
+        .set_nonblocking(true)
+        .map_err(|cause| BusError::Socket { url: "the fake robot's UDP socket".into(), cause })?;
     let (mut last_status, mut commands_at_status) = (Instant::now(), 0u64);
     let (mut last_step, mut max_step_gap_us) = (Instant::now(), 0i64);
     while !stop.load(Ordering::Relaxed) && max_steps.is_none_or(|m| fake.counters.steps < m) {
@@ -240,7 +245,8 @@ pub fn run(
                 Some(p) => format!("serving {p}"),
                 None => "waiting for commands".to_string(),
             };
-            let status = ProcessStatus::heartbeat(NAME, ProcessStatus::RUNNING, detail, hz, c.overruns as i64, &counters);
+            let status =
+                ProcessStatus::heartbeat(NAME, ProcessStatus::RUNNING, detail, hz, c.overruns as i64, &counters);
             lcm.publish(channels::BOUND_STATUS, &status)?;
             last_status = Instant::now();
             commands_at_status = fake.counters.commands;

@@ -3,9 +3,9 @@
 //! - [`protocol`]: the low-level UDP datagrams, every offset named once.
 //! - [`safety`]: the layer between the bus and the robot (arming, limits,
 //!   the SDK's protections ending in damping, the command watchdog).
+pub mod config;
 pub mod protocol;
 pub mod safety;
-pub mod config;
 pub use config::DriverConfig;
 pub mod driver;
 pub mod fake;

@@ -178,8 +178,11 @@ impl Safety {
         }
         let watts: f32 = s.motors[..MOTORS].iter().map(|m| (m.tau_est_nm * m.dq_radps).abs()).sum();
         let limit_w = self.cfg.power_limit_w() as f32;
-        self.power_count =
-            if watts > limit_w { (self.power_count + 1).min(POWER_COUNT_MAX) } else { self.power_count.saturating_sub(1) };
+        self.power_count = if watts > limit_w {
+            (self.power_count + 1).min(POWER_COUNT_MAX)
+        } else {
+            self.power_count.saturating_sub(1)
+        };
         if self.power_count > self.cfg.power_trip_count {
             self.trip_now(Trip::Power { watts, limit_w });
         }

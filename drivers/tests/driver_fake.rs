@@ -83,7 +83,10 @@ fn watchdog_reaches_damping_within_one_cycle_after_20_ms_of_silence() {
             assert_eq!(low.motors[0].kp, 20.0);
         } else {
             assert_eq!(d.last_output(), Output::Watchdog, "{t} us");
-            assert!(low.motors.iter().all(|m| m.mode == MODE_SERVO && m.kp == 0.0 && m.q_rad == POS_STOP_F && m.kd == 2.0));
+            assert!(low
+                .motors
+                .iter()
+                .all(|m| m.mode == MODE_SERVO && m.kp == 0.0 && m.q_rad == POS_STOP_F && m.kd == 2.0));
         }
     }
 }

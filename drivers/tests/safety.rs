@@ -20,11 +20,25 @@ fn standing() -> LowState {
 }
 
 fn servo(q: f32, kp: f32, tau: f32) -> A1Command {
-    A1Command { mode: A1Command::MODE_SERVO, q_des: [q; 12], kp: [kp; 12], kd: [1.0; 12], tau_ff: [tau; 12], ..Default::default() }
+    A1Command {
+        mode: A1Command::MODE_SERVO,
+        q_des: [q; 12],
+        kp: [kp; 12],
+        kd: [1.0; 12],
+        tau_ff: [tau; 12],
+        ..Default::default()
+    }
 }
 
 fn is_damping(m: &[MotorCmd; 12]) -> bool {
-    m.iter().all(|m| m.mode == MODE_SERVO && m.kp == 0.0 && m.kd == 2.0 && m.q_rad == POS_STOP_F && m.dq_radps == 0.0 && m.tau_nm == 0.0)
+    m.iter().all(|m| {
+        m.mode == MODE_SERVO
+            && m.kp == 0.0
+            && m.kd == 2.0
+            && m.q_rad == POS_STOP_F
+            && m.dq_radps == 0.0
+            && m.tau_nm == 0.0
+    })
 }
 
 #[test]

@@ -146,7 +146,8 @@ fn a_nan_estimate_is_counted_and_plans_nothing() {
 fn a_jump_in_the_estimates_restarts_the_gait() {
     let mut planner = Planner::a1_default();
     let h = stand_height(&planner);
-    let bound = UserCommand { mode: UserCommand::MODE_BOUND, template_id: UserCommand::TEMPLATE_SLIP, ..Default::default() };
+    let bound =
+        UserCommand { mode: UserCommand::MODE_BOUND, template_id: UserCommand::TEMPLATE_SLIP, ..Default::default() };
     planner.step(&estimate(&planner, 0, h, 0.0), &bound);
     for k in 1..100 {
         planner.step(&estimate(&planner, 50_000 + 2 * k, h, 0.0), &bound);

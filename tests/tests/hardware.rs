@@ -35,7 +35,11 @@ fn bus(url: &str) -> Lcm {
 }
 
 /// Heartbeats heard within `for_s`, newest per name.
-fn heartbeats(lcm: &Lcm, rx: &crossbeam_channel::Receiver<bound_bus::Received<ProcessStatus>>, for_s: f64) -> std::collections::BTreeMap<String, ProcessStatus> {
+fn heartbeats(
+    lcm: &Lcm,
+    rx: &crossbeam_channel::Receiver<bound_bus::Received<ProcessStatus>>,
+    for_s: f64,
+) -> std::collections::BTreeMap<String, ProcessStatus> {
     let mut m = std::collections::BTreeMap::new();
     let end = Instant::now() + Duration::from_secs_f64(for_s);
     while let Some(left) = end.checked_duration_since(Instant::now()) {
@@ -47,11 +51,20 @@ fn heartbeats(lcm: &Lcm, rx: &crossbeam_channel::Receiver<bound_bus::Received<Pr
 }
 
 fn counter(s: &ProcessStatus, name: &str) -> i64 {
-    s.counter_names.iter().position(|n| n == name).map_or_else(|| panic!("{} has no counter {name}: {s:?}", s.name), |i| s.counter_values[i])
+    s.counter_names
+        .iter()
+        .position(|n| n == name)
+        .map_or_else(|| panic!("{} has no counter {name}: {s:?}", s.name), |i| s.counter_values[i])
 }
 
 fn user(mode: i8, vx: f32) -> UserCommand {
-    UserCommand { utime: bound_bus::now_utime(), mode, template_id: UserCommand::TEMPLATE_SLIP, vx_mps: vx, ..Default::default() }
+    UserCommand {
+        utime: bound_bus::now_utime(),
+        mode,
+        template_id: UserCommand::TEMPLATE_SLIP,
+        vx_mps: vx,
+        ..Default::default()
+    }
 }
 
 /// A test-owned "robot" socket: receives the driver's LowCmd datagrams.
@@ -70,7 +83,13 @@ fn the_driver_drops_bad_datagrams_and_publishes_good_ones_over_real_sockets() {
     let lcm = bus(url);
     let states = lcm.subscribe::<A1State>(channels::A1_STATE, 64).unwrap();
     let status = lcm.subscribe::<ProcessStatus>(channels::BOUND_STATUS, 64).unwrap();
-    let _driver = start(bound_on(url).args(["driver", "--bind", "127.0.0.1:0", "--robot", &robot.local_addr().unwrap().to_string()]));
+    let _driver = start(bound_on(url).args([
+        "driver",
+        "--bind",
+        "127.0.0.1:0",
+        "--robot",
+        &robot.local_addr().unwrap().to_string(),
+    ]));
     let mut buf = [0u8; 2048];
     let (n, driver_addr) = robot.recv_from(&mut buf).expect("the driver sends commands without being asked");
     assert_eq!(n, 610);
@@ -109,7 +128,13 @@ fn arming_needs_a_confirmation_and_the_watchdog_damps_after_20_ms() {
     let url = "udpm://239.255.76.67:17652?ttl=0";
     let robot = robot_socket();
     let lcm = bus(url);
-    let _driver = start(bound_on(url).args(["driver", "--bind", "127.0.0.1:0", "--robot", &robot.local_addr().unwrap().to_string()]));
+    let _driver = start(bound_on(url).args([
+        "driver",
+        "--bind",
+        "127.0.0.1:0",
+        "--robot",
+        &robot.local_addr().unwrap().to_string(),
+    ]));
     let mut buf = [0u8; 2048];
     let (_, driver_addr) = robot.recv_from(&mut buf).unwrap();
     // A robot that answers every command, standing still at the stand pose.
@@ -140,7 +165,14 @@ fn arming_needs_a_confirmation_and_the_watchdog_damps_after_20_ms() {
     let armed = run_ok(bound_on(url).args(["arm", "--yes"]));
     assert!(String::from_utf8_lossy(&armed.stdout).contains("armed"), "{}", String::from_utf8_lossy(&armed.stdout));
     // Servo commands for 300 ms at 1 kHz, then silence.
-    let servo = |tick| A1Command { tick, mode: A1Command::MODE_SERVO, q_des: stand.motors.map(|m| m.q_rad), kp: [30.0; 12], kd: [1.0; 12], ..Default::default() };
+    let servo = |tick| A1Command {
+        tick,
+        mode: A1Command::MODE_SERVO,
+        q_des: stand.motors.map(|m| m.q_rad),
+        kp: [30.0; 12],
+        kd: [1.0; 12],
+        ..Default::default()
+    };
     for k in 0..300 {
         lcm.publish(channels::A1_COMMAND, &servo(k)).unwrap();
         std::thread::sleep(Duration::from_millis(1));
@@ -154,12 +186,16 @@ fn arming_needs_a_confirmation_and_the_watchdog_damps_after_20_ms() {
     let damping = |c: &LowCmd| c.motors.iter().all(|m| m.kp == 0.0 && m.kd == 2.0 && m.q_rad == POS_STOP_F);
     assert!(sent.iter().any(|(_, c)| servoing(c)), "armed: the servo commands reach the robot");
     let last_servo = sent.iter().rev().find(|(_, c)| servoing(c)).unwrap().0;
-    let first_damping_after = sent.iter().find(|(t, c)| *t > last_servo && damping(c)).expect("damping after the silence").0;
+    let first_damping_after =
+        sent.iter().find(|(t, c)| *t > last_servo && damping(c)).expect("damping after the silence").0;
     let gap_ms = (first_damping_after - silence).as_secs_f64() * 1e3;
     // 20 ms watchdog + one 1 ms cycle; the rest is this shared machine's scheduling.
     assert!(gap_ms < 30.0, "damping {gap_ms:.1} ms after the last command");
     assert!((last_servo - silence).as_secs_f64() * 1e3 > 15.0, "the last command kept acting for the watchdog time");
-    assert!(sent.iter().filter(|(t, _)| *t > first_damping_after).all(|(_, c)| damping(c)), "damping until commands return");
+    assert!(
+        sent.iter().filter(|(t, _)| *t > first_damping_after).all(|(_, c)| damping(c)),
+        "damping until commands return"
+    );
     let disarmed = run_ok(bound_on(url).args(["arm", "--disarm"]));
     assert!(String::from_utf8_lossy(&disarmed.stdout).contains("disarmed"));
 }
@@ -329,7 +365,13 @@ max_restarts = 2
 "#,
     );
     let started = Instant::now();
-    let out = bound_on("udpm://239.255.76.67:17656?ttl=0").arg("launch").arg(&file).arg("--run-dir").arg(dir.path().join("run")).output().unwrap();
+    let out = bound_on("udpm://239.255.76.67:17656?ttl=0")
+        .arg("launch")
+        .arg(&file)
+        .arg("--run-dir")
+        .arg(dir.path().join("run"))
+        .output()
+        .unwrap();
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(!out.status.success());
     assert!(err.contains("flaky exited with exit status: 3"), "{err}");
@@ -348,7 +390,8 @@ fn bad_launch_files_get_clear_errors() {
         ("[launch]\n[[process]]\nname = \"a\"\ncommand = [\"wbc\"]\nrestrat = \"always\"\n", "restrat"),
     ];
     for (text, want) in cases {
-        let out = bound_on("udpm://239.255.76.67:17657?ttl=0").arg("launch").arg(launch_file(&dir, text)).output().unwrap();
+        let out =
+            bound_on("udpm://239.255.76.67:17657?ttl=0").arg("launch").arg(launch_file(&dir, text)).output().unwrap();
         assert!(!out.status.success());
         let err = String::from_utf8_lossy(&out.stderr);
         assert!(err.contains(want), "{text}\n-> {err}");
