@@ -209,7 +209,9 @@ impl Supervisor {
 
     /// Restarts or reports processes that exited; `Err` is a failure that stops the launch.
     fn check(&mut self) -> Result<()> {
+        let mut finished = Vec::new();
         for i in 0..self.running.len() {
+            // Each exit is seen here once, so none slips by between two looks.
             let Some(status) = self.running[i].child.exited() else { continue };
             let r = &self.running[i];
             let again = match r.spec.restart {
@@ -218,12 +220,7 @@ impl Supervisor {
                 Restart::Never => false,
             };
             if again && r.restarts < r.spec.max_restarts {
-                eprintln!(
-                    "launch: {} exited ({status}); restarting ({} of {})",
-                    r.spec.name,
-                    r.restarts + 1,
-                    r.spec.max_restarts
-                );
+                eprintln!("launch: {} exited ({status}); restarting ({} of {})", r.spec.name, r.restarts + 1, r.spec.max_restarts);
                 std::thread::sleep(RESTART_PAUSE);
                 let spec = r.spec.clone();
                 let child = self.start(&spec)?;
@@ -232,11 +229,14 @@ impl Supervisor {
                 self.restarts += 1;
             } else if status.success() && !again {
                 eprintln!("launch: {} finished ({status})", r.spec.name);
+                finished.push(i);
             } else {
                 bail!("{} exited with {status}; its output is in {}", r.spec.name, r.child.log.display());
             }
         }
-        self.running.retain_mut(|r| r.child.exited().is_none());
+        for i in finished.into_iter().rev() {
+            self.running.remove(i);
+        }
         Ok(())
     }
 

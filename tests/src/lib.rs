@@ -41,9 +41,12 @@ pub fn schema() -> lcm_gen_rs::Schema {
     lcm_gen_rs::parse::parse_files(&schema_files()).expect("lcmtypes parse")
 }
 
-/// Runs a command, panicking with its output when it fails.
+/// Longest any command of the suite may take before it counts as hung.
+pub const HUNG: std::time::Duration = std::time::Duration::from_secs(600);
+
+/// Runs a command, panicking with its output when it fails (or hangs).
 pub fn run_ok(cmd: &mut Command) -> Output {
-    let out = cmd.output().unwrap_or_else(|e| panic!("cannot run {cmd:?}: {e}"));
+    let out = output_within(cmd, HUNG);
     assert!(
         out.status.success(),
         "{cmd:?} failed ({}):\nstdout:\n{}\nstderr:\n{}",
@@ -147,4 +150,38 @@ pub fn wait_for_lcm_self_test<T>(url: &str, start: impl FnOnce() -> T) -> T {
 /// `./bound test` to its own virtual environment), else `python3`.
 pub fn python_with_lcm() -> PathBuf {
     std::env::var_os("BOUND_TEST_PYTHON").map(PathBuf::from).unwrap_or_else(|| PathBuf::from("python3"))
+}
+
+/// Runs a command to its end like `Command::output`, but kills it and panics
+/// if it takes longer than `limit`: a hung process must fail the test, not CI.
+pub fn output_within(cmd: &mut Command, limit: std::time::Duration) -> Output {
+    use std::io::Read;
+    let mut child = cmd
+        .stdin(std::process::Stdio::null())
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap_or_else(|e| panic!("cannot run {cmd:?}: {e}"));
+    let drain = |mut r: Box<dyn Read + Send>| {
+        std::thread::spawn(move || {
+            let mut v = Vec::new();
+            let _ = r.read_to_end(&mut v);
+            v
+        })
+    };
+    let out = drain(Box::new(child.stdout.take().expect("stdout")));
+    let err = drain(Box::new(child.stderr.take().expect("stderr")));
+    let end = std::time::Instant::now() + limit;
+    let status = loop {
+        if let Some(s) = child.try_wait().expect("wait") {
+            break s;
+        }
+        if std::time::Instant::now() > end {
+            let _ = child.kill();
+            let _ = child.wait();
+            panic!("{cmd:?} did not finish within {limit:?}:\n{}", String::from_utf8_lossy(&err.join().unwrap()));
+        }
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    };
+    Output { status, stdout: out.join().unwrap(), stderr: err.join().unwrap() }
 }

@@ -4,7 +4,7 @@
 
 use bound_bus::Lcm;
 use bound_drivers::protocol::{LowCmd, LowState, POS_STOP_F};
-use bound_tests::{bound_on, exclusive, require_private_netns, run_ok};
+use bound_tests::{bound_on, exclusive, output_within, require_private_netns, run_ok};
 use bound_types::bound::{A1Command, A1State, ProcessStatus, SimTruth, UserCommand};
 use bound_types::channels;
 use std::net::UdpSocket;
@@ -159,7 +159,7 @@ fn arming_needs_a_confirmation_and_the_watchdog_damps_after_20_ms() {
         })
     };
     let _ = driver_addr;
-    let out = bound_on(url).arg("arm").output().unwrap();
+    let out = output_within(bound_on(url).arg("arm"), Duration::from_secs(20));
     assert!(!out.status.success(), "no terminal, no --yes: refused");
     assert!(String::from_utf8_lossy(&out.stderr).contains("--yes"), "{}", String::from_utf8_lossy(&out.stderr));
     let armed = run_ok(bound_on(url).args(["arm", "--yes"]));
@@ -376,7 +376,7 @@ max_restarts = 2
     assert!(!out.status.success());
     assert!(err.contains("flaky exited with exit status: 3"), "{err}");
     assert_eq!(err.matches("restarting").count(), 2, "{err}");
-    assert!(started.elapsed() < Duration::from_secs(20), "the steady process was stopped too");
+    assert!(started.elapsed() < Duration::from_secs(15), "the steady process (sleep 30) was stopped too");
     let log = std::fs::read_to_string(dir.path().join("run/flaky.log")).unwrap();
     assert_eq!(log.matches("started").count(), 3, "three runs, output appended: {log}");
 }
@@ -396,6 +396,6 @@ fn bad_launch_files_get_clear_errors() {
         let err = String::from_utf8_lossy(&out.stderr);
         assert!(err.contains(want), "{text}\n-> {err}");
     }
-    let out = bound_on("udpm://239.255.76.67:17657?ttl=0").args(["launch", "simm"]).output().unwrap();
+    let out = output_within(bound_on("udpm://239.255.76.67:17657?ttl=0").args(["launch", "simm"]), Duration::from_secs(20));
     assert!(String::from_utf8_lossy(&out.stderr).contains("[\"sim\", \"fake\", \"hardware\"]"));
 }
