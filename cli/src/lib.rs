@@ -6,6 +6,7 @@
 mod bench_cmd;
 mod demo_cmd;
 mod driver_cmd;
+mod experiment_cmd;
 mod launch_cmd;
 mod log_cmd;
 mod model_cmd;
@@ -84,6 +85,11 @@ enum Command {
     Launch(launch_cmd::LaunchArgs),
     /// Swap the state source of a running `bound launch` (sim or driver); wbc and planner keep running.
     Swap(launch_cmd::SwapArgs),
+    /// Experiments: `bound experiment paper` (CoM vs LIP vs SLIP from 0 to 4 m/s, with figures).
+    Experiment {
+        #[command(subcommand)]
+        command: experiment_cmd::ExperimentCommand,
+    },
     /// Benchmarks that print figures (and JSON with --json FILE).
     Bench {
         #[command(subcommand)]
@@ -180,6 +186,7 @@ fn run(cli: Cli) -> Result<()> {
         Command::Wbc(args) => wbc_cmd::run(url, args),
         Command::Report(args) => report_cmd::run(args),
         Command::Bench { command } => bench_cmd::run(command),
+        Command::Experiment { command } => experiment_cmd::run(command),
         Command::Driver(args) => driver_cmd::run_driver(url, args),
         Command::FakeA1(args) => driver_cmd::run_fake(url, args),
         Command::Arm(args) => driver_cmd::run_arm(url, args),

@@ -8,7 +8,7 @@
 use anyhow::{bail, Context, Result};
 use bound_bus::log::LogReader;
 use bound_model::Robot;
-use bound_types::bound::{LegPlan, SimTruth, UserCommand};
+use bound_types::bound::{A1State, LegPlan, SimTruth, UserCommand};
 use bound_types::channels;
 use clap::Args;
 use lcm_codec::Message;
@@ -43,6 +43,10 @@ pub struct Series {
     pub hip_ref_rear: Vec<(f64, f64)>,
     pub grf_front: Vec<(f64, f64)>,
     pub grf_rear: Vec<(f64, f64)>,
+    /// Mechanical joint power Σ|τ·dq| from A1_STATE, W.
+    pub power: Vec<(f64, f64)>,
+    /// Trunk height (SIM_TRUTH), m.
+    pub height: Vec<(f64, f64)>,
 }
 
 fn secs(utime: i64) -> f64 {
@@ -64,12 +68,19 @@ pub fn read_series(log: &Path) -> Result<Series> {
                     s.t_cmd.push((secs(c.utime), c.vx_mps.into()));
                 }
             }
+            channels::A1_STATE => {
+                if let Ok(a) = A1State::decode(&ev.data) {
+                    let w: f32 = a.tau_est.iter().zip(&a.dq).map(|(t, d)| (t * d).abs()).sum();
+                    s.power.push((secs(a.utime), w.into()));
+                }
+            }
             channels::SIM_TRUTH => {
                 let Ok(t) = SimTruth::decode(&ev.data) else { continue };
                 let x = secs(t.utime);
                 let rot = UnitQuaternion::from_quaternion(Quaternion::new(t.quat[0], t.quat[1], t.quat[2], t.quat[3]));
                 let p = Vector3::from(t.p_world_m);
                 s.speed.push((x, t.v_world_mps[0]));
+                s.height.push((x, t.p_world_m[2]));
                 s.pitch.push((x, rot.euler_angles().1));
                 s.hip_front.push((x, (p + rot * front_hip).z));
                 s.hip_rear.push((x, (p + rot * rear_hip).z));
@@ -120,13 +131,37 @@ fn range(series: &[&[(f64, f64)]]) -> (f64, f64, f64, f64) {
     (x0, x1.max(x0 + 1e-3), y0 - pad, y1 + pad)
 }
 
-/// One PNG with several named lines (points drawn as dots where `dots`).
-fn plot(path: &Path, title: &str, y_label: &str, lines: &[(&str, &[(f64, f64)], RGBColor, bool)]) -> Result<()> {
-    let all: Vec<&[(f64, f64)]> = lines.iter().map(|l| l.1).filter(|l| !l.is_empty()).collect();
-    let (x0, x1, y0, y1) = range(&all);
-    let root = BitMapBackend::new(path, SIZE).into_drawing_area();
+/// A named line of a plot: points drawn as dots where `dots`.
+pub type Line<'a> = (&'a str, &'a [(f64, f64)], RGBColor, bool);
+
+/// One PNG with several named lines.
+fn plot(path: &Path, title: &str, y_label: &str, lines: &[Line]) -> Result<()> {
+    panels(path, SIZE, &[(title, y_label, lines)])
+}
+
+/// One PNG of `size` with panels stacked top to bottom, each `(title, y label, lines)`.
+pub fn panels(path: &Path, size: (u32, u32), panels: &[(&str, &str, &[Line])]) -> Result<()> {
+    register_font()?;
+    let root = BitMapBackend::new(path, size).into_drawing_area();
     root.fill(&WHITE)?;
-    let mut chart = ChartBuilder::on(&root)
+    let areas = root.split_evenly((panels.len(), 1));
+    for (area, (title, y_label, lines)) in areas.iter().zip(panels) {
+        panel(area, title, y_label, lines)?;
+    }
+    root.present().with_context(|| format!("cannot write {}", path.display()))?;
+    Ok(())
+}
+
+fn panel<DB: DrawingBackend>(area: &DrawingArea<DB, plotters::coord::Shift>, title: &str, y_label: &str, lines: &[Line]) -> Result<()>
+where
+    DB::ErrorType: 'static,
+{
+    let all: Vec<&[(f64, f64)]> = lines.iter().map(|l| l.1).filter(|l| !l.is_empty()).collect();
+    if all.is_empty() {
+        return Ok(());
+    }
+    let (x0, x1, y0, y1) = range(&all);
+    let mut chart = ChartBuilder::on(area)
         .caption(title, ("sans-serif", 22))
         .margin(12)
         .x_label_area_size(40)
@@ -153,7 +188,6 @@ fn plot(path: &Path, title: &str, y_label: &str, lines: &[(&str, &[(f64, f64)], 
         .border_style(BLACK)
         .label_font(("sans-serif", 14))
         .draw()?;
-    root.present().with_context(|| format!("cannot write {}", path.display()))?;
     Ok(())
 }
 

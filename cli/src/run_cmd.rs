@@ -27,7 +27,7 @@ use std::time::Instant;
 const FALLEN_HEIGHT_M: f64 = 0.15;
 const FALLEN_TILT_RAD: f64 = 1.0;
 /// Log time origin: sim time 0 is this utime (2026-01-01), so logs look like logs.
-const LOG_EPOCH_UTIME: i64 = 1_767_225_600_000_000;
+pub(crate) const LOG_EPOCH_UTIME: i64 = 1_767_225_600_000_000;
 
 #[derive(Args, Debug, Clone)]
 pub struct RunArgs {
@@ -67,7 +67,7 @@ pub struct RunArgs {
     pub run_dir: Option<PathBuf>,
 }
 
-fn template_id(name: &str) -> Result<i8> {
+pub(crate) fn template_id(name: &str) -> Result<i8> {
     Ok(match name {
         "com" => UserCommand::TEMPLATE_COM,
         "lip" => UserCommand::TEMPLATE_LIP,
@@ -78,12 +78,12 @@ fn template_id(name: &str) -> Result<i8> {
 
 /// The operator's side of a run: the user command of each tick.
 #[derive(Debug, Clone)]
-struct Scenario {
-    template: i8,
-    speed: f64,
-    ramp: f64,
-    stand_s: f64,
-    dt: f64,
+pub(crate) struct Scenario {
+    pub template: i8,
+    pub speed: f64,
+    pub ramp: f64,
+    pub stand_s: f64,
+    pub dt: f64,
 }
 
 impl Scenario {
@@ -103,13 +103,13 @@ impl Scenario {
 
 /// What a run measured, from the truth and the estimate of each tick.
 #[derive(Default)]
-struct Metrics {
-    half_s: f64,
+pub(crate) struct Metrics {
+    pub half_s: f64,
     speeds: Vec<f64>,
     pitches: Vec<f64>,
     est_err: Vec<f64>,
     peak_fz: f64,
-    fell_at: Option<f64>,
+    pub fell_at: Option<f64>,
     /// Closest approach of any joint to its URDF limit while bounding, rad, and the joint.
     limit_margin: Option<(f64, usize)>,
     sim_s: f64,
@@ -139,6 +139,11 @@ impl Metrics {
 }
 
 impl Metrics {
+    /// Metrics that start counting averages at `half_s`.
+    pub fn from(half_s: f64) -> Metrics {
+        Metrics { half_s, ..Default::default() }
+    }
+
     fn joint_margins(&mut self, limits: &[(f64, f64)], q: &[f32; 12]) {
         for (i, (lo, hi)) in limits.iter().enumerate() {
             let margin = (f64::from(q[i]) - lo).min(hi - f64::from(q[i]));
@@ -158,15 +163,21 @@ fn mean(x: &[f64]) -> f64 {
 }
 
 /// Sim, wbc and planner wired directly.
-fn in_process(args: &RunArgs, cfg: &bound_config::Config, sc: &Scenario, steps: u64, m: &mut Metrics) -> Result<()> {
+pub(crate) fn in_process(
+    log_path: Option<&std::path::Path>,
+    cfg: &bound_config::Config,
+    sc: &Scenario,
+    steps: u64,
+    m: &mut Metrics,
+    pb: &indicatif::ProgressBar,
+) -> Result<()> {
     let mut sim = Sim::new(bound_sim::SimConfig::from_config(cfg)?, bound_model::Robot::a1())?;
     let mut wbc = Wbc::new(WbcConfig::from_config(cfg)?, bound_model::Robot::a1());
     let mut planner = Planner::new(bound_planner::PlannerConfig::from_config(cfg)?, &bound_model::Robot::a1());
-    let mut log = match &args.log {
+    let mut log = match log_path {
         Some(p) => Some(LogWriter::create(p).with_context(|| format!("cannot create {}", p.display()))?),
         None => None,
     };
-    let pb = progress(steps);
     let robot = bound_model::Robot::a1();
     let limits: Vec<(f64, f64)> = bound_model::Leg::ALL.iter().flat_map(|&l| robot.leg_limits(l)).collect();
     let mut state = sim.state();
@@ -214,7 +225,7 @@ fn in_process(args: &RunArgs, cfg: &bound_config::Config, sc: &Scenario, steps: 
     Ok(())
 }
 
-fn progress(steps: u64) -> indicatif::ProgressBar {
+pub(crate) fn progress(steps: u64) -> indicatif::ProgressBar {
     let pb = indicatif::ProgressBar::new(steps);
     pb.set_style(indicatif::ProgressStyle::with_template("{bar:40} {percent}% {msg}").expect("valid template"));
     pb
@@ -360,7 +371,8 @@ pub fn run(args: RunArgs) -> Result<()> {
     let run_dir = if args.over_lcm || args.via_driver {
         Some(over_lcm(&args, &sc, steps, &mut m)?)
     } else {
-        in_process(&args, &cfg, &sc, steps, &mut m)?;
+        let pb = progress(steps);
+        in_process(args.log.as_deref(), &cfg, &sc, steps, &mut m, &pb)?;
         None
     };
     let wall = started.elapsed().as_secs_f64();

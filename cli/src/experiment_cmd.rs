@@ -1,0 +1,424 @@
+//! `bound experiment paper`: the paper's experiment (Section III). For each
+//! template (CoM driving, LIP, SLIP) one deterministic in-process run in the
+//! sim: stand, then the command ramps from 0 to `--top` m/s at `--ramp`
+//! m/s², then holds; a run ends at a fall or at the end. The runs are
+//! independent and use every core. From each run's log: the top tracked
+//! speed, the fall, pitch, hip tracking, peak vertical GRF per leg pair,
+//! and the mechanical cost of transport; `summary.json`, `summary.md` and
+//! figures like the paper's Figs 3-5 in the output folder.
+
+use crate::report_cmd::{self, Line, Series};
+use crate::run_cmd::{self, Metrics, Scenario};
+use anyhow::{bail, Context, Result};
+use clap::{Args, Subcommand};
+use plotters::style::{RGBColor, BLUE, GREEN, MAGENTA, RED};
+use serde_json::{json, Value};
+use std::path::{Path, PathBuf};
+
+/// A speed is tracked when the stride-averaged speed is within this fraction of the command.
+const TRACKING_TOLERANCE: f64 = 0.1;
+/// ... for at least this long, s.
+const TRACKED_FOR_S: f64 = 2.0;
+/// Commands below this are not "tracking" (standing still tracks 0 trivially), m/s.
+const MIN_TRACKED_MPS: f64 = 0.1;
+/// Window for peak forces, pitch and hip figures at a speed, s.
+const FIGURE_WINDOW_S: f64 = 1.0;
+const TEMPLATES: [&str; 3] = ["com", "lip", "slip"];
+
+/// The paper's figures (Section III, Gazebo): top tracked speed, m/s; pitch oscillation, rad.
+const PAPER: [(&str, &str, &str); 3] = [
+    ("com", "0.3", "zig-zag, ~0.1 mean deviation"),
+    ("lip", "3.0 (then falls)", "~0.15"),
+    ("slip", "~3.6 (approaching 4)", "up to 0.3, mean -0.16"),
+];
+
+#[derive(Subcommand, Debug)]
+pub enum ExperimentCommand {
+    /// CoM driving vs LIP vs SLIP from 0 to 4 m/s (the paper's Section III).
+    Paper(PaperArgs),
+}
+
+#[derive(Args, Debug)]
+pub struct PaperArgs {
+    /// Also write summary.json here.
+    #[arg(long, value_name = "FILE")]
+    json: Option<PathBuf>,
+    /// Output folder (default runs/paper-<time>).
+    #[arg(long, value_name = "DIR")]
+    out: Option<PathBuf>,
+    /// Speed the command ramps to, m/s.
+    #[arg(long, default_value_t = 4.0)]
+    top: f64,
+    /// Ramp of the command, m/s² (control.md: a time ramp is as valid as the authors' per-flight one).
+    #[arg(long, default_value_t = 0.25)]
+    ramp: f64,
+    /// Standing before the ramp, s.
+    #[arg(long, default_value_t = 2.0)]
+    stand: f64,
+    /// Holding the top command after the ramp, s.
+    #[arg(long, default_value_t = 3.0)]
+    hold: f64,
+    /// Settings over config/bound.toml.
+    #[arg(long, value_name = "FILE")]
+    config: Option<PathBuf>,
+}
+
+pub fn run(command: ExperimentCommand) -> Result<()> {
+    match command {
+        ExperimentCommand::Paper(args) => paper(args),
+    }
+}
+
+/// One template's run: its metrics while running and its log.
+struct TemplateRun {
+    name: &'static str,
+    log: PathBuf,
+    fell_at: Option<f64>,
+}
+
+fn run_template(
+    name: &'static str,
+    args: &PaperArgs,
+    cfg: &bound_config::Config,
+    dir: &Path,
+    pb: indicatif::ProgressBar,
+) -> Result<TemplateRun> {
+    let dt = bound_sim::SimConfig::from_config(cfg)?.dt_s;
+    let sc = Scenario { template: run_cmd::template_id(name)?, speed: args.top, ramp: args.ramp, stand_s: args.stand, dt };
+    let total_s = args.stand + args.top / args.ramp + args.hold;
+    let steps = (total_s / dt).round() as u64;
+    let mut m = Metrics::from(total_s);
+    let log = dir.join(format!("{name}.lcm"));
+    pb.set_length(steps);
+    pb.set_prefix(name);
+    run_cmd::in_process(Some(&log), cfg, &sc, steps, &mut m, &pb)?;
+    Ok(TemplateRun { name, log, fell_at: m.fell_at })
+}
+
+fn paper(args: PaperArgs) -> Result<()> {
+    if !(args.top > 0.0 && args.ramp > 0.0) {
+        bail!("--top and --ramp must be > 0");
+    }
+    let cfg = bound_config::Config::load(args.config.as_deref())?;
+    let dir = args.out.clone().unwrap_or_else(|| PathBuf::from(format!("runs/paper-{}", bound_bus::now_utime() / 1_000_000)));
+    std::fs::create_dir_all(&dir).with_context(|| format!("cannot create {}", dir.display()))?;
+    eprintln!(
+        "experiment paper: com, lip, slip; stand {} s, command 0 -> {} m/s at {} m/s², hold {} s; in {}",
+        args.stand,
+        args.top,
+        args.ramp,
+        args.hold,
+        dir.display()
+    );
+    let bars = indicatif::MultiProgress::new();
+    let style = indicatif::ProgressStyle::with_template("{prefix:>5} {bar:40} {percent}% {msg}").expect("valid template");
+    let workers = std::thread::available_parallelism().map_or(2, |n| n.get()).min(TEMPLATES.len());
+    let queue = std::sync::Mutex::new(TEMPLATES.to_vec());
+    let results = std::sync::Mutex::new(Vec::new());
+    std::thread::scope(|s| {
+        for _ in 0..workers {
+            s.spawn(|| loop {
+                let Some(name) = queue.lock().expect("queue").pop() else { break };
+                let pb = bars.add(indicatif::ProgressBar::new(1).with_style(style.clone()));
+                let r = run_template(name, &args, &cfg, &dir, pb);
+                results.lock().expect("results").push((name, r));
+            });
+        }
+    });
+    let mut runs = Vec::new();
+    for (name, r) in results.into_inner().expect("results") {
+        runs.push(r.with_context(|| format!("the {name} run failed"))?);
+    }
+    runs.sort_by_key(|r| TEMPLATES.iter().position(|t| *t == r.name));
+    let analysed: Vec<(TemplateRun, Series, Figures)> = runs
+        .into_iter()
+        .map(|r| {
+            let s = report_cmd::read_series(&r.log)?;
+            let f = figures(&s, r.fell_at, args.stand);
+            Ok((r, s, f))
+        })
+        .collect::<Result<_>>()?;
+    let common = analysed.iter().map(|(_, _, f)| f.top_speed_mps).fold(f64::INFINITY, f64::min);
+    let summary = summary_json(&args, &cfg, &analysed, common);
+    let text = serde_json::to_string_pretty(&summary)? + "\n";
+    std::fs::write(dir.join("summary.json"), &text)?;
+    if let Some(j) = &args.json {
+        std::fs::write(j, &text).with_context(|| format!("cannot write {}", j.display()))?;
+    }
+    let md = summary_md(&summary);
+    std::fs::write(dir.join("summary.md"), &md)?;
+    draw(&dir, &analysed, common)?;
+    print!("{md}");
+    eprintln!("experiment paper: figures and logs in {}", dir.display());
+    Ok(())
+}
+
+/// The figures of one run.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Figures {
+    pub top_speed_mps: f64,
+    /// The 2 s window of the top speed, s (start, end).
+    pub top_window_s: (f64, f64),
+    pub fell_at_s: Option<f64>,
+    pub pitch_amp_rad: f64,
+    pub pitch_mean_rad: f64,
+    pub hip_rmse_front_m: f64,
+    pub hip_rmse_rear_m: f64,
+    pub peak_fz_front_n: f64,
+    pub peak_fz_rear_n: f64,
+    pub cot: f64,
+}
+
+/// `y` averaged over the `window_s` before each sample (samples in time order).
+pub fn trailing_mean(series: &[(f64, f64)], window_s: f64) -> Vec<(f64, f64)> {
+    let (mut sum, mut start) = (0.0, 0);
+    let mut out = Vec::with_capacity(series.len());
+    for (i, &(t, y)) in series.iter().enumerate() {
+        sum += y;
+        while series[start].0 < t - window_s {
+            sum -= series[start].1;
+            start += 1;
+        }
+        out.push((t, sum / (i + 1 - start) as f64));
+    }
+    out
+}
+
+/// The value of a step-wise series at `t` (the last sample at or before it).
+fn at(series: &[(f64, f64)], t: f64) -> Option<f64> {
+    let i = series.partition_point(|p| p.0 <= t);
+    (i > 0).then(|| series[i - 1].1)
+}
+
+fn in_window(series: &[(f64, f64)], w: (f64, f64)) -> impl Iterator<Item = f64> + '_ {
+    series.iter().filter(move |p| p.0 >= w.0 && p.0 <= w.1).map(|p| p.1)
+}
+
+fn mean(it: impl Iterator<Item = f64>) -> f64 {
+    let (s, n) = it.fold((0.0, 0usize), |(s, n), y| (s + y, n + 1));
+    if n == 0 {
+        f64::NAN
+    } else {
+        s / n as f64
+    }
+}
+
+/// The highest speed held within the tolerance of the command for the whole
+/// of a `TRACKED_FOR_S` window: the window's mean stride-averaged speed, and
+/// the window. `speed` is stride-averaged; `command` step-wise.
+pub fn top_tracked(speed: &[(f64, f64)], command: &[(f64, f64)]) -> (f64, (f64, f64)) {
+    let mut best = (0.0, (0.0, 0.0));
+    let mut run_start: Option<usize> = None;
+    for (i, &(t, v)) in speed.iter().enumerate() {
+        let c = at(command, t).unwrap_or(0.0);
+        let ok = c >= MIN_TRACKED_MPS && (v - c).abs() <= TRACKING_TOLERANCE * c;
+        if !ok {
+            run_start = None;
+            continue;
+        }
+        let start = *run_start.get_or_insert(i);
+        // The window ending here, if the tracking run is long enough.
+        if t - speed[start].0 >= TRACKED_FOR_S {
+            let w = (t - TRACKED_FOR_S, t);
+            let m = mean(in_window(speed, w));
+            if m > best.0 {
+                best = (m, w);
+            }
+        }
+    }
+    best
+}
+
+/// The figures of a run from its series.
+pub fn figures(s: &Series, fell_at: Option<f64>, stand_s: f64) -> Figures {
+    let period_s = bound_planner::PlannerConfig::defaults().period_s;
+    let speed = trailing_mean(&s.speed, period_s);
+    let (top, window) = top_tracked(&speed, &s.t_cmd);
+    // Without a tracked window, the figures are taken over the last strides before the end.
+    let end = s.speed.last().map_or(0.0, |p| p.0);
+    let w = if top > 0.0 { window } else { ((end - TRACKED_FOR_S).max(stand_s), end) };
+    let last = (w.1 - FIGURE_WINDOW_S, w.1);
+    let pitch: Vec<f64> = in_window(&s.pitch, w).collect();
+    let (lo, hi) = pitch.iter().fold((f64::MAX, f64::MIN), |(a, b), &p| (a.min(p), b.max(p)));
+    let rmse = |actual: &[(f64, f64)], reference: &[(f64, f64)]| {
+        let e = reference
+            .iter()
+            .filter(|p| p.0 >= w.0 && p.0 <= w.1)
+            .filter_map(|&(t, r)| at(actual, t).map(|a| (a - r).powi(2)));
+        mean(e).sqrt()
+    };
+    let mass_kg = bound_model::Robot::a1().total_mass_kg();
+    let v = mean(in_window(&s.speed, w));
+    Figures {
+        top_speed_mps: top,
+        top_window_s: w,
+        fell_at_s: fell_at,
+        pitch_amp_rad: (hi - lo) / 2.0,
+        pitch_mean_rad: mean(pitch.iter().copied()),
+        hip_rmse_front_m: rmse(&s.hip_front, &s.hip_ref_front),
+        hip_rmse_rear_m: rmse(&s.hip_rear, &s.hip_ref_rear),
+        peak_fz_front_n: in_window(&s.grf_front, last).fold(0.0, f64::max),
+        peak_fz_rear_n: in_window(&s.grf_rear, last).fold(0.0, f64::max),
+        cot: mean(in_window(&s.power, w)) / (mass_kg * 9.81 * v.max(1e-3)),
+    }
+}
+
+/// The window of `FIGURE_WINDOW_S` around the first time the stride-averaged speed reaches `v`.
+fn window_at_speed(s: &Series, v: f64) -> Option<(f64, f64)> {
+    let period_s = bound_planner::PlannerConfig::defaults().period_s;
+    let speed = trailing_mean(&s.speed, period_s);
+    let t = speed.iter().find(|p| p.1 >= v && at(&s.t_cmd, p.0).is_some_and(|c| c >= MIN_TRACKED_MPS))?.0;
+    Some((t - FIGURE_WINDOW_S / 2.0, t + FIGURE_WINDOW_S / 2.0))
+}
+
+fn peak_at_speed(s: &Series, v: f64) -> Option<f64> {
+    let w = window_at_speed(s, v)?;
+    Some(in_window(&s.grf_front, w).chain(in_window(&s.grf_rear, w)).fold(0.0, f64::max))
+}
+
+fn summary_json(args: &PaperArgs, cfg: &bound_config::Config, runs: &[(TemplateRun, Series, Figures)], common: f64) -> Value {
+    let planner = bound_planner::PlannerConfig::from_config(cfg).ok();
+    let mut templates = serde_json::Map::new();
+    let mut at_common = serde_json::Map::new();
+    for (r, s, f) in runs {
+        templates.insert(
+            r.name.into(),
+            json!({
+                "top_speed_mps": f.top_speed_mps,
+                "fell_at_s": f.fell_at_s,
+                "pitch_amp_rad": f.pitch_amp_rad,
+                "pitch_mean_rad": f.pitch_mean_rad,
+                "peak_fz_front_n": f.peak_fz_front_n,
+                "peak_fz_rear_n": f.peak_fz_rear_n,
+                "cot": f.cot,
+                "hip_rmse_front_m": f.hip_rmse_front_m,
+                "hip_rmse_rear_m": f.hip_rmse_rear_m,
+                "window_s": [f.top_window_s.0, f.top_window_s.1],
+            }),
+        );
+        at_common.insert(r.name.into(), json!(peak_at_speed(s, common)));
+    }
+    json!({
+        "templates": templates,
+        "common_speed_mps": common,
+        "peak_fz_at_common_speed_n": at_common,
+        "settings": {
+            "command": format!("stand {} s, then 0 -> {} m/s at {} m/s^2, hold {} s", args.stand, args.top, args.ramp, args.hold),
+            "lip_variant": planner.as_ref().map(|p| format!("{:?}", p.lip_variant).to_lowercase()),
+            "pitch_reference": planner.as_ref().map(|p| format!("{:?}", p.pitch_reference).to_lowercase()),
+            "tracking": format!("stride-averaged speed within {}% of the command for {} s", TRACKING_TOLERANCE * 100.0, TRACKED_FOR_S),
+        },
+    })
+}
+
+fn fmt(v: &Value, digits: usize) -> String {
+    v.as_f64().map_or("-".into(), |x| format!("{x:.digits$}"))
+}
+
+fn summary_md(s: &Value) -> String {
+    let mut md = String::from("# The paper's experiment: CoM driving vs LIP vs SLIP\n\n");
+    md += &format!("{}. Tracking: {}.\n\n", s["settings"]["command"].as_str().unwrap_or(""), s["settings"]["tracking"].as_str().unwrap_or(""));
+    md += "| template | top tracked speed m/s | paper (Gazebo) | fell at s | pitch amplitude rad | pitch mean rad | paper pitch | peak Fz front / rear N | CoT |\n|---|---|---|---|---|---|---|---|---|\n";
+    for (name, paper_speed, paper_pitch) in PAPER {
+        let t = &s["templates"][name];
+        if t.is_null() {
+            continue;
+        }
+        md += &format!(
+            "| {name} | {} | {paper_speed} | {} | {} | {} | {paper_pitch} | {} / {} | {} |\n",
+            fmt(&t["top_speed_mps"], 2),
+            fmt(&t["fell_at_s"], 1),
+            fmt(&t["pitch_amp_rad"], 3),
+            fmt(&t["pitch_mean_rad"], 3),
+            fmt(&t["peak_fz_front_n"], 0),
+            fmt(&t["peak_fz_rear_n"], 0),
+            fmt(&t["cot"], 2),
+        );
+    }
+    md += &format!(
+        "\nPeak vertical GRF of a leg pair at the common speed {} m/s: com {} N, lip {} N, slip {} N (the paper: largest for CoM driving, lowest for SLIP).\n",
+        fmt(&s["common_speed_mps"], 2),
+        fmt(&s["peak_fz_at_common_speed_n"]["com"], 0),
+        fmt(&s["peak_fz_at_common_speed_n"]["lip"], 0),
+        fmt(&s["peak_fz_at_common_speed_n"]["slip"], 0),
+    );
+    md
+}
+
+const COLORS: [RGBColor; 3] = [RED, BLUE, GREEN];
+
+fn clip(series: &[(f64, f64)], w: (f64, f64)) -> Vec<(f64, f64)> {
+    series.iter().copied().filter(|p| p.0 >= w.0 && p.0 <= w.1).collect()
+}
+
+/// Fig 3: speeds against the command; Fig 4: pitch and hip heights per
+/// template at its top speed; Fig 5: the GRF profiles at each top speed.
+fn draw(dir: &Path, runs: &[(TemplateRun, Series, Figures)], _common: f64) -> Result<()> {
+    let period_s = bound_planner::PlannerConfig::defaults().period_s;
+    let averaged: Vec<Vec<(f64, f64)>> = runs.iter().map(|(_, s, _)| trailing_mean(&s.speed, period_s)).collect();
+    let names: Vec<String> = runs.iter().map(|(r, _, _)| format!("{} (stride mean)", r.name)).collect();
+    let mut lines: Vec<Line> = vec![("command", &runs[0].1.t_cmd, MAGENTA, false)];
+    for (i, a) in averaged.iter().enumerate() {
+        lines.push((&names[i], a, COLORS[i % 3], false));
+    }
+    report_cmd::panels(&dir.join("fig3_speed.png"), (960, 480), &[("Forward speed against the command", "m/s", &lines)])?;
+    for (r, s, f) in runs {
+        let w = (f.top_window_s.1 - FIGURE_WINDOW_S, f.top_window_s.1);
+        let (pitch, hf, hr, rf, rr) =
+            (clip(&s.pitch, w), clip(&s.hip_front, w), clip(&s.hip_rear, w), clip(&s.hip_ref_front, w), clip(&s.hip_ref_rear, w));
+        let title_p = format!("{}: trunk pitch at {:.2} m/s", r.name, f.top_speed_mps);
+        let title_h = format!("{}: hip height against the reference (stance)", r.name);
+        report_cmd::panels(
+            &dir.join(format!("fig4_{}.png", r.name)),
+            (960, 720),
+            &[
+                (&title_p, "rad", &[("pitch", &pitch, BLUE, false)]),
+                (
+                    &title_h,
+                    "m",
+                    &[("front hips", &hf, BLUE, false), ("rear hips", &hr, GREEN, false), ("front reference", &rf, RED, true), ("rear reference", &rr, MAGENTA, true)],
+                ),
+            ],
+        )?;
+    }
+    let grf: Vec<(String, Vec<(f64, f64)>, Vec<(f64, f64)>)> = runs
+        .iter()
+        .map(|(r, s, f)| {
+            let w = (f.top_window_s.1 - FIGURE_WINDOW_S, f.top_window_s.1);
+            (format!("{} at {:.2} m/s", r.name, f.top_speed_mps), clip(&s.grf_front, w), clip(&s.grf_rear, w))
+        })
+        .collect();
+    let grf_lines: Vec<[Line; 2]> =
+        grf.iter().map(|(_, f, r)| [("front pair", f.as_slice(), BLUE, false), ("rear pair", r.as_slice(), GREEN, false)]).collect();
+    let grf_panels: Vec<(&str, &str, &[Line])> =
+        grf.iter().zip(&grf_lines).map(|((t, _, _), l)| (t.as_str(), "vertical GRF (N)", l.as_slice())).collect();
+    report_cmd::panels(&dir.join("fig5_grf.png"), (960, 900), &grf_panels)?;
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn top_tracked_speed_is_the_best_2_s_window_within_10_percent() {
+        // Command ramps 0 -> 4 m/s at 0.25 m/s² from t = 0; the robot follows to 3 m/s, then stalls at 3.
+        let command: Vec<(f64, f64)> = (0..2000).map(|k| (k as f64 * 0.01, (k as f64 * 0.01 * 0.25).min(4.0))).collect();
+        let speed: Vec<(f64, f64)> = command.iter().map(|&(t, c)| (t, c.min(3.0))).collect();
+        let (top, w) = top_tracked(&speed, &command);
+        // Tracking ends when 3.0 is 10 % below the command (3.33 m/s at t = 13.3 s).
+        assert!((w.1 - 13.33).abs() < 0.02, "{w:?}");
+        assert!(top > 2.7 && top <= 3.0, "{top}");
+        // A robot that never gets within 10 %: no tracked speed.
+        let slow: Vec<(f64, f64)> = command.iter().map(|&(t, c)| (t, 0.5 * c)).collect();
+        assert_eq!(top_tracked(&slow, &command).0, 0.0);
+    }
+
+    #[test]
+    fn trailing_mean_averages_the_window_before_each_sample() {
+        let s: Vec<(f64, f64)> = (0..10).map(|k| (k as f64, k as f64)).collect();
+        let m = trailing_mean(&s, 2.0);
+        assert_eq!(m[0].1, 0.0);
+        assert_eq!(m[5].1, 4.0); // mean of 3, 4, 5
+    }
+}
