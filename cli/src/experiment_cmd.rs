@@ -138,7 +138,8 @@ fn paper(args: PaperArgs) -> Result<()> {
             Ok((r, s, f))
         })
         .collect::<Result<_>>()?;
-    let common = analysed.iter().map(|(_, _, f)| f.top_speed_mps).fold(f64::INFINITY, f64::min);
+    // The highest (stride-averaged) speed every template reached, tracked or not.
+    let common = analysed.iter().map(|(_, s, _)| reached(s)).fold(f64::INFINITY, f64::min);
     let summary = summary_json(&args, &cfg, &analysed, common);
     let text = serde_json::to_string_pretty(&summary)? + "\n";
     std::fs::write(dir.join("summary.json"), &text)?;
@@ -259,8 +260,15 @@ pub fn figures(s: &Series, fell_at: Option<f64>, stand_s: f64) -> Figures {
         hip_rmse_rear_m: rmse(&s.hip_rear, &s.hip_ref_rear),
         peak_fz_front_n: in_window(&s.grf_front, last).fold(0.0, f64::max),
         peak_fz_rear_n: in_window(&s.grf_rear, last).fold(0.0, f64::max),
-        cot: mean(in_window(&s.power, w)) / (mass_kg * 9.81 * v.max(1e-3)),
+        // Not defined for a robot that is not moving forward.
+        cot: if v >= MIN_TRACKED_MPS { mean(in_window(&s.power, w)) / (mass_kg * 9.81 * v) } else { f64::NAN },
     }
+}
+
+/// The highest stride-averaged speed of a run.
+fn reached(s: &Series) -> f64 {
+    let period_s = bound_planner::PlannerConfig::defaults().period_s;
+    trailing_mean(&s.speed, period_s).iter().map(|p| p.1).fold(0.0, f64::max)
 }
 
 /// The window of `FIGURE_WINDOW_S` around the first time the stride-averaged speed reaches `v`.
@@ -336,7 +344,7 @@ fn summary_md(s: &Value) -> String {
         );
     }
     md += &format!(
-        "\nPeak vertical GRF of a leg pair at the common speed {} m/s: com {} N, lip {} N, slip {} N (the paper: largest for CoM driving, lowest for SLIP).\n",
+        "\nPeak vertical GRF of a leg pair at {} m/s, the highest speed all three reached: com {} N, lip {} N, slip {} N (the paper: largest for CoM driving, lowest for SLIP).\n",
         fmt(&s["common_speed_mps"], 2),
         fmt(&s["peak_fz_at_common_speed_n"]["com"], 0),
         fmt(&s["peak_fz_at_common_speed_n"]["lip"], 0),

@@ -1,0 +1,34 @@
+//! `bound experiment paper`: the three runs, the summary and the figures.
+
+use bound_tests::{bound, exclusive, run_ok};
+
+#[test]
+fn the_paper_experiment_writes_its_summary_and_figures() {
+    let _machine = exclusive();
+    let dir = tempfile::tempdir().unwrap();
+    let json = dir.path().join("paper.json");
+    let out = run_ok(bound().args(["experiment", "paper", "--out"]).arg(dir.path()).arg("--json").arg(&json));
+    let table = String::from_utf8_lossy(&out.stdout);
+    assert!(table.contains("| slip |") && table.contains("~3.6"), "the table beside the paper's numbers:\n{table}");
+    let v: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
+    for t in ["com", "lip", "slip"] {
+        let r = &v["templates"][t];
+        for key in ["top_speed_mps", "pitch_amp_rad", "pitch_mean_rad", "peak_fz_front_n", "peak_fz_rear_n"] {
+            assert!(r[key].as_f64().is_some_and(f64::is_finite), "{t}.{key}: {r}");
+        }
+        assert!(r.get("fell_at_s").is_some() && r.get("cot").is_some(), "{r}");
+        assert!(v["peak_fz_at_common_speed_n"][t].as_f64().is_some(), "{v}");
+        assert!(dir.path().join(format!("fig4_{t}.png")).is_file());
+        assert!(dir.path().join(format!("{t}.lcm")).is_file(), "each run's log, for bound report");
+    }
+    assert!(v["common_speed_mps"].as_f64().unwrap() > 0.5, "{v}");
+    for f in ["summary.json", "summary.md", "fig3_speed.png", "fig5_grf.png"] {
+        assert!(dir.path().join(f).is_file(), "{f}");
+    }
+    // Regression floor (measured 1.68 m/s when written; the paper's 3.6 is not reached yet).
+    assert!(v["templates"]["slip"]["top_speed_mps"].as_f64().unwrap() > 1.2, "{v}");
+    // The same plots from a run's log.
+    let report = dir.path().join("report");
+    run_ok(bound().arg("report").arg(dir.path().join("slip.lcm")).arg("--out").arg(&report));
+    assert!(report.join("grf.png").is_file());
+}
