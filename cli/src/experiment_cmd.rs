@@ -365,7 +365,9 @@ fn draw(dir: &Path, runs: &[(TemplateRun, Series, Figures)], _common: f64) -> Re
     let period_s = bound_planner::PlannerConfig::defaults().period_s;
     let averaged: Vec<Vec<(f64, f64)>> = runs.iter().map(|(_, s, _)| trailing_mean(&s.speed, period_s)).collect();
     let names: Vec<String> = runs.iter().map(|(r, _, _)| format!("{} (stride mean)", r.name)).collect();
-    let mut lines: Vec<Line> = vec![("command", &runs[0].1.t_cmd, MAGENTA, false)];
+    // The command of the run that lasted longest (a run that fell stops early).
+    let command = runs.iter().map(|(_, s, _)| &s.t_cmd).max_by_key(|c| c.len()).expect("three runs");
+    let mut lines: Vec<Line> = vec![("command", command, MAGENTA, false)];
     for (i, a) in averaged.iter().enumerate() {
         lines.push((&names[i], a, COLORS[i % 3], false));
     }

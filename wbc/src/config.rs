@@ -16,6 +16,7 @@ pub struct WbcConfig {
     pub stance_kd: f64,
     pub swing_kp: [f64; 3],
     pub swing_kd: f64,
+    pub swing_joint_rates: bool,
     pub swing_foot_kp: f64,
     pub swing_foot_kd: f64,
     pub compensation_phase: f64,

@@ -22,7 +22,7 @@ use bound_model::{Leg, Robot, NUM_JOINTS};
 use bound_planner::swing::cycloid;
 use bound_types::bound::{A1Command, A1State, LegPlan, StateEstimate, UserCommand};
 use estimator::{leg_q, orientation, Estimator};
-use nalgebra::Vector3;
+use nalgebra::{Matrix3, Vector3};
 
 /// What the controller is doing.
 #[derive(Debug, Clone, PartialEq)]
@@ -70,6 +70,17 @@ pub struct Wbc {
     stance_ticks: [u32; 4],
     pub stats: WbcStats,
 }
+
+/// Joint rates for a foot at `foot_body` (body frame) moving at
+/// `v_rel_body` = Rᵀ(ṗ_foot − ṗ_base) while the trunk turns at `w_body`:
+/// d/dt(Rᵀ(p_foot − p)) = v_rel − ω_b × f = J dq. Zero near a singular leg.
+fn joint_rates(jac: &Matrix3<f64>, v_rel_body: &Vector3<f64>, w_body: &Vector3<f64>, foot_body: &Vector3<f64>) -> Vector3<f64> {
+    let f_dot = v_rel_body - w_body.cross(foot_body);
+    jac.try_inverse().filter(|_| jac.determinant().abs() > MIN_JACOBIAN_DET).map_or(Vector3::zeros(), |inv| inv * f_dot)
+}
+
+/// Below this |det J| a leg is taken as singular (stretched), m³.
+const MIN_JACOBIAN_DET: f64 = 1e-5;
 
 fn v3(a: &[f32; 3]) -> Vector3<f64> {
     Vector3::new(a[0].into(), a[1].into(), a[2].into())
@@ -226,7 +237,7 @@ impl Wbc {
             let jac = self.robot.foot_jacobian(leg, q);
             let foot_body = self.robot.foot_position(leg, q);
             let hip_body = self.robot.leg(leg).hip_position();
-            let (tau, q_des, kp, kd) = if plan.stance[i] {
+            let (tau, q_des, dq_des, kp, kd) = if plan.stance[i] {
                 self.stance_ticks[i] += 1;
                 let n_stance = (1.0 / f64::from(plan.phase_rate_hz[i]).max(1e-3) * 1000.0).max(1.0);
                 let ramp = (c.force_ramp * f64::from(self.stance_ticks[i]) / n_stance).tanh();
@@ -252,7 +263,7 @@ impl Wbc {
                 // Joint targets: the foot where it is, the hip where the plan wants it.
                 let target = hip_body + rt * (v3(&est.p_foot_world_m[i]) - v3(&plan.p_hip_des_world_m[i]));
                 let q_des = self.robot.inverse_kinematics(leg, &target).unwrap_or(q);
-                (tau, q_des, [c.stance_kp; 3], c.stance_kd)
+                (tau, q_des, Vector3::zeros(), [c.stance_kp; 3], c.stance_kd)
             } else {
                 self.stance_ticks[i] = 0;
                 let rate = f64::from(plan.phase_rate_hz[i]);
@@ -268,13 +279,22 @@ impl Wbc {
                 let foot_v = v3(&est.v_foot_world_mps[i]);
                 let f = (pd - foot) * c.swing_foot_kp + (vd - foot_v) * c.swing_foot_kd;
                 let tau = jac.transpose() * (rt * f);
-                let q_des = self.robot.inverse_kinematics(leg, &(rt * (pd - p))).unwrap_or(q);
-                (tau, q_des, c.swing_kp, c.swing_kd)
+                let target_body = rt * (pd - p);
+                let q_des = self.robot.inverse_kinematics(leg, &target_body).unwrap_or(q);
+                // control.md: the authors take dq_des from IK of the swing trajectory too;
+                // without it the joint kd damps the swing (see swing_joint_rates in the config).
+                let dq_des = if c.swing_joint_rates {
+                    joint_rates(&jac, &(rt * (vd - v)), &(rt * w), &target_body)
+                } else {
+                    Vector3::zeros()
+                };
+                (tau, q_des, dq_des, c.swing_kp, c.swing_kd)
             };
             for j in 0..3 {
                 let k = 3 * i + j;
                 cmd.tau_ff[k] = tau[j] as f32;
                 cmd.q_des[k] = q_des[j] as f32;
+                cmd.dq_des[k] = dq_des[j] as f32;
                 cmd.kp[k] = kp[j] as f32;
                 cmd.kd[k] = kd as f32;
             }
