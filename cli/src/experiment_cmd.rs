@@ -49,9 +49,13 @@ pub struct PaperArgs {
     /// Speed the command ramps to, m/s.
     #[arg(long, default_value_t = 4.0)]
     top: f64,
-    /// Ramp of the command, m/s² (control.md: a time ramp is as valid as the authors' per-flight one).
-    #[arg(long, default_value_t = 0.25)]
-    ramp: f64,
+    /// Time ramp of the command, m/s²; without it the authors' ramp (control.md: +0.01 m/s after
+    /// each of the first 20 flights, +0.008 to the 100th, then +0.006).
+    #[arg(long)]
+    ramp: Option<f64>,
+    /// With the authors' ramp: bounding time, s (about 80 s reach 4 m/s when every stride has its flights).
+    #[arg(long, default_value_t = 90.0)]
+    bound_s: f64,
     /// Standing before the ramp, s.
     #[arg(long, default_value_t = 2.0)]
     stand: f64,
@@ -84,8 +88,10 @@ fn run_template(
     pb: indicatif::ProgressBar,
 ) -> Result<TemplateRun> {
     let dt = bound_sim::SimConfig::from_config(cfg)?.dt_s;
-    let sc = Scenario { template: run_cmd::template_id(name)?, speed: args.top, ramp: args.ramp, stand_s: args.stand, dt };
-    let total_s = args.stand + args.top / args.ramp + args.hold;
+    let flights = args.ramp.is_none().then(run_cmd::FlightRamp::default);
+    let ramp = args.ramp.unwrap_or(0.0);
+    let sc = Scenario { template: run_cmd::template_id(name)?, speed: args.top, ramp, stand_s: args.stand, dt, flights };
+    let total_s = args.stand + args.ramp.map_or(args.bound_s, |r| args.top / r + args.hold);
     let steps = (total_s / dt).round() as u64;
     let mut m = Metrics::from(total_s);
     let log = dir.join(format!("{name}.lcm"));
@@ -96,20 +102,13 @@ fn run_template(
 }
 
 fn paper(args: PaperArgs) -> Result<()> {
-    if !(args.top > 0.0 && args.ramp > 0.0) {
-        bail!("--top and --ramp must be > 0");
+    if !(args.top > 0.0 && args.ramp.is_none_or(|r| r > 0.0) && args.bound_s > 0.0) {
+        bail!("--top, --ramp and --bound-s must be > 0");
     }
     let cfg = bound_config::Config::load(args.config.as_deref())?;
     let dir = args.out.clone().unwrap_or_else(|| PathBuf::from(format!("runs/paper-{}", bound_bus::now_utime() / 1_000_000)));
     std::fs::create_dir_all(&dir).with_context(|| format!("cannot create {}", dir.display()))?;
-    eprintln!(
-        "experiment paper: com, lip, slip; stand {} s, command 0 -> {} m/s at {} m/s², hold {} s; in {}",
-        args.stand,
-        args.top,
-        args.ramp,
-        args.hold,
-        dir.display()
-    );
+    eprintln!("experiment paper: com, lip, slip; {}; in {}", command_text(&args), dir.display());
     let bars = indicatif::MultiProgress::new();
     let style = indicatif::ProgressStyle::with_template("{prefix:>5} {bar:40} {percent}% {msg}").expect("valid template");
     let workers = std::thread::available_parallelism().map_or(2, |n| n.get()).min(TEMPLATES.len());
@@ -293,6 +292,7 @@ fn summary_json(args: &PaperArgs, cfg: &bound_config::Config, runs: &[(TemplateR
             r.name.into(),
             json!({
                 "top_speed_mps": f.top_speed_mps,
+                "reached_mps": reached(s),
                 "fell_at_s": f.fell_at_s,
                 "pitch_amp_rad": f.pitch_amp_rad,
                 "pitch_mean_rad": f.pitch_mean_rad,
@@ -311,12 +311,22 @@ fn summary_json(args: &PaperArgs, cfg: &bound_config::Config, runs: &[(TemplateR
         "common_speed_mps": common,
         "peak_fz_at_common_speed_n": at_common,
         "settings": {
-            "command": format!("stand {} s, then 0 -> {} m/s at {} m/s^2, hold {} s", args.stand, args.top, args.ramp, args.hold),
+            "command": command_text(args),
             "lip_variant": planner.as_ref().map(|p| format!("{:?}", p.lip_variant).to_lowercase()),
             "pitch_reference": planner.as_ref().map(|p| format!("{:?}", p.pitch_reference).to_lowercase()),
             "tracking": format!("stride-averaged speed within {}% of the command for {} s", TRACKING_TOLERANCE * 100.0, TRACKED_FOR_S),
         },
     })
+}
+
+fn command_text(args: &PaperArgs) -> String {
+    match args.ramp {
+        Some(r) => format!("stand {} s, then 0 -> {} m/s at {r} m/s^2, hold {} s", args.stand, args.top, args.hold),
+        None => format!(
+            "stand {} s, then the authors' ramp to {} m/s (+0.01 m/s per flight for 20 flights, +0.008 to 100, then +0.006) for {} s",
+            args.stand, args.top, args.bound_s
+        ),
+    }
 }
 
 fn fmt(v: &Value, digits: usize) -> String {
@@ -326,15 +336,16 @@ fn fmt(v: &Value, digits: usize) -> String {
 fn summary_md(s: &Value) -> String {
     let mut md = String::from("# The paper's experiment: CoM driving vs LIP vs SLIP\n\n");
     md += &format!("{}. Tracking: {}.\n\n", s["settings"]["command"].as_str().unwrap_or(""), s["settings"]["tracking"].as_str().unwrap_or(""));
-    md += "| template | top tracked speed m/s | paper (Gazebo) | fell at s | pitch amplitude rad | pitch mean rad | paper pitch | peak Fz front / rear N | CoT |\n|---|---|---|---|---|---|---|---|---|\n";
+    md += "| template | top tracked speed m/s | paper (Gazebo) | highest speed m/s | fell at s | pitch amplitude rad | pitch mean rad | paper pitch | peak Fz front / rear N | CoT |\n|---|---|---|---|---|---|---|---|---|---|\n";
     for (name, paper_speed, paper_pitch) in PAPER {
         let t = &s["templates"][name];
         if t.is_null() {
             continue;
         }
         md += &format!(
-            "| {name} | {} | {paper_speed} | {} | {} | {} | {paper_pitch} | {} / {} | {} |\n",
+            "| {name} | {} | {paper_speed} | {} | {} | {} | {} | {paper_pitch} | {} / {} | {} |\n",
             fmt(&t["top_speed_mps"], 2),
+            fmt(&t["reached_mps"], 2),
             fmt(&t["fell_at_s"], 1),
             fmt(&t["pitch_amp_rad"], 3),
             fmt(&t["pitch_mean_rad"], 3),

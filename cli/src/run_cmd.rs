@@ -81,22 +81,69 @@ pub(crate) fn template_id(name: &str) -> Result<i8> {
 pub(crate) struct Scenario {
     pub template: i8,
     pub speed: f64,
+    /// Time ramp of the command, m/s² (unless `flights` is set).
     pub ramp: f64,
     pub stand_s: f64,
     pub dt: f64,
+    /// The authors' ramp instead of the time ramp: the command grows after every flight.
+    pub flights: Option<FlightRamp>,
+}
+
+/// The authors' speed ramp (control.md): +0.01 m/s after each of the first 20
+/// flights (all four feet off the ground), +0.008 up to the 100th, then +0.006.
+#[derive(Debug, Clone, Default)]
+pub(crate) struct FlightRamp {
+    pub flights: u32,
+    pub v_mps: f64,
+    airborne: bool,
+}
+
+/// Contact estimate below which a foot counts as off the ground.
+const AIRBORNE_CONTACT: f32 = 0.5;
+
+impl FlightRamp {
+    fn step_mps(&self) -> f64 {
+        match self.flights {
+            0..20 => 0.01,
+            20..100 => 0.008,
+            _ => 0.006,
+        }
+    }
+
+    /// Takes one estimate; counts a flight when all four feet leave the ground.
+    pub fn observe(&mut self, contact: &[f32; 4], top_mps: f64) {
+        let airborne = contact.iter().all(|c| *c < AIRBORNE_CONTACT);
+        if airborne && !self.airborne {
+            self.v_mps = (self.v_mps + self.step_mps()).min(top_mps);
+            self.flights += 1;
+        }
+        self.airborne = airborne;
+    }
 }
 
 impl Scenario {
     fn user(&self, tick: i64) -> UserCommand {
         let t = tick as f64 * self.dt;
         let bounding = t >= self.stand_s;
-        let v = if bounding { ((t - self.stand_s) * self.ramp).min(self.speed) } else { 0.0 };
+        let v = match (&self.flights, bounding) {
+            (_, false) => 0.0,
+            (Some(f), true) => f.v_mps,
+            (None, true) => ((t - self.stand_s) * self.ramp).min(self.speed),
+        };
         UserCommand {
             utime: (t * 1e6).round() as i64,
             mode: if bounding { UserCommand::MODE_BOUND } else { UserCommand::MODE_STAND },
             template_id: self.template,
             vx_mps: v as f32,
             ..Default::default()
+        }
+    }
+
+    /// Follows the run (the flight ramp counts flights from the estimates).
+    fn observe(&mut self, tick: i64, estimate: &StateEstimate) {
+        let bounding = tick as f64 * self.dt >= self.stand_s;
+        if let (Some(f), true) = (&mut self.flights, bounding) {
+            f.observe(&estimate.contact, self.speed);
         }
     }
 }
@@ -171,6 +218,7 @@ pub(crate) fn in_process(
     m: &mut Metrics,
     pb: &indicatif::ProgressBar,
 ) -> Result<()> {
+    let mut sc = sc.clone();
     let mut sim = Sim::new(bound_sim::SimConfig::from_config(cfg)?, bound_model::Robot::a1())?;
     let mut wbc = Wbc::new(WbcConfig::from_config(cfg)?, bound_model::Robot::a1());
     let mut planner = Planner::new(bound_planner::PlannerConfig::from_config(cfg)?, &bound_model::Robot::a1());
@@ -185,6 +233,7 @@ pub(crate) fn in_process(
     for k in 0..steps {
         let user = sc.user(state.tick);
         let (command, estimate) = wbc.step(&state, plan.as_ref(), &user);
+        sc.observe(state.tick, &estimate);
         let planned = estimate.tick % 2 == 0;
         if planned {
             plan = Some(planner.step(&estimate, &user));
@@ -364,7 +413,7 @@ pub fn run(args: RunArgs) -> Result<()> {
     let template = template_id(&args.template)?;
     let cfg = bound_config::Config::load(args.config.as_deref())?;
     let dt = bound_sim::SimConfig::from_config(&cfg)?.dt_s;
-    let sc = Scenario { template, speed: args.speed, ramp: args.ramp, stand_s: args.stand, dt };
+    let sc = Scenario { template, speed: args.speed, ramp: args.ramp, stand_s: args.stand, dt, flights: None };
     let steps = ((args.stand + args.duration) / dt).round() as u64;
     let mut m = Metrics { half_s: args.stand + args.duration / 2.0, ..Default::default() };
     let started = Instant::now();

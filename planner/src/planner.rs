@@ -84,10 +84,17 @@ pub struct Planner {
     pub stats: PlannerStats,
 }
 
+/// An estimate the planner can use: every value finite and a unit quaternion
+/// (wbc sends a zero quaternion with the estimate of a state it rejected).
 fn finite(e: &StateEstimate) -> bool {
+    let norm2: f32 = e.quat.iter().map(|q| q * q).sum();
     e.p_world_m.iter().chain(&e.v_world_mps).chain(&e.quat).chain(&e.omega_world_radps).all(|x| x.is_finite())
         && e.p_foot_world_m.iter().flatten().all(|x| x.is_finite())
+        && (norm2 - 1.0).abs() < QUATERNION_NORM_TOLERANCE
 }
+
+/// How far from 1 the squared norm of an estimate's quaternion may be.
+const QUATERNION_NORM_TOLERANCE: f32 = 0.1;
 
 fn v3(a: &[f32; 3]) -> Vector3<f64> {
     Vector3::new(a[0].into(), a[1].into(), a[2].into())

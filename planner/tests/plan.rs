@@ -140,6 +140,22 @@ fn a_nan_estimate_is_counted_and_plans_nothing() {
     assert_eq!(plan.qp_status, LegPlan::QP_NOT_RUN);
 }
 
+/// wbc answers a state it rejects with a default estimate (zero quaternion):
+/// counted and planned as nothing, never a panic.
+#[test]
+fn an_estimate_without_an_orientation_is_counted_not_planned() {
+    let mut planner = Planner::a1_default();
+    let h = stand_height(&planner);
+    let bound = UserCommand { mode: UserCommand::MODE_BOUND, template_id: UserCommand::TEMPLATE_SLIP, ..Default::default() };
+    for k in 0..50 {
+        planner.step(&estimate(&planner, 2 * k, h, 1.0), &bound);
+    }
+    let rejected = StateEstimate { utime: 100_000, tick: 100, ..Default::default() };
+    let plan = planner.step(&rejected, &bound);
+    assert_eq!(planner.stats.bad_estimates, 1);
+    assert_eq!(plan.f_world_n, [[0.0; 3]; 4]);
+}
+
 /// A swap of the state source: estimates going back in time (or far ahead)
 /// restart the gait from its beginning instead of planning from a stale clock.
 #[test]

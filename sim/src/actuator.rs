@@ -23,11 +23,20 @@ pub fn servo_torque(cmd: &A1Command, i: usize, q: f64, dq: f64, damping_kd: f64)
 }
 
 /// Clamps a torque to the effort limit, optionally derated with speed:
-/// driving torque falls linearly to zero at the velocity limit, braking
-/// torque keeps the full limit.
-pub fn clamp_torque(tau: f64, dq: f64, effort_nm: f64, velocity_radps: f64, torque_speed_limit: bool) -> f64 {
+/// driving torque (τ·dq > 0) keeps the full limit up to `knee` × the velocity
+/// limit, then falls linearly to zero at the velocity limit; braking torque
+/// keeps the full limit. `knee` 0 is a DC motor's line from stall torque to
+/// no-load speed; 1 is full torque up to the velocity limit and none beyond.
+pub fn clamp_torque(tau: f64, dq: f64, effort_nm: f64, velocity_radps: f64, torque_speed_limit: bool, knee: f64) -> f64 {
     let limit = if torque_speed_limit && tau * dq > 0.0 {
-        effort_nm * (1.0 - dq.abs() / velocity_radps).max(0.0)
+        let knee_radps = knee.clamp(0.0, 1.0) * velocity_radps;
+        if dq.abs() <= knee_radps {
+            effort_nm
+        } else if dq.abs() >= velocity_radps {
+            0.0
+        } else {
+            effort_nm * (velocity_radps - dq.abs()) / (velocity_radps - knee_radps)
+        }
     } else {
         effort_nm
     };
@@ -53,9 +62,15 @@ mod tests {
         c.mode = A1Command::MODE_SERVO;
         c.tau_ff[0] = f32::NAN;
         assert_eq!(servo_torque(&c, 0, 0.5, 2.0, 3.0), 0.0);
-        assert_eq!(clamp_torque(100.0, 0.0, 33.5, 21.0, false), 33.5);
-        assert_eq!(clamp_torque(-100.0, 0.0, 33.5, 21.0, true), -33.5);
-        assert!((clamp_torque(100.0, 10.5, 33.5, 21.0, true) - 16.75).abs() < 1e-12);
-        assert_eq!(clamp_torque(-100.0, 10.5, 33.5, 21.0, true), -33.5, "braking keeps the full limit");
+        assert_eq!(clamp_torque(100.0, 0.0, 33.5, 21.0, false, 0.0), 33.5);
+        assert_eq!(clamp_torque(-100.0, 0.0, 33.5, 21.0, true, 0.0), -33.5);
+        assert!((clamp_torque(100.0, 10.5, 33.5, 21.0, true, 0.0) - 16.75).abs() < 1e-12);
+        assert_eq!(clamp_torque(-100.0, 10.5, 33.5, 21.0, true, 0.0), -33.5, "braking keeps the full limit");
+        // With a knee at half the velocity limit: full torque to 10.5 rad/s, half at 15.75.
+        assert_eq!(clamp_torque(100.0, 10.5, 33.5, 21.0, true, 0.5), 33.5);
+        assert!((clamp_torque(100.0, 15.75, 33.5, 21.0, true, 0.5) - 16.75).abs() < 1e-12);
+        // Knee 1: full torque up to the velocity limit, no driving torque past it.
+        assert_eq!(clamp_torque(100.0, 20.9, 33.5, 21.0, true, 1.0), 33.5);
+        assert_eq!(clamp_torque(100.0, 21.5, 33.5, 21.0, true, 1.0), 0.0);
     }
 }

@@ -22,6 +22,7 @@ pub struct SimConfig {
     pub self_collision: bool,
     pub damping_kd: f64,
     pub torque_speed_limit: bool,
+    pub torque_speed_knee: f64,
     pub command_latency_steps: usize,
     pub noise_seed: u64,
     pub q_noise_rad: f64,

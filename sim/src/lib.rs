@@ -265,6 +265,7 @@ impl Sim {
                 self.desc.effort_nm[i],
                 self.desc.velocity_radps[i],
                 self.cfg.torque_speed_limit,
+                self.cfg.torque_speed_knee,
             );
             if t != raw {
                 self.stats.clamped_torques += 1;
