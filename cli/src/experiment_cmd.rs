@@ -387,7 +387,7 @@ fn draw(dir: &Path, runs: &[(TemplateRun, Series, Figures)], _common: f64) -> Re
         let w = (f.top_window_s.1 - FIGURE_WINDOW_S, f.top_window_s.1);
         let (pitch, hf, hr, rf, rr) =
             (clip(&s.pitch, w), clip(&s.hip_front, w), clip(&s.hip_rear, w), clip(&s.hip_ref_front, w), clip(&s.hip_ref_rear, w));
-        let title_p = format!("{}: trunk pitch at {:.2} m/s", r.name, f.top_speed_mps);
+        let title_p = format!("{}: trunk pitch, mean speed {:.2} m/s", r.name, mean(in_window(&s.speed, w)));
         let title_h = format!("{}: hip height against the reference (stance)", r.name);
         report_cmd::panels(
             &dir.join(format!("fig4_{}.png", r.name)),
@@ -406,7 +406,9 @@ fn draw(dir: &Path, runs: &[(TemplateRun, Series, Figures)], _common: f64) -> Re
         .iter()
         .map(|(r, s, f)| {
             let w = (f.top_window_s.1 - FIGURE_WINDOW_S, f.top_window_s.1);
-            (format!("{} at {:.2} m/s", r.name, f.top_speed_mps), clip(&s.grf_front, w), clip(&s.grf_rear, w))
+            let v = mean(in_window(&s.speed, w));
+            let what = if f.top_speed_mps > 0.0 { "at its top tracked speed" } else { "at the end (nothing tracked)" };
+            (format!("{} {what}: mean {v:.2} m/s", r.name), clip(&s.grf_front, w), clip(&s.grf_rear, w))
         })
         .collect();
     let grf_lines: Vec<[Line; 2]> =
