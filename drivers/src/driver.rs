@@ -123,6 +123,14 @@ impl Driver {
         LowCmd { motors, ..Default::default() }.encode()
     }
 
+    /// The LowCmd a stopping driver leaves the robot with: damping, armed or not
+    /// (what the robot does when commands stop is undocumented, so the last
+    /// command it gets must be a safe one).
+    pub fn farewell(&mut self) -> [u8; crate::protocol::cmd::LEN] {
+        self.counters.commands_sent += 1;
+        LowCmd { motors: self.safety.damping_motors(), ..Default::default() }.encode()
+    }
+
     /// What the motors got in the last cycle.
     pub fn last_output(&self) -> Output {
         self.last_output
@@ -351,5 +359,13 @@ pub fn run(
             states_at_status = driver.counters.states;
         }
     }
+    // Leave the robot damping: a few cycles of it, so it is not lost with one datagram.
+    for _ in 0..FAREWELL_CYCLES {
+        let _ = socket.send(&driver.farewell());
+        std::thread::sleep(period);
+    }
     Ok(driver.counters)
 }
+
+/// Damping commands a stopping driver sends (at its rate) before it exits.
+pub const FAREWELL_CYCLES: usize = 20;

@@ -188,6 +188,11 @@ impl Safety {
         }
     }
 
+    /// Every motor damping (kd only, position loop off).
+    pub fn damping_motors(&self) -> [MotorCmd; MOTORS] {
+        self.damping()
+    }
+
     fn damping(&self) -> [MotorCmd; MOTORS] {
         [MotorCmd::damping(self.cfg.damping_kd as f32); MOTORS]
     }

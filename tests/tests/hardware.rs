@@ -200,6 +200,45 @@ fn arming_needs_a_confirmation_and_the_watchdog_damps_after_20_ms() {
     assert!(String::from_utf8_lossy(&disarmed.stdout).contains("disarmed"));
 }
 
+#[test]
+fn a_stopping_driver_leaves_the_robot_damping() {
+    require_private_netns();
+    let _machine = exclusive();
+    let url = "udpm://239.255.76.67:17658?ttl=0";
+    let robot = robot_socket();
+    let lcm = bus(url);
+    let mut driver = start(bound_on(url).args(["driver", "--armed", "--bind", "127.0.0.1:0", "--robot", &robot.local_addr().unwrap().to_string()]));
+    let mut buf = [0u8; 2048];
+    let (_, driver_addr) = robot.recv_from(&mut buf).unwrap();
+    let answer = LowState::default().encode();
+    let servo = A1Command { mode: A1Command::MODE_SERVO, kp: [5.0; 12], ..Default::default() };
+    let mut seen = Vec::new();
+    let t0 = Instant::now();
+    let mut signalled = false;
+    while t0.elapsed() < Duration::from_secs(3) {
+        // Commands keep coming until the driver is asked to stop (at 0.5 s).
+        if !signalled {
+            lcm.publish(channels::A1_COMMAND, &servo).unwrap();
+        }
+        if !signalled && t0.elapsed() > Duration::from_millis(500) {
+            let _ = Command::new("kill").args(["-INT", &driver.0.id().to_string()]).status();
+            signalled = true;
+        }
+        match robot.recv_from(&mut buf) {
+            Ok((n, _)) => {
+                let _ = robot.send_to(&answer, driver_addr);
+                seen.push(LowCmd::decode(&buf[..n]).expect("valid LowCmd"));
+            }
+            Err(_) if signalled => break,
+            Err(_) => {}
+        }
+    }
+    assert!(driver.0.try_wait().unwrap().is_some(), "the driver stopped on SIGINT");
+    assert!(seen.iter().any(|c| c.motors[0].kp == 5.0), "servo commands reached the robot first");
+    let last = seen.last().unwrap();
+    assert!(last.motors.iter().all(|m| m.kp == 0.0 && m.kd == 2.0 && m.q_rad == POS_STOP_F), "last command damping: {last:?}");
+}
+
 /// Follows SIM_TRUTH while `commands` (time s -> user command) play; returns
 /// (time s, truth) samples every 10 ms.
 fn drive(lcm: &Lcm, seconds: f64, commands: impl Fn(f64) -> UserCommand) -> Vec<(f64, SimTruth)> {
