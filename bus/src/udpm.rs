@@ -356,6 +356,13 @@ fn receive_loop(mut receiver: Receiver_, shared: &Shared) {
 }
 
 fn dispatch(shared: &Shared, channel: &str, recv_utime: i64, payload: &[u8]) {
+    // Counted before it is delivered, so whoever holds the message sees it counted.
+    {
+        let mut stats = shared.stats.lock().expect("stats lock");
+        let c = stats.channels.entry(channel.to_string()).or_default();
+        c.messages += 1;
+        c.bytes += payload.len() as u64;
+    }
     let mut outcomes = Vec::new();
     {
         let mut subs = shared.subs.lock().expect("subs lock");
@@ -371,8 +378,6 @@ fn dispatch(shared: &Shared, channel: &str, recv_utime: i64, payload: &[u8]) {
     }
     let mut stats = shared.stats.lock().expect("stats lock");
     let c = stats.channels.entry(channel.to_string()).or_default();
-    c.messages += 1;
-    c.bytes += payload.len() as u64;
     for o in outcomes {
         match o {
             Delivery::Dropped => c.dropped += 1,
