@@ -231,6 +231,20 @@ impl Lcm {
         }
     }
 
+    /// The first message of `rx` that `want` accepts within `timeout`; the
+    /// ones before it are dropped (a lockstep loop waiting for the answer to
+    /// its tick skips answers to older ones).
+    pub fn recv_until<T>(&self, rx: &Receiver<T>, timeout: Duration, want: impl Fn(&T) -> bool) -> Option<T> {
+        let end = Instant::now() + timeout;
+        loop {
+            // Past the deadline this still takes what is already queued.
+            let m = self.recv_timeout(rx, end.saturating_duration_since(Instant::now()))?;
+            if want(&m) {
+                return Some(m);
+            }
+        }
+    }
+
     /// Polled mode: dispatches whatever has arrived, without waiting.
     pub fn pump(&self) {
         if let Some(poller) = &self.poller {

@@ -15,7 +15,7 @@ use crate::supervise::{spawn, terminate, Child};
 use anyhow::{bail, Context, Result};
 use bound_bus::Lcm;
 use bound_types::bound::{A1State, LaunchControl, ProcessStatus};
-use bound_types::channels;
+use bound_types::{channels, HeartbeatClock};
 use clap::Args;
 use serde::Deserialize;
 use std::path::{Path, PathBuf};
@@ -23,7 +23,6 @@ use std::time::{Duration, Instant};
 
 /// The supervisor's name on BOUND_STATUS.
 const NAME: &str = "launch";
-const STATUS_PERIOD: Duration = Duration::from_millis(500);
 /// Pause before a restart, so a process failing at start does not spin.
 const RESTART_PAUSE: Duration = Duration::from_millis(500);
 
@@ -271,7 +270,7 @@ pub fn run(url: Option<&str>, args: LaunchArgs) -> Result<()> {
         Supervisor { file, dir: dir.clone(), source: source.clone(), running: Vec::new(), restarts: 0, swaps: 0 };
     eprintln!("launch: {} in {} (Ctrl-C stops all)", args.which, dir.display());
     let mut outcome = sup.start_group(source.as_deref(), true);
-    let mut last_status = Instant::now() - STATUS_PERIOD;
+    let mut heartbeat = HeartbeatClock::due_now();
     while outcome.is_ok() && !stop.load(std::sync::atomic::Ordering::Relaxed) {
         if let Some(r) = lcm.recv_timeout(&requests, Duration::from_millis(50)) {
             if r.msg.command == LaunchControl::SWAP_SOURCE {
@@ -279,9 +278,8 @@ pub fn run(url: Option<&str>, args: LaunchArgs) -> Result<()> {
             }
         }
         outcome = outcome.and_then(|_| sup.check());
-        if last_status.elapsed() >= STATUS_PERIOD {
+        if heartbeat.due(0).is_some() {
             lcm.publish(channels::BOUND_STATUS, &sup.heartbeat())?;
-            last_status = Instant::now();
         }
     }
     let mut children: Vec<Child> = sup.running.drain(..).rev().map(|r| r.child).collect();

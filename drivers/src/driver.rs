@@ -13,7 +13,7 @@ use crate::safety::{Output, Safety};
 use bound_bus::{BusError, Lcm};
 use bound_model::Robot;
 use bound_types::bound::{A1Command, A1State, DriverControl, ProcessStatus};
-use bound_types::channels;
+use bound_types::{channels, HeartbeatClock};
 use std::net::{SocketAddr, UdpSocket};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
@@ -22,7 +22,6 @@ use std::time::{Duration, Instant};
 pub const SOURCE: &str = "a1";
 /// Process name on BOUND_STATUS.
 pub const NAME: &str = "a1-driver";
-const STATUS_PERIOD: Duration = Duration::from_millis(500);
 
 /// Counters of the driver (published in its heartbeat).
 #[derive(Debug, Clone, Default, PartialEq, Eq)]
@@ -219,18 +218,9 @@ fn wait_for_answer(
     robot_us: i64,
     timeout: Duration,
 ) -> bool {
-    let end = Instant::now() + timeout;
-    while let Some(left) = end.checked_duration_since(Instant::now()) {
-        match lcm.recv_timeout(commands, left) {
-            Some(c) if c.msg.tick == tick => {
-                driver.on_command(c.msg, robot_us);
-                return true;
-            }
-            Some(_) => {}
-            None => break,
-        }
-    }
-    false
+    let Some(c) = lcm.recv_until(commands, timeout, |c| c.msg.tick == tick) else { return false };
+    driver.on_command(c.msg, robot_us);
+    true
 }
 
 /// Takes the robot's replies until `until` (or the first valid one when
@@ -310,7 +300,7 @@ pub fn run(
     let clock = Instant::now();
     let now_us = || clock.elapsed().as_micros() as i64;
     let mut deadline = clock;
-    let (mut last_status, mut states_at_status) = (Instant::now(), 0u64);
+    let mut heartbeat = HeartbeatClock::new();
     let mut buf = [0u8; 2048];
     let lockstep = matches!(pacing, Pacing::Lockstep { .. });
     driver.robot_clock = lockstep;
@@ -351,12 +341,9 @@ pub fn run(
                 driver.forget_command();
             }
         }
-        if last_status.elapsed() >= STATUS_PERIOD {
-            let dt = last_status.elapsed().as_secs_f64();
-            let hz = (driver.counters.states - states_at_status) as f64 / dt;
-            lcm.publish(channels::BOUND_STATUS, &driver.status(hz, driver.counters.states == states_at_status))?;
-            last_status = Instant::now();
-            states_at_status = driver.counters.states;
+        if let Some(hz) = heartbeat.due(driver.counters.states) {
+            // No state in the whole period: the robot is silent.
+            lcm.publish(channels::BOUND_STATUS, &driver.status(hz, hz == 0.0))?;
         }
     }
     // Leave the robot damping: a few cycles of it, so it is not lost with one datagram.

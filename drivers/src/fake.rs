@@ -23,7 +23,7 @@ use crate::protocol::{
 use bound_bus::{BusError, Lcm};
 use bound_sim::Sim;
 use bound_types::bound::{A1Command, A1State, ProcessStatus};
-use bound_types::channels;
+use bound_types::{channels, HeartbeatClock};
 use nalgebra::{Quaternion, UnitQuaternion};
 use std::net::{SocketAddr, UdpSocket};
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -31,7 +31,6 @@ use std::time::{Duration, Instant};
 
 /// Process name on BOUND_STATUS.
 pub const NAME: &str = "a1-fake";
-const STATUS_PERIOD: Duration = Duration::from_millis(500);
 /// IMU and motor temperature the fake reports, °C.
 const TEMPERATURE_C: i8 = 30;
 
@@ -179,7 +178,7 @@ pub fn run(
     socket
         .set_nonblocking(true)
         .map_err(|cause| BusError::Socket { url: "the fake robot's UDP socket".into(), cause })?;
-    let (mut last_status, mut commands_at_status) = (Instant::now(), 0u64);
+    let mut heartbeat = HeartbeatClock::new();
     let (mut last_step, mut max_step_gap_us) = (Instant::now(), 0i64);
     while !stop.load(Ordering::Relaxed) && max_steps.is_none_or(|m| fake.counters.steps < m) {
         match clock {
@@ -229,8 +228,7 @@ pub fn run(
         max_step_gap_us = max_step_gap_us.max(last_step.elapsed().as_micros() as i64);
         last_step = Instant::now();
         let Some(lcm) = lcm else { continue };
-        if last_status.elapsed() >= STATUS_PERIOD {
-            let hz = (fake.counters.commands - commands_at_status) as f64 / last_status.elapsed().as_secs_f64();
+        if let Some(hz) = heartbeat.due(fake.counters.commands) {
             let c = &fake.counters;
             let counters = [
                 ("commands", c.commands as i64),
@@ -248,8 +246,6 @@ pub fn run(
             let status =
                 ProcessStatus::heartbeat(NAME, ProcessStatus::RUNNING, detail, hz, c.overruns as i64, &counters);
             lcm.publish(channels::BOUND_STATUS, &status)?;
-            last_status = Instant::now();
-            commands_at_status = fake.counters.commands;
         }
     }
     Ok(fake.counters)

@@ -57,6 +57,49 @@ pub mod channels {
     ];
 }
 
+/// How often every bound process sends its heartbeat.
+pub const HEARTBEAT_PERIOD: std::time::Duration = std::time::Duration::from_millis(500);
+
+/// When a process's next heartbeat is due, and its loop rate since the last one.
+#[derive(Debug, Clone)]
+pub struct HeartbeatClock {
+    last: std::time::Instant,
+    count: u64,
+}
+
+impl HeartbeatClock {
+    /// The first heartbeat one period from now.
+    pub fn new() -> Self {
+        HeartbeatClock { last: std::time::Instant::now(), count: 0 }
+    }
+
+    /// The first heartbeat due at once.
+    pub fn due_now() -> Self {
+        let now = std::time::Instant::now();
+        HeartbeatClock { last: now.checked_sub(HEARTBEAT_PERIOD).unwrap_or(now), count: 0 }
+    }
+
+    /// With `count` loop iterations done so far: when a heartbeat is due, the
+    /// iterations per second since the last one (and the period starts again);
+    /// otherwise `None`.
+    pub fn due(&mut self, count: u64) -> Option<f64> {
+        let elapsed = self.last.elapsed();
+        if elapsed < HEARTBEAT_PERIOD {
+            return None;
+        }
+        let hz = count.saturating_sub(self.count) as f64 / elapsed.as_secs_f64();
+        self.last = std::time::Instant::now();
+        self.count = count;
+        Some(hz)
+    }
+}
+
+impl Default for HeartbeatClock {
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
 impl bound::ProcessStatus {
     /// A heartbeat of process `name` now, with named counters.
     pub fn heartbeat(
@@ -110,6 +153,16 @@ mod tests {
         for t in TYPES {
             assert_eq!(t.fingerprint, lcm_gen_rs::fingerprint::fingerprint(&schema, t.name), "{}", t.name);
         }
+    }
+
+    #[test]
+    fn a_heartbeat_is_due_once_per_period() {
+        let mut fresh = HeartbeatClock::new();
+        assert_eq!(fresh.due(10), None, "not before a period has passed");
+        let mut now = HeartbeatClock::due_now();
+        let hz = now.due(5).expect("due at once");
+        assert!(hz > 0.0 && hz.is_finite());
+        assert_eq!(now.due(6), None, "the period starts again");
     }
 
     #[test]

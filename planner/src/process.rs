@@ -11,11 +11,10 @@ use crate::Planner;
 use bound_bus::stamped::Stamped;
 use bound_bus::{BusError, Lcm};
 use bound_types::bound::{ProcessStatus, StateEstimate, UserCommand};
-use bound_types::channels;
+use bound_types::{channels, HeartbeatClock};
 use std::sync::atomic::{AtomicBool, Ordering};
-use std::time::{Duration, Instant};
+use std::time::Duration;
 
-const STATUS_PERIOD: Duration = Duration::from_millis(500);
 const QUEUE: usize = 256;
 
 /// What a run did.
@@ -45,7 +44,7 @@ pub fn run(
     let mut cmd = UserCommand { mode: UserCommand::MODE_DAMPING, ..Default::default() };
     let mut report = RunReport::default();
     let mut recent = Stamped::new(|c: &UserCommand| c.utime);
-    let (mut last_status, mut plans_at_status) = (Instant::now(), 0u64);
+    let mut heartbeat = HeartbeatClock::new();
     while !stop.load(Ordering::Relaxed) && max_plans.is_none_or(|m| report.plans < m) {
         if lockstep.is_none() {
             lcm.pump();
@@ -79,8 +78,7 @@ pub fn run(
                 report.plans += 1;
             }
         }
-        if last_status.elapsed() >= STATUS_PERIOD {
-            let hz = (report.plans - plans_at_status) as f64 / last_status.elapsed().as_secs_f64();
+        if let Some(hz) = heartbeat.due(report.plans) {
             let s = &planner.stats;
             let counters = [
                 ("plans", report.plans as i64),
@@ -101,8 +99,6 @@ pub fn run(
                 &counters,
             );
             lcm.publish(channels::BOUND_STATUS, &status)?;
-            last_status = Instant::now();
-            plans_at_status = report.plans;
         }
     }
     report.qp_infeasible = planner.stats.qp_infeasible;

@@ -12,13 +12,11 @@
 use crate::Sim;
 use bound_bus::{BusError, Lcm};
 use bound_types::bound::{A1Command, ProcessStatus, SimControl};
-use bound_types::channels;
-use crossbeam_channel::{Receiver, RecvTimeoutError};
+use bound_types::{channels, HeartbeatClock};
+use crossbeam_channel::Receiver;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
-/// Heartbeat period.
-const STATUS_PERIOD: Duration = Duration::from_millis(500);
 /// Commands queued between the bus and the loop.
 const COMMAND_QUEUE: usize = 256;
 
@@ -57,8 +55,7 @@ struct Loop<'a> {
     last: A1Command,
     paused: bool,
     report: RunReport,
-    last_status: Instant,
-    steps_at_status: u64,
+    heartbeat: HeartbeatClock,
     clock: Clock,
 }
 
@@ -100,21 +97,12 @@ impl Loop<'_> {
             }
             Clock::Lockstep => {
                 let want = self.sim.tick();
-                let deadline = Instant::now() + timeout;
-                loop {
-                    let left = deadline.saturating_duration_since(Instant::now());
-                    match self.lcm.recv_timeout(&self.commands, left).ok_or(RecvTimeoutError::Timeout) {
-                        Ok(r) if r.msg.tick == want => {
-                            self.report.commands += 1;
-                            self.last = r.msg;
-                            break;
-                        }
-                        Ok(_) => continue, // an answer to an older tick
-                        Err(RecvTimeoutError::Timeout) | Err(RecvTimeoutError::Disconnected) => {
-                            self.report.lockstep_timeouts += 1;
-                            break;
-                        }
+                match self.lcm.recv_until(&self.commands, timeout, |r| r.msg.tick == want) {
+                    Some(r) => {
+                        self.report.commands += 1;
+                        self.last = r.msg;
                     }
+                    None => self.report.lockstep_timeouts += 1,
                 }
             }
         }
@@ -122,11 +110,7 @@ impl Loop<'_> {
     }
 
     fn heartbeat(&mut self) -> Result<(), BusError> {
-        let elapsed = self.last_status.elapsed();
-        if elapsed < STATUS_PERIOD {
-            return Ok(());
-        }
-        let hz = (self.report.steps - self.steps_at_status) as f64 / elapsed.as_secs_f64();
+        let Some(hz) = self.heartbeat.due(self.report.steps) else { return Ok(()) };
         let stats = &self.sim.stats;
         let counters = [
             ("steps", self.report.steps as i64),
@@ -146,8 +130,6 @@ impl Loop<'_> {
         );
         let state = if self.paused { ProcessStatus::DEGRADED } else { ProcessStatus::RUNNING };
         let status = ProcessStatus::heartbeat("sim", state, detail, hz, self.report.overruns as i64, &counters);
-        self.last_status = Instant::now();
-        self.steps_at_status = self.report.steps;
         self.lcm.publish(channels::BOUND_STATUS, &status)
     }
 }
@@ -164,8 +146,7 @@ pub fn run(sim: Sim, lcm: &Lcm, options: &RunOptions, stop: &AtomicBool) -> Resu
         last: A1Command { mode: A1Command::MODE_DAMPING, ..Default::default() },
         paused: false,
         report: RunReport::default(),
-        last_status: Instant::now(),
-        steps_at_status: 0,
+        heartbeat: HeartbeatClock::new(),
         clock: options.clock,
     };
     let start = Instant::now();

@@ -11,12 +11,11 @@ use crate::Wbc;
 use bound_bus::stamped::Stamped;
 use bound_bus::{BusError, Lcm, Received};
 use bound_types::bound::{A1State, LegPlan, ProcessStatus, UserCommand};
-use bound_types::channels;
+use bound_types::{channels, HeartbeatClock};
 use crossbeam_channel::Receiver;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
-const STATUS_PERIOD: Duration = Duration::from_millis(500);
 
 /// What a run did.
 #[derive(Debug, Clone, Default, PartialEq)]
@@ -69,7 +68,7 @@ pub fn run(
     let (mut plan, mut user): (Option<LegPlan>, Option<UserCommand>) = (None, None);
     let mut recent = Stamped::new(|c: &UserCommand| c.utime);
     let mut report = RunReport::default();
-    let mut last_status = Instant::now();
+    let mut heartbeat = HeartbeatClock::new();
     // The longest wait between two states in this heartbeat period (loop jitter), µs.
     let (mut last_state_at, mut max_gap_us) = (None::<Instant>, 0i64);
     while !stop.load(Ordering::Relaxed) {
@@ -116,7 +115,7 @@ pub fn run(
         let (command, estimate) = wbc.step(&s, plan.as_ref(), &u);
         lcm.publish(channels::A1_COMMAND, &command)?;
         lcm.publish(channels::STATE_ESTIMATE, &estimate)?;
-        if last_status.elapsed() >= STATUS_PERIOD {
+        if heartbeat.due(report.states).is_some() {
             let st = &wbc.stats;
             let counters = [
                 ("states", report.states as i64),
@@ -137,7 +136,6 @@ pub fn run(
                 &counters,
             );
             lcm.publish(channels::BOUND_STATUS, &status)?;
-            last_status = Instant::now();
         }
     }
     Ok(report)
