@@ -129,16 +129,17 @@ fn paper(args: PaperArgs) -> Result<()> {
         runs.push(r.with_context(|| format!("the {name} run failed"))?);
     }
     runs.sort_by_key(|r| TEMPLATES.iter().position(|t| *t == r.name));
+    let period_s = bound_planner::PlannerConfig::from_config(&cfg)?.period_s;
     let analysed: Vec<(TemplateRun, Series, Figures)> = runs
         .into_iter()
         .map(|r| {
             let s = report_cmd::read_series(&r.log)?;
-            let f = figures(&s, r.fell_at, args.stand);
+            let f = figures(&s, r.fell_at, args.stand, period_s);
             Ok((r, s, f))
         })
         .collect::<Result<_>>()?;
     // The highest (stride-averaged) speed every template reached, tracked or not.
-    let common = analysed.iter().map(|(_, s, _)| reached(s)).fold(f64::INFINITY, f64::min);
+    let common = analysed.iter().map(|(_, _, f)| f.reached_mps).fold(f64::INFINITY, f64::min);
     let summary = summary_json(&args, &cfg, &analysed, common);
     let text = serde_json::to_string_pretty(&summary)? + "\n";
     std::fs::write(dir.join("summary.json"), &text)?;
@@ -147,7 +148,7 @@ fn paper(args: PaperArgs) -> Result<()> {
     }
     let md = summary_md(&summary);
     std::fs::write(dir.join("summary.md"), &md)?;
-    draw(&dir, &analysed, common)?;
+    draw(&dir, &analysed)?;
     print!("{md}");
     eprintln!("experiment paper: figures and logs in {}", dir.display());
     Ok(())
@@ -167,6 +168,10 @@ pub struct Figures {
     pub peak_fz_front_n: f64,
     pub peak_fz_rear_n: f64,
     pub cot: f64,
+    /// The highest stride-averaged speed, m/s.
+    pub reached_mps: f64,
+    /// Forward speed averaged over the stride before each sample, m/s.
+    pub stride_speed: Vec<(f64, f64)>,
 }
 
 /// `y` averaged over the `window_s` before each sample (samples in time order).
@@ -230,8 +235,7 @@ pub fn top_tracked(speed: &[(f64, f64)], command: &[(f64, f64)]) -> (f64, (f64, 
 }
 
 /// The figures of a run from its series.
-pub fn figures(s: &Series, fell_at: Option<f64>, stand_s: f64) -> Figures {
-    let period_s = bound_planner::PlannerConfig::defaults().period_s;
+pub fn figures(s: &Series, fell_at: Option<f64>, stand_s: f64, period_s: f64) -> Figures {
     let speed = trailing_mean(&s.speed, period_s);
     let (top, window) = top_tracked(&speed, &s.t_cmd);
     // Without a tracked window, the figures are taken over the last strides before the end.
@@ -261,25 +265,19 @@ pub fn figures(s: &Series, fell_at: Option<f64>, stand_s: f64) -> Figures {
         peak_fz_rear_n: in_window(&s.grf_rear, last).fold(0.0, f64::max),
         // Not defined for a robot that is not moving forward.
         cot: if v >= MIN_TRACKED_MPS { mean(in_window(&s.power, w)) / (mass_kg * 9.81 * v) } else { f64::NAN },
+        reached_mps: speed.iter().map(|p| p.1).fold(0.0, f64::max),
+        stride_speed: speed,
     }
 }
 
-/// The highest stride-averaged speed of a run.
-fn reached(s: &Series) -> f64 {
-    let period_s = bound_planner::PlannerConfig::defaults().period_s;
-    trailing_mean(&s.speed, period_s).iter().map(|p| p.1).fold(0.0, f64::max)
-}
-
 /// The window of `FIGURE_WINDOW_S` around the first time the stride-averaged speed reaches `v`.
-fn window_at_speed(s: &Series, v: f64) -> Option<(f64, f64)> {
-    let period_s = bound_planner::PlannerConfig::defaults().period_s;
-    let speed = trailing_mean(&s.speed, period_s);
-    let t = speed.iter().find(|p| p.1 >= v && at(&s.t_cmd, p.0).is_some_and(|c| c >= MIN_TRACKED_MPS))?.0;
+fn window_at_speed(s: &Series, f: &Figures, v: f64) -> Option<(f64, f64)> {
+    let t = f.stride_speed.iter().find(|p| p.1 >= v && at(&s.t_cmd, p.0).is_some_and(|c| c >= MIN_TRACKED_MPS))?.0;
     Some((t - FIGURE_WINDOW_S / 2.0, t + FIGURE_WINDOW_S / 2.0))
 }
 
-fn peak_at_speed(s: &Series, v: f64) -> Option<f64> {
-    let w = window_at_speed(s, v)?;
+fn peak_at_speed(s: &Series, f: &Figures, v: f64) -> Option<f64> {
+    let w = window_at_speed(s, f, v)?;
     Some(in_window(&s.grf_front, w).chain(in_window(&s.grf_rear, w)).fold(0.0, f64::max))
 }
 
@@ -292,7 +290,7 @@ fn summary_json(args: &PaperArgs, cfg: &bound_config::Config, runs: &[(TemplateR
             r.name.into(),
             json!({
                 "top_speed_mps": f.top_speed_mps,
-                "reached_mps": reached(s),
+                "reached_mps": f.reached_mps,
                 "fell_at_s": f.fell_at_s,
                 "pitch_amp_rad": f.pitch_amp_rad,
                 "pitch_mean_rad": f.pitch_mean_rad,
@@ -304,7 +302,7 @@ fn summary_json(args: &PaperArgs, cfg: &bound_config::Config, runs: &[(TemplateR
                 "window_s": [f.top_window_s.0, f.top_window_s.1],
             }),
         );
-        at_common.insert(r.name.into(), json!(peak_at_speed(s, common)));
+        at_common.insert(r.name.into(), json!(peak_at_speed(s, f, common)));
     }
     json!({
         "templates": templates,
@@ -372,15 +370,13 @@ fn clip(series: &[(f64, f64)], w: (f64, f64)) -> Vec<(f64, f64)> {
 
 /// Fig 3: speeds against the command; Fig 4: pitch and hip heights per
 /// template at its top speed; Fig 5: the GRF profiles at each top speed.
-fn draw(dir: &Path, runs: &[(TemplateRun, Series, Figures)], _common: f64) -> Result<()> {
-    let period_s = bound_planner::PlannerConfig::defaults().period_s;
-    let averaged: Vec<Vec<(f64, f64)>> = runs.iter().map(|(_, s, _)| trailing_mean(&s.speed, period_s)).collect();
+fn draw(dir: &Path, runs: &[(TemplateRun, Series, Figures)]) -> Result<()> {
     let names: Vec<String> = runs.iter().map(|(r, _, _)| format!("{} (stride mean)", r.name)).collect();
     // The command of the run that lasted longest (a run that fell stops early).
     let command = runs.iter().map(|(_, s, _)| &s.t_cmd).max_by_key(|c| c.len()).expect("three runs");
     let mut lines: Vec<Line> = vec![("command", command, MAGENTA, false)];
-    for (i, a) in averaged.iter().enumerate() {
-        lines.push((&names[i], a, COLORS[i % 3], false));
+    for (i, (_, _, f)) in runs.iter().enumerate() {
+        lines.push((&names[i], &f.stride_speed, COLORS[i % 3], false));
     }
     report_cmd::panels(&dir.join("fig3_speed.png"), (960, 480), &[("Forward speed against the command", "m/s", &lines)])?;
     for (r, s, f) in runs {

@@ -67,6 +67,12 @@ fn user(mode: i8, vx: f32) -> UserCommand {
     }
 }
 
+/// `bound driver` on `url`, talking to the test's `robot` socket from an ephemeral loopback port.
+fn start_driver(url: &str, robot: &UdpSocket, extra: &[&str]) -> Proc {
+    let robot_addr = robot.local_addr().unwrap().to_string();
+    start(bound_on(url).args(["driver", "--bind", "127.0.0.1:0", "--robot", &robot_addr]).args(extra))
+}
+
 /// A test-owned "robot" socket: receives the driver's LowCmd datagrams.
 fn robot_socket() -> UdpSocket {
     let s = UdpSocket::bind("127.0.0.1:0").unwrap();
@@ -83,13 +89,7 @@ fn the_driver_drops_bad_datagrams_and_publishes_good_ones_over_real_sockets() {
     let lcm = bus(url);
     let states = lcm.subscribe::<A1State>(channels::A1_STATE, 64).unwrap();
     let status = lcm.subscribe::<ProcessStatus>(channels::BOUND_STATUS, 64).unwrap();
-    let _driver = start(bound_on(url).args([
-        "driver",
-        "--bind",
-        "127.0.0.1:0",
-        "--robot",
-        &robot.local_addr().unwrap().to_string(),
-    ]));
+    let _driver = start_driver(url, &robot, &[]);
     let mut buf = [0u8; 2048];
     let (n, driver_addr) = robot.recv_from(&mut buf).expect("the driver sends commands without being asked");
     assert_eq!(n, 610);
@@ -128,13 +128,7 @@ fn arming_needs_a_confirmation_and_the_watchdog_damps_after_20_ms() {
     let url = "udpm://239.255.76.67:17652?ttl=0";
     let robot = robot_socket();
     let lcm = bus(url);
-    let _driver = start(bound_on(url).args([
-        "driver",
-        "--bind",
-        "127.0.0.1:0",
-        "--robot",
-        &robot.local_addr().unwrap().to_string(),
-    ]));
+    let _driver = start_driver(url, &robot, &[]);
     let mut buf = [0u8; 2048];
     let (_, driver_addr) = robot.recv_from(&mut buf).unwrap();
     // A robot that answers every command, standing still at the stand pose.
@@ -207,7 +201,7 @@ fn a_stopping_driver_leaves_the_robot_damping() {
     let url = "udpm://239.255.76.67:17658?ttl=0";
     let robot = robot_socket();
     let lcm = bus(url);
-    let mut driver = start(bound_on(url).args(["driver", "--armed", "--bind", "127.0.0.1:0", "--robot", &robot.local_addr().unwrap().to_string()]));
+    let mut driver = start_driver(url, &robot, &["--armed"]);
     let mut buf = [0u8; 2048];
     let (_, driver_addr) = robot.recv_from(&mut buf).unwrap();
     let answer = LowState::default().encode();
