@@ -90,7 +90,8 @@ fn run_template(
     let dt = bound_sim::SimConfig::from_config(cfg)?.dt_s;
     let flights = args.ramp.is_none().then(run_cmd::FlightRamp::default);
     let ramp = args.ramp.unwrap_or(0.0);
-    let sc = Scenario { template: run_cmd::template_id(name)?, speed: args.top, ramp, stand_s: args.stand, dt, flights };
+    let sc =
+        Scenario { template: run_cmd::template_id(name)?, speed: args.top, ramp, stand_s: args.stand, dt, flights };
     let total_s = args.stand + args.ramp.map_or(args.bound_s, |r| args.top / r + args.hold);
     let steps = (total_s / dt).round() as u64;
     let mut m = Metrics::from(total_s);
@@ -106,11 +107,13 @@ fn paper(args: PaperArgs) -> Result<()> {
         bail!("--top, --ramp and --bound-s must be > 0");
     }
     let cfg = bound_config::Config::load(args.config.as_deref())?;
-    let dir = args.out.clone().unwrap_or_else(|| PathBuf::from(format!("runs/paper-{}", bound_bus::now_utime() / 1_000_000)));
+    let dir =
+        args.out.clone().unwrap_or_else(|| PathBuf::from(format!("runs/paper-{}", bound_bus::now_utime() / 1_000_000)));
     std::fs::create_dir_all(&dir).with_context(|| format!("cannot create {}", dir.display()))?;
     eprintln!("experiment paper: com, lip, slip; {}; in {}", command_text(&args), dir.display());
     let bars = indicatif::MultiProgress::new();
-    let style = indicatif::ProgressStyle::with_template("{prefix:>5} {bar:40} {percent}% {msg}").expect("valid template");
+    let style =
+        indicatif::ProgressStyle::with_template("{prefix:>5} {bar:40} {percent}% {msg}").expect("valid template");
     let workers = std::thread::available_parallelism().map_or(2, |n| n.get()).min(TEMPLATES.len());
     let queue = std::sync::Mutex::new(TEMPLATES.to_vec());
     let results = std::sync::Mutex::new(Vec::new());
@@ -281,7 +284,12 @@ fn peak_at_speed(s: &Series, f: &Figures, v: f64) -> Option<f64> {
     Some(in_window(&s.grf_front, w).chain(in_window(&s.grf_rear, w)).fold(0.0, f64::max))
 }
 
-fn summary_json(args: &PaperArgs, cfg: &bound_config::Config, runs: &[(TemplateRun, Series, Figures)], common: f64) -> Value {
+fn summary_json(
+    args: &PaperArgs,
+    cfg: &bound_config::Config,
+    runs: &[(TemplateRun, Series, Figures)],
+    common: f64,
+) -> Value {
     let planner = bound_planner::PlannerConfig::from_config(cfg).ok();
     let mut templates = serde_json::Map::new();
     let mut at_common = serde_json::Map::new();
@@ -333,7 +341,11 @@ fn fmt(v: &Value, digits: usize) -> String {
 
 fn summary_md(s: &Value) -> String {
     let mut md = String::from("# The paper's experiment: CoM driving vs LIP vs SLIP\n\n");
-    md += &format!("{}. Tracking: {}.\n\n", s["settings"]["command"].as_str().unwrap_or(""), s["settings"]["tracking"].as_str().unwrap_or(""));
+    md += &format!(
+        "{}. Tracking: {}.\n\n",
+        s["settings"]["command"].as_str().unwrap_or(""),
+        s["settings"]["tracking"].as_str().unwrap_or("")
+    );
     md += "| template | top tracked speed m/s | paper (Gazebo) | highest speed m/s | fell at s | pitch amplitude rad | pitch mean rad | paper pitch | peak Fz front / rear N | CoT |\n|---|---|---|---|---|---|---|---|---|---|\n";
     for (name, paper_speed, paper_pitch) in PAPER {
         let t = &s["templates"][name];
@@ -378,11 +390,20 @@ fn draw(dir: &Path, runs: &[(TemplateRun, Series, Figures)]) -> Result<()> {
     for (i, (_, _, f)) in runs.iter().enumerate() {
         lines.push((&names[i], &f.stride_speed, COLORS[i % 3], false));
     }
-    report_cmd::panels(&dir.join("fig3_speed.png"), (960, 480), &[("Forward speed against the command", "m/s", &lines)])?;
+    report_cmd::panels(
+        &dir.join("fig3_speed.png"),
+        (960, 480),
+        &[("Forward speed against the command", "m/s", &lines)],
+    )?;
     for (r, s, f) in runs {
         let w = (f.top_window_s.1 - FIGURE_WINDOW_S, f.top_window_s.1);
-        let (pitch, hf, hr, rf, rr) =
-            (clip(&s.pitch, w), clip(&s.hip_front, w), clip(&s.hip_rear, w), clip(&s.hip_ref_front, w), clip(&s.hip_ref_rear, w));
+        let (pitch, hf, hr, rf, rr) = (
+            clip(&s.pitch, w),
+            clip(&s.hip_front, w),
+            clip(&s.hip_rear, w),
+            clip(&s.hip_ref_front, w),
+            clip(&s.hip_ref_rear, w),
+        );
         let title_p = format!("{}: trunk pitch, mean speed {:.2} m/s", r.name, mean(in_window(&s.speed, w)));
         let title_h = format!("{}: hip height against the reference (stance)", r.name);
         report_cmd::panels(
@@ -393,7 +414,12 @@ fn draw(dir: &Path, runs: &[(TemplateRun, Series, Figures)]) -> Result<()> {
                 (
                     &title_h,
                     "m",
-                    &[("front hips", &hf, BLUE, false), ("rear hips", &hr, GREEN, false), ("front reference", &rf, RED, true), ("rear reference", &rr, MAGENTA, true)],
+                    &[
+                        ("front hips", &hf, BLUE, false),
+                        ("rear hips", &hr, GREEN, false),
+                        ("front reference", &rf, RED, true),
+                        ("rear reference", &rr, MAGENTA, true),
+                    ],
                 ),
             ],
         )?;
@@ -407,8 +433,10 @@ fn draw(dir: &Path, runs: &[(TemplateRun, Series, Figures)]) -> Result<()> {
             (format!("{} {what}: mean {v:.2} m/s", r.name), clip(&s.grf_front, w), clip(&s.grf_rear, w))
         })
         .collect();
-    let grf_lines: Vec<[Line; 2]> =
-        grf.iter().map(|(_, f, r)| [("front pair", f.as_slice(), BLUE, false), ("rear pair", r.as_slice(), GREEN, false)]).collect();
+    let grf_lines: Vec<[Line; 2]> = grf
+        .iter()
+        .map(|(_, f, r)| [("front pair", f.as_slice(), BLUE, false), ("rear pair", r.as_slice(), GREEN, false)])
+        .collect();
     let grf_panels: Vec<(&str, &str, &[Line])> =
         grf.iter().zip(&grf_lines).map(|((t, _, _), l)| (t.as_str(), "vertical GRF (N)", l.as_slice())).collect();
     report_cmd::panels(&dir.join("fig5_grf.png"), (960, 900), &grf_panels)?;
@@ -422,7 +450,8 @@ mod tests {
     #[test]
     fn top_tracked_speed_is_the_best_2_s_window_within_10_percent() {
         // Command ramps 0 -> 4 m/s at 0.25 m/s² from t = 0; the robot follows to 3 m/s, then stalls at 3.
-        let command: Vec<(f64, f64)> = (0..2000).map(|k| (k as f64 * 0.01, (k as f64 * 0.01 * 0.25).min(4.0))).collect();
+        let command: Vec<(f64, f64)> =
+            (0..2000).map(|k| (k as f64 * 0.01, (k as f64 * 0.01 * 0.25).min(4.0))).collect();
         let speed: Vec<(f64, f64)> = command.iter().map(|&(t, c)| (t, c.min(3.0))).collect();
         let (top, w) = top_tracked(&speed, &command);
         // Tracking ends when 3.0 is 10 % below the command (3.33 m/s at t = 13.3 s).

@@ -219,7 +219,12 @@ impl Supervisor {
                 Restart::Never => false,
             };
             if again && r.restarts < r.spec.max_restarts {
-                eprintln!("launch: {} exited ({status}); restarting ({} of {})", r.spec.name, r.restarts + 1, r.spec.max_restarts);
+                eprintln!(
+                    "launch: {} exited ({status}); restarting ({} of {})",
+                    r.spec.name,
+                    r.restarts + 1,
+                    r.spec.max_restarts
+                );
                 std::thread::sleep(RESTART_PAUSE);
                 let spec = r.spec.clone();
                 let child = self.start(&spec)?;

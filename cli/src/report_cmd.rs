@@ -152,7 +152,12 @@ pub fn panels(path: &Path, size: (u32, u32), panels: &[(&str, &str, &[Line])]) -
     Ok(())
 }
 
-fn panel<DB: DrawingBackend>(area: &DrawingArea<DB, plotters::coord::Shift>, title: &str, y_label: &str, lines: &[Line]) -> Result<()>
+fn panel<DB: DrawingBackend>(
+    area: &DrawingArea<DB, plotters::coord::Shift>,
+    title: &str,
+    y_label: &str,
+    lines: &[Line],
+) -> Result<()>
 where
     DB::ErrorType: 'static,
 {

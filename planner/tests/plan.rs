@@ -146,7 +146,8 @@ fn a_nan_estimate_is_counted_and_plans_nothing() {
 fn an_estimate_without_an_orientation_is_counted_not_planned() {
     let mut planner = Planner::a1_default();
     let h = stand_height(&planner);
-    let bound = UserCommand { mode: UserCommand::MODE_BOUND, template_id: UserCommand::TEMPLATE_SLIP, ..Default::default() };
+    let bound =
+        UserCommand { mode: UserCommand::MODE_BOUND, template_id: UserCommand::TEMPLATE_SLIP, ..Default::default() };
     for k in 0..50 {
         planner.step(&estimate(&planner, 2 * k, h, 1.0), &bound);
     }

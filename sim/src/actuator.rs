@@ -27,7 +27,14 @@ pub fn servo_torque(cmd: &A1Command, i: usize, q: f64, dq: f64, damping_kd: f64)
 /// limit, then falls linearly to zero at the velocity limit; braking torque
 /// keeps the full limit. `knee` 0 is a DC motor's line from stall torque to
 /// no-load speed; 1 is full torque up to the velocity limit and none beyond.
-pub fn clamp_torque(tau: f64, dq: f64, effort_nm: f64, velocity_radps: f64, torque_speed_limit: bool, knee: f64) -> f64 {
+pub fn clamp_torque(
+    tau: f64,
+    dq: f64,
+    effort_nm: f64,
+    velocity_radps: f64,
+    torque_speed_limit: bool,
+    knee: f64,
+) -> f64 {
     let limit = if torque_speed_limit && tau * dq > 0.0 {
         let knee_radps = knee.clamp(0.0, 1.0) * velocity_radps;
         if dq.abs() <= knee_radps {

@@ -230,7 +230,10 @@ fn a_stopping_driver_leaves_the_robot_damping() {
     assert!(driver.0.try_wait().unwrap().is_some(), "the driver stopped on SIGINT");
     assert!(seen.iter().any(|c| c.motors[0].kp == 5.0), "servo commands reached the robot first");
     let last = seen.last().unwrap();
-    assert!(last.motors.iter().all(|m| m.kp == 0.0 && m.kd == 2.0 && m.q_rad == POS_STOP_F), "last command damping: {last:?}");
+    assert!(
+        last.motors.iter().all(|m| m.kp == 0.0 && m.kd == 2.0 && m.q_rad == POS_STOP_F),
+        "last command damping: {last:?}"
+    );
 }
 
 /// Follows SIM_TRUTH while `commands` (time s -> user command) play; returns
@@ -429,6 +432,7 @@ fn bad_launch_files_get_clear_errors() {
         let err = String::from_utf8_lossy(&out.stderr);
         assert!(err.contains(want), "{text}\n-> {err}");
     }
-    let out = output_within(bound_on("udpm://239.255.76.67:17657?ttl=0").args(["launch", "simm"]), Duration::from_secs(20));
+    let out =
+        output_within(bound_on("udpm://239.255.76.67:17657?ttl=0").args(["launch", "simm"]), Duration::from_secs(20));
     assert!(String::from_utf8_lossy(&out.stderr).contains("[\"sim\", \"fake\", \"hardware\"]"));
 }

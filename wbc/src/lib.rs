@@ -74,7 +74,12 @@ pub struct Wbc {
 /// Joint rates for a foot at `foot_body` (body frame) moving at
 /// `v_rel_body` = Rᵀ(ṗ_foot − ṗ_base) while the trunk turns at `w_body`:
 /// d/dt(Rᵀ(p_foot − p)) = v_rel − ω_b × f = J dq. Zero near a singular leg.
-fn joint_rates(jac: &Matrix3<f64>, v_rel_body: &Vector3<f64>, w_body: &Vector3<f64>, foot_body: &Vector3<f64>) -> Vector3<f64> {
+fn joint_rates(
+    jac: &Matrix3<f64>,
+    v_rel_body: &Vector3<f64>,
+    w_body: &Vector3<f64>,
+    foot_body: &Vector3<f64>,
+) -> Vector3<f64> {
     let f_dot = v_rel_body - w_body.cross(foot_body);
     jac.try_inverse().filter(|_| jac.determinant().abs() > MIN_JACOBIAN_DET).map_or(Vector3::zeros(), |inv| inv * f_dot)
 }
