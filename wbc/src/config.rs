@@ -14,6 +14,7 @@ pub struct WbcConfig {
     pub stand_kd: f64,
     pub stance_kp: f64,
     pub stance_kd: f64,
+    pub stance_joint_rates: bool,
     pub swing_kp: [f64; 3],
     pub swing_kd: f64,
     pub swing_joint_rates: bool,

@@ -268,7 +268,15 @@ impl Wbc {
                 // Joint targets: the foot where it is, the hip where the plan wants it.
                 let target = hip_body + rt * (v3(&est.p_foot_world_m[i]) - v3(&plan.p_hip_des_world_m[i]));
                 let q_des = self.robot.inverse_kinematics(leg, &target).unwrap_or(q);
-                (tau, q_des, Vector3::zeros(), [c.stance_kp; 3], c.stance_kd)
+                // ... and the joint rates that move the hip at the plan's velocity over the
+                // fixed foot while the trunk turns as measured (the pitch is free).
+                let dq_des = if c.stance_joint_rates {
+                    let v_base_des = v3(&plan.v_hip_des_world_mps[i]) - w.cross(&(r * hip_body));
+                    joint_rates(&jac, &(rt * -v_base_des), &(rt * w), &foot_body)
+                } else {
+                    Vector3::zeros()
+                };
+                (tau, q_des, dq_des, [c.stance_kp; 3], c.stance_kd)
             } else {
                 self.stance_ticks[i] = 0;
                 let rate = f64::from(plan.phase_rate_hz[i]);

@@ -1,9 +1,11 @@
 //! The controller against the simulated robot, in process.
 
+use bound_model::{Leg, Robot};
 use bound_planner::Planner;
 use bound_sim::{Sim, StartPose};
 use bound_types::bound::{LegPlan, StateEstimate, UserCommand};
 use bound_wbc::{Mode, Wbc, WbcConfig};
+use nalgebra::Vector3;
 
 fn cmd(mode: i8) -> UserCommand {
     UserCommand { mode, template_id: UserCommand::TEMPLATE_SLIP, ..Default::default() }
@@ -218,6 +220,45 @@ fn stance_force_mapping_has_the_right_sign() {
     let (up, down) = (height_after(1.0), height_after(-1.0));
     assert!(up > 0.3, "with the weight as stance forces the trunk stays at {up} m");
     assert!(down < up - 0.05, "with the sign flipped it sinks to {down} m (vs {up} m)");
+}
+
+/// Stance joint targets move the hip at the plan's velocity over the fixed
+/// foot: standing level and still, a hip asked to move forward at 1 m/s means
+/// every foot moving backward at 1 m/s relative to the trunk (J dq_des); with
+/// `stance_joint_rates` off the rates are zero.
+#[test]
+fn stance_joint_rates_follow_the_planned_hip_velocity() {
+    let dq_des_with = |rates: bool| {
+        let mut sim = Sim::a1_default();
+        let cfg = WbcConfig { stance_joint_rates: rates, ..WbcConfig::defaults() };
+        let (mut wbc, mut planner) = (Wbc::new(cfg, Robot::a1()), Planner::a1_default());
+        run(&mut sim, &mut wbc, &mut planner, &cmd(UserCommand::MODE_STAND), 1700);
+        let state = sim.state();
+        let mut plan = LegPlan {
+            utime: state.utime,
+            tick: state.tick,
+            stance: [true; 4],
+            phase: [0.5; 4],
+            phase_rate_hz: [9.6; 4],
+            ..Default::default()
+        };
+        for i in 0..4 {
+            plan.v_hip_des_world_mps[i] = [1.0, 0.0, 0.0];
+        }
+        let (c, _) = wbc.step(&state, Some(&plan), &cmd(UserCommand::MODE_BOUND));
+        (state, c)
+    };
+    let robot = Robot::a1();
+    let (state, c) = dq_des_with(true);
+    for leg in Leg::ALL {
+        let k = 3 * leg.index();
+        let q = [state.q[k], state.q[k + 1], state.q[k + 2]].map(f64::from);
+        let dq = Vector3::new(c.dq_des[k], c.dq_des[k + 1], c.dq_des[k + 2]).cast::<f64>();
+        let foot_v = robot.foot_jacobian(leg, q) * dq;
+        assert!((foot_v - Vector3::new(-1.0, 0.0, 0.0)).norm() < 0.05, "{leg}: foot moves at {foot_v:?} in the trunk");
+    }
+    let (_, c) = dq_des_with(false);
+    assert!(c.dq_des.iter().all(|&d| d == 0.0), "off: {:?}", c.dq_des);
 }
 
 /// Stand, then SLIP bounding ramping to 1 m/s: it must not fall, and it must move.
