@@ -4,7 +4,7 @@ use crate::config::{InertiaSource, PitchReference, PlannerConfig};
 use crate::gait::{self, Gait, LegPhase};
 use crate::qp::{ForceRequest, Qp, QpOutcome, QpSolver, QpWeights};
 use crate::swing;
-use crate::templates::{self, Template, Touchdown};
+use crate::templates::{self, StanceTime, Template, Touchdown};
 use bound_model::{stand_q_all, Leg, Robot};
 use bound_types::bound::{LegPlan, StateEstimate, UserCommand};
 use nalgebra::{Matrix3, Quaternion, Rotation3, UnitQuaternion, Vector3};
@@ -75,6 +75,8 @@ pub struct Planner {
     prev_stance: [bool; 4],
     touchdown: [Option<Touchdown>; 2],
     front_touchdown_t: f64,
+    /// When each pair last touched down (estimate clock), s.
+    touchdown_t: [f64; 2],
     swing_start: [Option<Vector3<f64>>; 4],
     f_prev: [Vector3<f64>; 4],
     yaw_des: Option<f64>,
@@ -136,6 +138,7 @@ impl Planner {
             prev_stance: [true; 4],
             touchdown: [None; 2],
             front_touchdown_t: 0.0,
+            touchdown_t: [0.0; 2],
             swing_start: [None; 4],
             f_prev: [Vector3::zeros(); 4],
             yaw_des: None,
@@ -154,6 +157,7 @@ impl Planner {
         self.prev_stance = [true; 4];
         self.touchdown = [None; 2];
         self.front_touchdown_t = 0.0;
+        self.touchdown_t = [0.0; 2];
         self.swing_start = [None; 4];
         self.f_prev = [Vector3::zeros(); 4];
         self.yaw_des = None;
@@ -248,6 +252,7 @@ impl Planner {
                 let hip_v = v + w.cross(&(hip - p));
                 let foot_x = pair.iter().map(|&i| feet[i].x).sum::<f64>() / 2.0;
                 self.touchdown[pi] = Some(Touchdown { hip_x_m: hip.x, hip_vx_mps: hip_v.x, foot_x_m: foot_x });
+                self.touchdown_t[pi] = t_now;
                 if pi == 0 {
                     self.front_touchdown_t = t_now;
                 }
@@ -392,7 +397,10 @@ impl Planner {
         let td =
             self.touchdown[pi].unwrap_or(Touchdown { hip_x_m: hip_now.x, hip_vx_mps: v_com.x, foot_x_m: hip_now.x });
         let c = &self.cfg;
-        let href = templates::hip_reference(c, template, &td, t_s, v_cmd.x, v_com.x, hip_now.x, self.gravity);
+        let since_touchdown_s =
+            if self.touchdown[pi].is_some() { (t_now - self.touchdown_t[pi]).max(0.0) } else { t_s };
+        let when = StanceTime { since_touchdown_s, scheduled_s: t_s };
+        let href = templates::hip_reference(c, template, &td, when, v_cmd.x, v_com.x, hip_now.x, self.gravity);
         let hip_des =
             Vector3::new(href.x_m, hip_now.y + (v_cmd.y * t_s).clamp(-c.lateral_clamp_m, c.lateral_clamp_m), href.z_m);
         let hip_vdes = Vector3::new(href.vx_mps, v_cmd.y, href.vz_mps);

@@ -76,23 +76,35 @@ pub fn slip_height(cfg: &PlannerConfig, v_mps: f64, t_s: f64) -> (f64, f64) {
     (-amp * (w * t_s).sin() + cfg.slip_z0_m + cfg.slip_z0_per_mps * v_mps, -amp * w * (w * t_s).cos())
 }
 
-/// The hip reference of `template` at `t_s` into stance.
+/// Where a stance pair is in time.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct StanceTime {
+    /// Since the pair's actual touchdown (contact), s: drives the horizontal reference,
+    /// which starts from the touchdown state. A pair landing late must not find its
+    /// target already `v late` ahead of it.
+    pub since_touchdown_s: f64,
+    /// Into the scheduled stance, s: eq 3's t_s, the SLIP height profile over the stance.
+    pub scheduled_s: f64,
+}
+
+/// The hip reference of `template` at `t` into stance.
 ///
 /// Horizontal: LIP (paper variant) follows eq 2; the others start from the
 /// touchdown hip and integrate the commanded speed, clamped (authors) to a
 /// band around the measured hip. `hip_x_now` is the measured hip x.
+#[allow(clippy::too_many_arguments)]
 pub fn hip_reference(
     cfg: &PlannerConfig,
     template: Template,
     td: &Touchdown,
-    t_s: f64,
+    t: StanceTime,
     v_cmd_mps: f64,
     v_com_mps: f64,
     hip_x_now_m: f64,
     g: f64,
 ) -> HipRef {
     let integrate = |clamp: f64| {
-        let x = (td.hip_x_m + v_cmd_mps * t_s).clamp(hip_x_now_m - clamp, hip_x_now_m + clamp);
+        let x = (td.hip_x_m + v_cmd_mps * t.since_touchdown_s).clamp(hip_x_now_m - clamp, hip_x_now_m + clamp);
         (x, v_cmd_mps)
     };
     match template {
@@ -101,7 +113,7 @@ pub fn hip_reference(
             HipRef { x_m: x, vx_mps: vx, z_m: cfg.com_hip_height_m, vz_mps: 0.0 }
         }
         Template::Lip => match cfg.lip_variant {
-            LipVariant::Paper => lip(td, t_s, cfg.lip_k, g, cfg.lip_height_m),
+            LipVariant::Paper => lip(td, t.since_touchdown_s, cfg.lip_k, g, cfg.lip_height_m),
             LipVariant::Authors => {
                 let (x, vx) = integrate(cfg.hip_clamp_m);
                 HipRef { x_m: x, vx_mps: vx, z_m: cfg.lip_height_m, vz_mps: 0.0 }
@@ -109,7 +121,7 @@ pub fn hip_reference(
         },
         Template::Slip => {
             let (x, vx) = integrate(cfg.hip_clamp_m + cfg.slip_clamp_per_mps * v_com_mps.abs());
-            let (z, vz) = slip_height(cfg, v_com_mps, t_s);
+            let (z, vz) = slip_height(cfg, v_com_mps, t.scheduled_s);
             HipRef { x_m: x, vx_mps: vx, z_m: z, vz_mps: vz }
         }
     }
@@ -174,12 +186,28 @@ mod tests {
     }
 
     #[test]
+    fn at(t_s: f64) -> StanceTime {
+        StanceTime { since_touchdown_s: t_s, scheduled_s: t_s }
+    }
+
+    #[test]
+    fn the_horizontal_reference_counts_from_the_actual_touchdown() {
+        let cfg = PlannerConfig::defaults();
+        let td = Touchdown { hip_x_m: 1.0, hip_vx_mps: 1.0, foot_x_m: 1.0 };
+        // Landed 30 ms late: 30 ms into the scheduled stance, 0 since contact.
+        let late = StanceTime { since_touchdown_s: 0.0, scheduled_s: 0.03 };
+        let r = hip_reference(&cfg, Template::Slip, &td, late, 2.0, 2.0, 1.0, 9.81);
+        assert_eq!(r.x_m, 1.0, "the target starts at the touchdown hip");
+        assert_eq!(r.z_m, slip_height(&cfg, 2.0, 0.03).0, "the height profile keeps the schedule");
+    }
+
+    #[test]
     fn com_driving_moves_straight_at_the_commanded_speed_within_the_clamp() {
         let cfg = PlannerConfig::defaults();
         let td = Touchdown { hip_x_m: 1.0, hip_vx_mps: 0.5, foot_x_m: 1.0 };
-        let r = hip_reference(&cfg, Template::Com, &td, 0.05, 1.0, 0.9, 1.04, 9.81);
+        let r = hip_reference(&cfg, Template::Com, &td, at(0.05), 1.0, 0.9, 1.04, 9.81);
         assert_eq!((r.x_m, r.vx_mps, r.z_m, r.vz_mps), (1.05, 1.0, 0.28, 0.0));
-        let clamped = hip_reference(&cfg, Template::Com, &td, 0.1, 1.0, 0.9, 1.0, 9.81);
+        let clamped = hip_reference(&cfg, Template::Com, &td, at(0.1), 1.0, 0.9, 1.0, 9.81);
         assert!((clamped.x_m - 1.05).abs() < 1e-12, "clamped to measured + 0.05");
     }
 }
