@@ -185,7 +185,6 @@ mod tests {
         }
     }
 
-    #[test]
     fn at(t_s: f64) -> StanceTime {
         StanceTime { since_touchdown_s: t_s, scheduled_s: t_s }
     }
