@@ -9,6 +9,10 @@ pub enum LipVariant {
     Paper,
     /// The authors' code: constant `lip_height_m`, horizontal target integrating the command.
     Authors,
+    /// Eq 2 through the stance foot from the touchdown hip, with the initial velocity
+    /// chosen so that the hip covers `v_cmd * T_stance` over the stance: the pendulum's
+    /// shape (decelerate over the foot, accelerate past it) with the command as its speed.
+    Command,
 }
 
 #[derive(Debug, Clone, Copy, Deserialize, PartialEq, Eq)]

@@ -69,6 +69,14 @@ pub fn lip(td: &Touchdown, t_s: f64, k: f64, g: f64, z_m: f64) -> HipRef {
     }
 }
 
+/// The touchdown hip velocity for which eq 2's closed form covers `v_cmd * stance_s` in
+/// `stance_s`: x(T) - x0 = (x0 - x_F)(cosh wT - 1) + (v0 / w) sinh wT = v_cmd T.
+pub fn lip_velocity_for_command(td: &Touchdown, v_cmd_mps: f64, stance_s: f64, k: f64, g: f64, z_m: f64) -> f64 {
+    let w = (k * g / z_m).sqrt();
+    let dx = td.hip_x_m - td.foot_x_m;
+    w * (v_cmd_mps * stance_s - dx * ((w * stance_s).cosh() - 1.0)) / (w * stance_s).sinh()
+}
+
 /// SLIP hip height, eq 3: z(t_s) = -(a0 + a1 v) sin(pi t_s / (T duty)) + (z0 + z1 v), with its rate.
 pub fn slip_height(cfg: &PlannerConfig, v_mps: f64, t_s: f64) -> (f64, f64) {
     let amp = cfg.slip_amp_m + cfg.slip_amp_per_mps * v_mps;
@@ -114,6 +122,13 @@ pub fn hip_reference(
         }
         Template::Lip => match cfg.lip_variant {
             LipVariant::Paper => lip(td, t.since_touchdown_s, cfg.lip_k, g, cfg.lip_height_m),
+            LipVariant::Command => {
+                let stance_s = cfg.period_s * cfg.duty;
+                let v0 = lip_velocity_for_command(td, v_cmd_mps, stance_s, cfg.lip_k, g, cfg.lip_height_m);
+                let r = lip(&Touchdown { hip_vx_mps: v0, ..*td }, t.since_touchdown_s, cfg.lip_k, g, cfg.lip_height_m);
+                let clamp = cfg.hip_clamp_m;
+                HipRef { x_m: r.x_m.clamp(hip_x_now_m - clamp, hip_x_now_m + clamp), ..r }
+            }
             LipVariant::Authors => {
                 let (x, vx) = integrate(cfg.hip_clamp_m);
                 HipRef { x_m: x, vx_mps: vx, z_m: cfg.lip_height_m, vz_mps: 0.0 }
@@ -163,6 +178,27 @@ mod tests {
             let (k4x, k4v) = (v + h * k3v, accel(x + h * k3x));
             x += h / 6.0 * (k1x + 2.0 * k2x + 2.0 * k3x + k4x);
             v += h / 6.0 * (k1v + 2.0 * k2v + 2.0 * k3v + k4v);
+        }
+    }
+
+    /// The command variant is eq 2 (same closed form) and averages the commanded speed.
+    #[test]
+    fn lip_command_variant_covers_the_commanded_distance_over_a_stance() {
+        let cfg = PlannerConfig { lip_variant: LipVariant::Command, hip_clamp_m: 1.0, ..PlannerConfig::defaults() };
+        let stance_s = cfg.period_s * cfg.duty;
+        for (foot_ahead_m, v_cmd) in [(0.05, 1.0), (0.1, 3.0), (-0.02, 0.5)] {
+            let td = Touchdown { hip_x_m: 0.0, hip_vx_mps: 0.3, foot_x_m: foot_ahead_m };
+            let at_t = |t_s: f64| {
+                let when = StanceTime { since_touchdown_s: t_s, scheduled_s: t_s };
+                hip_reference(&cfg, Template::Lip, &td, when, v_cmd, v_cmd, 0.0, 9.81)
+            };
+            let end = at_t(stance_s);
+            assert!((end.x_m - v_cmd * stance_s).abs() < 1e-9, "covers {} of {}", end.x_m, v_cmd * stance_s);
+            // Eq 2 holds along the way: x'' = (k g / z)(x - x_F), checked by finite differences.
+            let (h, t) = (1e-4, 0.05);
+            let acc = (at_t(t + h).x_m - 2.0 * at_t(t).x_m + at_t(t - h).x_m) / (h * h);
+            let w2 = cfg.lip_k * 9.81 / cfg.lip_height_m;
+            assert!((acc - w2 * (at_t(t).x_m - foot_ahead_m)).abs() < 1e-3 * w2, "x'' {acc}");
         }
     }
 
