@@ -23,6 +23,9 @@ const TRACKED_FOR_S: f64 = 2.0;
 const MIN_TRACKED_MPS: f64 = 0.1;
 /// Window for peak forces, pitch and hip figures at a speed, s.
 const FIGURE_WINDOW_S: f64 = 1.0;
+/// Peak forces are also given over this trailing mean, s: a touchdown in Bullet can put a
+/// one-step impulse of a few kN into the 1 ms samples, which decides a raw peak.
+const FORCE_SMOOTHING_S: f64 = 0.01;
 const TEMPLATES: [&str; 3] = ["com", "lip", "slip"];
 
 /// The paper's figures (Section III, Gazebo): top tracked speed, m/s; pitch oscillation, rad.
@@ -62,9 +65,36 @@ pub struct PaperArgs {
     /// Holding the top command after the ramp, s.
     #[arg(long, default_value_t = 3.0)]
     hold: f64,
-    /// Settings over config/bound.toml.
+    /// Conditions: "paper" lays config/experiment/paper.toml (the authors' pitch reference,
+    /// eq 2 with the command's speed, no motor derating) over config/bound.toml; "ours" runs
+    /// config/bound.toml as it is.
+    #[arg(long, value_enum, default_value_t = Conditions::Paper)]
+    conditions: Conditions,
+    /// Settings over the conditions.
     #[arg(long, value_name = "FILE")]
     config: Option<PathBuf>,
+}
+
+#[derive(clap::ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Conditions {
+    Paper,
+    Ours,
+}
+
+/// The authors' conditions (one source: the file beside config/bound.toml).
+const PAPER_CONDITIONS: &str = include_str!("../../config/experiment/paper.toml");
+
+/// config/bound.toml, then the conditions, then the user's file.
+fn experiment_config(args: &PaperArgs) -> Result<bound_config::Config> {
+    let mut cfg = bound_config::Config::defaults();
+    if args.conditions == Conditions::Paper {
+        cfg = cfg.overlaid(PAPER_CONDITIONS, "config/experiment/paper.toml")?;
+    }
+    if let Some(p) = &args.config {
+        let text = std::fs::read_to_string(p).with_context(|| format!("cannot read {}", p.display()))?;
+        cfg = cfg.overlaid(&text, &p.display().to_string())?;
+    }
+    Ok(cfg)
 }
 
 pub fn run(command: ExperimentCommand) -> Result<()> {
@@ -106,7 +136,7 @@ fn paper(args: PaperArgs) -> Result<()> {
     if !(args.top > 0.0 && args.ramp.is_none_or(|r| r > 0.0) && args.bound_s > 0.0) {
         bail!("--top, --ramp and --bound-s must be > 0");
     }
-    let cfg = bound_config::Config::load(args.config.as_deref())?;
+    let cfg = experiment_config(&args)?;
     let dir =
         args.out.clone().unwrap_or_else(|| PathBuf::from(format!("runs/paper-{}", bound_bus::now_utime() / 1_000_000)));
     std::fs::create_dir_all(&dir).with_context(|| format!("cannot create {}", dir.display()))?;
@@ -170,6 +200,13 @@ pub struct Figures {
     pub hip_rmse_rear_m: f64,
     pub peak_fz_front_n: f64,
     pub peak_fz_rear_n: f64,
+    /// The same over the FORCE_SMOOTHING_S trailing mean, N.
+    pub peak_fz_front_smoothed_n: f64,
+    pub peak_fz_rear_smoothed_n: f64,
+    /// The command at the end of the top speed's window, m/s.
+    pub top_command_mps: f64,
+    /// The fastest joint in the top speed's window, rad/s (the A1's limit: 21).
+    pub max_joint_speed_radps: f64,
     pub cot: f64,
     /// The highest stride-averaged speed, m/s.
     pub reached_mps: f64,
@@ -266,6 +303,10 @@ pub fn figures(s: &Series, fell_at: Option<f64>, stand_s: f64, period_s: f64) ->
         hip_rmse_rear_m: rmse(&s.hip_rear, &s.hip_ref_rear),
         peak_fz_front_n: in_window(&s.grf_front, last).fold(0.0, f64::max),
         peak_fz_rear_n: in_window(&s.grf_rear, last).fold(0.0, f64::max),
+        peak_fz_front_smoothed_n: in_window(&trailing_mean(&s.grf_front, FORCE_SMOOTHING_S), last).fold(0.0, f64::max),
+        peak_fz_rear_smoothed_n: in_window(&trailing_mean(&s.grf_rear, FORCE_SMOOTHING_S), last).fold(0.0, f64::max),
+        top_command_mps: if top > 0.0 { at(&s.t_cmd, w.1).unwrap_or(0.0) } else { 0.0 },
+        max_joint_speed_radps: in_window(&s.joint_speed, w).fold(0.0, f64::max),
         // Not defined for a robot that is not moving forward.
         cot: if v >= MIN_TRACKED_MPS { mean(in_window(&s.power, w)) / (mass_kg * 9.81 * v) } else { f64::NAN },
         reached_mps: speed.iter().map(|p| p.1).fold(0.0, f64::max),
@@ -279,9 +320,14 @@ fn window_at_speed(s: &Series, f: &Figures, v: f64) -> Option<(f64, f64)> {
     Some((t - FIGURE_WINDOW_S / 2.0, t + FIGURE_WINDOW_S / 2.0))
 }
 
-fn peak_at_speed(s: &Series, f: &Figures, v: f64) -> Option<f64> {
+/// The highest vertical force of either leg pair around the first time at `v`: raw, and
+/// over the FORCE_SMOOTHING_S trailing mean.
+fn peak_at_speed(s: &Series, f: &Figures, v: f64) -> Option<(f64, f64)> {
     let w = window_at_speed(s, f, v)?;
-    Some(in_window(&s.grf_front, w).chain(in_window(&s.grf_rear, w)).fold(0.0, f64::max))
+    let raw = in_window(&s.grf_front, w).chain(in_window(&s.grf_rear, w)).fold(0.0, f64::max);
+    let (front, rear) = (trailing_mean(&s.grf_front, FORCE_SMOOTHING_S), trailing_mean(&s.grf_rear, FORCE_SMOOTHING_S));
+    let smoothed = in_window(&front, w).chain(in_window(&rear, w)).fold(0.0, f64::max);
+    Some((raw, smoothed))
 }
 
 fn summary_json(
@@ -293,6 +339,7 @@ fn summary_json(
     let planner = bound_planner::PlannerConfig::from_config(cfg).ok();
     let mut templates = serde_json::Map::new();
     let mut at_common = serde_json::Map::new();
+    let mut at_common_smoothed = serde_json::Map::new();
     for (r, s, f) in runs {
         templates.insert(
             r.name.into(),
@@ -304,19 +351,39 @@ fn summary_json(
                 "pitch_mean_rad": f.pitch_mean_rad,
                 "peak_fz_front_n": f.peak_fz_front_n,
                 "peak_fz_rear_n": f.peak_fz_rear_n,
+                "peak_fz_front_10ms_n": f.peak_fz_front_smoothed_n,
+                "peak_fz_rear_10ms_n": f.peak_fz_rear_smoothed_n,
+                "top_command_mps": f.top_command_mps,
+                "max_joint_speed_radps": f.max_joint_speed_radps,
                 "cot": f.cot,
                 "hip_rmse_front_m": f.hip_rmse_front_m,
                 "hip_rmse_rear_m": f.hip_rmse_rear_m,
                 "window_s": [f.top_window_s.0, f.top_window_s.1],
             }),
         );
-        at_common.insert(r.name.into(), json!(peak_at_speed(s, f, common)));
+        let peaks = peak_at_speed(s, f, common);
+        at_common.insert(r.name.into(), json!(peaks.map(|p| p.0)));
+        at_common_smoothed.insert(r.name.into(), json!(peaks.map(|p| p.1)));
     }
+    // The same comparison at whole speeds below the common one: the ordering may change with speed.
+    let mut by_speed = serde_json::Map::new();
+    for v in (1..).map(f64::from).take_while(|v| *v < common) {
+        let mut row = serde_json::Map::new();
+        for (r, s, f) in runs {
+            row.insert(r.name.into(), json!(peak_at_speed(s, f, v).map(|p| p.1)));
+        }
+        by_speed.insert(format!("{v:.1}"), Value::Object(row));
+    }
+    let sim = bound_sim::SimConfig::from_config(cfg).ok();
     json!({
         "templates": templates,
         "common_speed_mps": common,
         "peak_fz_at_common_speed_n": at_common,
+        "peak_fz_at_common_speed_10ms_n": at_common_smoothed,
+        "peak_fz_10ms_n_by_speed": by_speed,
         "settings": {
+            "conditions": format!("{:?}", args.conditions).to_lowercase(),
+            "motor_derating": sim.as_ref().map(|c| c.torque_speed_limit),
             "command": command_text(args),
             "lip_variant": planner.as_ref().map(|p| format!("{:?}", p.lip_variant).to_lowercase()),
             "pitch_reference": planner.as_ref().map(|p| format!("{:?}", p.pitch_reference).to_lowercase()),
@@ -341,40 +408,60 @@ fn fmt(v: &Value, digits: usize) -> String {
 
 fn summary_md(s: &Value) -> String {
     let mut md = String::from("# The paper's experiment: CoM driving vs LIP vs SLIP\n\n");
+    let set = &s["settings"];
     md += &format!(
-        "{}. Tracking: {}.\n\n",
-        s["settings"]["command"].as_str().unwrap_or(""),
-        s["settings"]["tracking"].as_str().unwrap_or("")
+        "Conditions: {} (pitch reference {}, LIP variant {}, motor derating {}). {}. Tracking: {}.\n\n",
+        set["conditions"].as_str().unwrap_or("?"),
+        set["pitch_reference"].as_str().unwrap_or("?"),
+        set["lip_variant"].as_str().unwrap_or("?"),
+        if set["motor_derating"].as_bool() == Some(true) { "on" } else { "off" },
+        set["command"].as_str().unwrap_or(""),
+        set["tracking"].as_str().unwrap_or("")
     );
-    md += "| template | top tracked speed m/s | paper (Gazebo) | highest speed m/s | fell at s | pitch amplitude rad | pitch mean rad | paper pitch | peak Fz front / rear N | CoT |\n|---|---|---|---|---|---|---|---|---|---|\n";
+    md += "| template | top tracked speed m/s (command) | paper (Gazebo) | highest speed m/s | fell at s | pitch amplitude rad | pitch mean rad | paper pitch | peak Fz front / rear N (10 ms mean) | fastest joint rad/s | CoT |\n|---|---|---|---|---|---|---|---|---|---|---|\n";
     for (name, paper_speed, paper_pitch) in PAPER {
         let t = &s["templates"][name];
         if t.is_null() {
             continue;
         }
         md += &format!(
-            "| {name} | {} | {paper_speed} | {} | {} | {} | {} | {paper_pitch} | {} / {} | {} |\n",
+            "| {name} | {} ({}) | {paper_speed} | {} | {} | {} | {} | {paper_pitch} | {} / {} ({} / {}) | {} | {} |\n",
             fmt(&t["top_speed_mps"], 2),
+            fmt(&t["top_command_mps"], 2),
             fmt(&t["reached_mps"], 2),
             fmt(&t["fell_at_s"], 1),
             fmt(&t["pitch_amp_rad"], 3),
             fmt(&t["pitch_mean_rad"], 3),
             fmt(&t["peak_fz_front_n"], 0),
             fmt(&t["peak_fz_rear_n"], 0),
+            fmt(&t["peak_fz_front_10ms_n"], 0),
+            fmt(&t["peak_fz_rear_10ms_n"], 0),
+            fmt(&t["max_joint_speed_radps"], 1),
             fmt(&t["cot"], 2),
         );
     }
     md += &format!(
-        "\nPeak vertical GRF of a leg pair at {} m/s, the highest speed all three reached: com {} N, lip {} N, slip {} N (the paper: largest for CoM driving, lowest for SLIP).\n",
+        "\nPeak vertical GRF of a leg pair at {} m/s, the highest speed all three reached: com {} N, lip {} N, slip {} N; over a 10 ms mean: com {} N, lip {} N, slip {} N (the paper: largest for CoM driving, lowest for SLIP).\n",
         fmt(&s["common_speed_mps"], 2),
         fmt(&s["peak_fz_at_common_speed_n"]["com"], 0),
         fmt(&s["peak_fz_at_common_speed_n"]["lip"], 0),
         fmt(&s["peak_fz_at_common_speed_n"]["slip"], 0),
+        fmt(&s["peak_fz_at_common_speed_10ms_n"]["com"], 0),
+        fmt(&s["peak_fz_at_common_speed_10ms_n"]["lip"], 0),
+        fmt(&s["peak_fz_at_common_speed_10ms_n"]["slip"], 0),
     );
+    if let Some(rows) = s["peak_fz_10ms_n_by_speed"].as_object().filter(|r| !r.is_empty()) {
+        md += "\n| speed m/s | peak Fz (10 ms mean) com N | lip N | slip N |\n|---|---|---|---|\n";
+        for (v, row) in rows {
+            md += &format!("| {v} | {} | {} | {} |\n", fmt(&row["com"], 0), fmt(&row["lip"], 0), fmt(&row["slip"], 0));
+        }
+    }
     md
 }
 
 const COLORS: [RGBColor; 3] = [RED, BLUE, GREEN];
+/// Lighter shades of COLORS for each run's command.
+const COMMAND_COLORS: [RGBColor; 3] = [RGBColor(255, 160, 160), RGBColor(150, 170, 255), RGBColor(140, 220, 140)];
 
 fn clip(series: &[(f64, f64)], w: (f64, f64)) -> Vec<(f64, f64)> {
     series.iter().copied().filter(|p| p.0 >= w.0 && p.0 <= w.1).collect()
@@ -384,10 +471,11 @@ fn clip(series: &[(f64, f64)], w: (f64, f64)) -> Vec<(f64, f64)> {
 /// template at its top speed; Fig 5: the GRF profiles at each top speed.
 fn draw(dir: &Path, runs: &[(TemplateRun, Series, Figures)]) -> Result<()> {
     let names: Vec<String> = runs.iter().map(|(r, _, _)| format!("{} (stride mean)", r.name)).collect();
-    // The command of the run that lasted longest (a run that fell stops early).
-    let command = runs.iter().map(|(_, s, _)| &s.t_cmd).max_by_key(|c| c.len()).expect("three runs");
-    let mut lines: Vec<Line> = vec![("command", command, MAGENTA, false)];
-    for (i, (_, _, f)) in runs.iter().enumerate() {
+    // Each run has its own command: the authors' ramp counts that run's flights.
+    let commands: Vec<String> = runs.iter().map(|(r, _, _)| format!("{} command", r.name)).collect();
+    let mut lines: Vec<Line> = Vec::new();
+    for (i, (_, s, f)) in runs.iter().enumerate() {
+        lines.push((&commands[i], &s.t_cmd, COMMAND_COLORS[i % 3], false));
         lines.push((&names[i], &f.stride_speed, COLORS[i % 3], false));
     }
     report_cmd::panels(

@@ -47,6 +47,8 @@ pub struct Series {
     pub power: Vec<(f64, f64)>,
     /// Trunk height (SIM_TRUTH), m.
     pub height: Vec<(f64, f64)>,
+    /// The fastest joint's |dq| (A1_STATE), rad/s.
+    pub joint_speed: Vec<(f64, f64)>,
 }
 
 fn secs(utime: i64) -> f64 {
@@ -72,6 +74,8 @@ pub fn read_series(log: &Path) -> Result<Series> {
                 if let Ok(a) = A1State::decode(&ev.data) {
                     let w: f32 = a.tau_est.iter().zip(&a.dq).map(|(t, d)| (t * d).abs()).sum();
                     s.power.push((secs(a.utime), w.into()));
+                    let fastest = a.dq.iter().fold(0.0f32, |m, d| m.max(d.abs()));
+                    s.joint_speed.push((secs(a.utime), fastest.into()));
                 }
             }
             channels::SIM_TRUTH => {

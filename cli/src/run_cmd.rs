@@ -95,11 +95,16 @@ pub(crate) struct Scenario {
 pub(crate) struct FlightRamp {
     pub flights: u32,
     pub v_mps: f64,
-    airborne: bool,
+    /// Ticks the feet have been off the ground so far (0 on the ground).
+    airborne_ticks: u32,
 }
 
 /// Contact estimate below which a foot counts as off the ground.
 const AIRBORNE_CONTACT: f32 = 0.5;
+/// A flight counts once all four feet have been off the ground this many ticks: feet
+/// bouncing at a touchdown (1-3 ms off) are not flights (the gait's flights last 26 ms).
+/// Measured: without it the ramp ran ahead from 2 m/s, when the front feet began to bounce.
+const FLIGHT_MIN_TICKS: u32 = 5;
 
 impl FlightRamp {
     fn step_mps(&self) -> f64 {
@@ -110,14 +115,15 @@ impl FlightRamp {
         }
     }
 
-    /// Takes one estimate; counts a flight when all four feet leave the ground.
+    /// Takes one tick's estimate; counts a flight when all four feet have been off the
+    /// ground for FLIGHT_MIN_TICKS.
     pub fn observe(&mut self, contact: &[f32; 4], top_mps: f64) {
         let airborne = contact.iter().all(|c| *c < AIRBORNE_CONTACT);
-        if airborne && !self.airborne {
+        self.airborne_ticks = if airborne { self.airborne_ticks + 1 } else { 0 };
+        if self.airborne_ticks == FLIGHT_MIN_TICKS {
             self.v_mps = (self.v_mps + self.step_mps()).min(top_mps);
             self.flights += 1;
         }
-        self.airborne = airborne;
     }
 }
 
@@ -476,4 +482,31 @@ pub fn run(args: RunArgs) -> Result<()> {
             .with_context(|| format!("cannot write {}", f.display()))?;
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_flight_ramp_counts_real_flights_not_bounces() {
+        let (air, ground) = ([0.0f32; 4], [1.0f32, 1.0, 0.0, 0.0]);
+        let mut ramp = FlightRamp::default();
+        let mut feed = |ramp: &mut FlightRamp, contact: &[f32; 4], ticks: usize| {
+            for _ in 0..ticks {
+                ramp.observe(contact, 4.0);
+            }
+        };
+        // A touchdown bounce: 3 ticks off, then down again.
+        feed(&mut ramp, &air, 3);
+        feed(&mut ramp, &ground, 50);
+        assert_eq!(ramp.flights, 0, "a bounce is not a flight");
+        // 25 strides' flights of 26 ticks each.
+        for _ in 0..25 {
+            feed(&mut ramp, &air, 26);
+            feed(&mut ramp, &ground, 104);
+        }
+        assert_eq!(ramp.flights, 25, "one count per flight");
+        assert!((ramp.v_mps - (20.0 * 0.01 + 5.0 * 0.008)).abs() < 1e-12, "authors' steps: {}", ramp.v_mps);
+    }
 }

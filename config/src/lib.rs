@@ -70,9 +70,14 @@ impl Config {
 
     /// The defaults with `text` laid over them; `source_name` labels errors.
     pub fn with_overrides(text: &str, source_name: &str) -> Result<Config, ConfigError> {
-        let mut c = Config::defaults();
-        overlay(&mut c.table, parse(text, source_name)?, "", source_name)?;
-        Ok(c)
+        Config::defaults().overlaid(text, source_name)
+    }
+
+    /// This configuration with `text` laid over it (a second layer: e.g. an experiment's
+    /// conditions, then the user's file); `source_name` labels errors.
+    pub fn overlaid(mut self, text: &str, source_name: &str) -> Result<Config, ConfigError> {
+        overlay(&mut self.table, parse(text, source_name)?, "", source_name)?;
+        Ok(self)
     }
 
     /// The defaults, with the file laid over them when one is given.
@@ -129,6 +134,12 @@ mod tests {
         let e = Config::with_overrides("[sim]\ndt_s = \"fast\"\n", "user.toml").unwrap_err();
         assert!(e.to_string().contains("'sim.dt_s' should be float, not string"), "{e}");
         assert!(Config::with_overrides("[sim", "user.toml").unwrap_err().to_string().contains("not valid TOML"));
+        // Layers: a later one wins, an earlier one's other keys stay.
+        let two = Config::with_overrides("[sim]\nfriction = 0.6\ndt_s = 0.002\n", "a.toml")
+            .and_then(|c| c.overlaid("[sim]\nfriction = 0.7\n", "b.toml"))
+            .unwrap();
+        assert_eq!(two.table["sim"]["friction"].as_float(), Some(0.7));
+        assert_eq!(two.table["sim"]["dt_s"].as_float(), Some(0.002));
         // Deserializing a section into a narrower type with deny_unknown_fields is an error.
         assert!(Config::defaults().section::<Probe>("sim").is_err());
     }

@@ -25,8 +25,13 @@ fn the_paper_experiment_writes_its_summary_and_figures() {
     for f in ["summary.json", "summary.md", "fig3_speed.png", "fig5_grf.png"] {
         assert!(dir.path().join(f).is_file(), "{f}");
     }
-    // Regression floor (measured 1.68 m/s when written; the paper's 3.6 is not reached yet).
-    assert!(v["templates"]["slip"]["top_speed_mps"].as_f64().unwrap() > 1.2, "{v}");
+    // The targets under the paper's conditions (measured when written: SLIP 4.31 m/s
+    // tracked at a 4.00 command, LIP 4.21, neither falling; the paper: SLIP ~3.6, LIP 3.0).
+    let slip = &v["templates"]["slip"];
+    assert!(slip["top_speed_mps"].as_f64().unwrap() >= 3.6, "SLIP: {slip}");
+    assert!(slip["top_command_mps"].as_f64().unwrap() >= 4.0 && slip["fell_at_s"].is_null(), "SLIP at 4: {slip}");
+    assert!(v["templates"]["lip"]["top_speed_mps"].as_f64().unwrap() >= 3.0, "{v}");
+    assert_eq!(v["settings"]["conditions"], "paper", "{v}");
     // The same plots from a run's log.
     let report = dir.path().join("report");
     run_ok(bound().arg("report").arg(dir.path().join("slip.lcm")).arg("--out").arg(&report));
