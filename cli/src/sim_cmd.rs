@@ -26,11 +26,12 @@ pub fn run(url: Option<&str>, args: SimArgs) -> Result<()> {
     eprintln!("sim: {} on {} (Ctrl-C to stop)", if args.lockstep { "lockstep" } else { "real time, 1 kHz" }, lcm.url());
     let report = process::run(sim, &lcm, &RunOptions { clock, max_steps: args.steps }, &stop)?;
     eprintln!(
-        "sim: {} steps in {:.2} s ({:.2}x real time), {} overruns, {} lockstep timeouts, {} commands",
+        "sim: {} steps in {:.3} s ({:.2}x real time), {} overruns losing {:.3} s, {} lockstep timeouts, {} commands",
         report.steps,
         report.wall_s,
         report.steps as f64 * 1e-3 / report.wall_s.max(1e-9),
         report.overruns,
+        report.overrun_lost_s,
         report.lockstep_timeouts,
         report.commands
     );

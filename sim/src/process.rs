@@ -116,6 +116,8 @@ impl Loop<'_> {
             ("steps", self.report.steps as i64),
             ("commands", self.report.commands as i64),
             ("lockstep_timeouts", self.report.lockstep_timeouts as i64),
+            // Real time: wall time lost to overruns so far, ms (the loop keeps 1 kHz apart from it).
+            ("overrun_lost_ms", (self.report.overrun_lost_s * 1e3).round() as i64),
             ("bad_commands", stats.bad_commands as i64),
             ("clamped_torques", stats.clamped_torques as i64),
             (

@@ -26,18 +26,25 @@ fn the_sim_process_publishes_state_truth_and_status_at_1_khz() {
     require_private_netns();
     let _machine = exclusive();
     let url = "udpm://239.255.76.67:17712?ttl=0";
-    let sim = bound_on(url).args(["sim", "--steps", "3000"]).stderr(Stdio::null()).spawn().unwrap();
+    let sim = bound_on(url).args(["sim", "--steps", "3000"]).stderr(Stdio::piped()).spawn().unwrap();
     std::thread::sleep(std::time::Duration::from_millis(500));
     let spy = spawn_ready(bound_on(url).args(["spy", "--once", "--json", "--seconds", "1.5"]));
     let lines = spy_lines(&spy.wait_with_output().unwrap().stdout);
-    let _ = sim.wait_with_output();
+    let report = String::from_utf8_lossy(&sim.wait_with_output().unwrap().stderr).into_owned();
     let state = spy_channel(&lines, "A1_STATE").expect("A1_STATE heard");
     let status = spy_channel(&lines, "BOUND_STATUS").expect("heartbeat heard");
     let hz = state["hz"].as_f64().unwrap();
-    let overruns = status["last"]["overruns"].as_i64().unwrap();
-    // 1 kHz, unless the machine took the loop's core away: then the sim says so.
-    assert!(hz < 1050.0, "A1_STATE at {hz} Hz");
-    assert!(hz > 850.0 || overruns > 20, "A1_STATE at {hz} Hz with only {overruns} overruns reported");
+    assert!(hz < 1050.0 && hz > 100.0, "A1_STATE at {hz} Hz");
+    // 1 kHz apart from the time the machine took the loop's core away, and the sim says how
+    // much that was: wall time = steps x 1 ms + the time lost to overruns (this VM stalls a
+    // process for 20-70 ms several times a second; a loop pacing itself wrongly would overrun
+    // on most steps, not a few dozen times).
+    let (wall_s, overruns, lost_s) = sim_report(&report);
+    let paced_s = wall_s - lost_s;
+    assert!((paced_s - 3.0).abs() < 0.06, "{wall_s} s for 3000 steps, {lost_s} s lost: {report}");
+    assert!(overruns < 150, "{overruns} overruns in 3000 steps: {report}");
+    let lost_ms = counter(&status["last"], "overrun_lost_ms").expect("the heartbeat reports the time lost");
+    assert!(lost_ms >= 0 && lost_ms as f64 <= lost_s * 1e3 + 1.0, "heartbeat {lost_ms} ms, report {lost_s} s");
     assert_eq!(state["last"]["source"], "sim");
     // No controller runs here: the robot sinks under the default damping, so its IMU
     // reads whatever the fall gives (the reading at rest is tested in sim/tests/physics.rs).
@@ -105,4 +112,21 @@ fn the_planner_process_answers_estimates() {
     let out = planner.wait_with_output().unwrap();
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(out.status.success() && err.contains("3 plans"), "{err}");
+}
+
+/// (wall s, overruns, s lost to overruns) from the sim's closing line.
+fn sim_report(stderr: &str) -> (f64, i64, f64) {
+    let line = stderr.lines().find(|l| l.contains(" steps in ")).unwrap_or_else(|| panic!("no report in {stderr}"));
+    let words: Vec<&str> = line.split_whitespace().collect();
+    let after = |w: &str| words.iter().position(|x| *x == w).map(|i| words[i + 1]);
+    let before = |w: &str| words.iter().position(|x| *x == w).map(|i| words[i - 1]);
+    let num = |s: Option<&str>| s.and_then(|s| s.parse::<f64>().ok()).unwrap_or_else(|| panic!("cannot read {line}"));
+    (num(after("in")), num(before("overruns")) as i64, num(after("losing")))
+}
+
+/// A heartbeat counter by name, from `bound spy --json`'s decoded message.
+fn counter(status: &serde_json::Value, name: &str) -> Option<i64> {
+    let names = status["counter_names"].as_array()?;
+    let i = names.iter().position(|n| n == name)?;
+    status["counter_values"][i].as_i64()
 }
