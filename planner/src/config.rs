@@ -44,6 +44,7 @@ pub struct PlannerConfig {
     pub com_hip_height_m: f64,
     pub lip_k: f64,
     pub lip_variant: LipVariant,
+    pub com_rigid_translation: bool,
     pub lip_height_m: f64,
     pub slip_amp_m: f64,
     pub slip_amp_per_mps: f64,

@@ -114,6 +114,36 @@ fn mul3(a: &[f64; 3], v: &Vector3<f64>) -> Vector3<f64> {
     Vector3::new(a[0] * v.x, a[1] * v.y, a[2] * v.z)
 }
 
+/// How points of the torso (the CoM, each hip) hang off one another in the targets.
+#[derive(Debug, Clone, Copy)]
+enum Attachment {
+    /// LIP, SLIP and standing (eqs 4-5): through the measured, turning body.
+    Turning { r: Rotation3<f64>, w_world: Vector3<f64> },
+    /// CoM driving (the paper, after Bledt 2018): a torso that does not turn, so every point
+    /// of it moves as the hip does; offsets are taken in the desired (yaw-only) orientation.
+    Translating { rot_des: UnitQuaternion<f64> },
+}
+
+impl Attachment {
+    /// World position and velocity offsets of a body-frame vector between two torso points.
+    fn offset(&self, body_m: &Vector3<f64>) -> (Vector3<f64>, Vector3<f64>) {
+        match self {
+            Attachment::Turning { r, w_world } => {
+                let arm = r * body_m;
+                (arm, w_world.cross(&arm))
+            }
+            Attachment::Translating { rot_des } => (rot_des.transform_vector(body_m), Vector3::zeros()),
+        }
+    }
+
+    /// The target of the point `body_m` away (body frame) from a point with target `p`, `v`.
+    fn carry(&self, p: &Vector3<f64>, v: &Vector3<f64>, body_m: &Vector3<f64>) -> (Vector3<f64>, Vector3<f64>) {
+        let (dp, dv) = self.offset(body_m);
+        (p + dp, v + dv)
+    }
+}
+
+
 /// What the body PD is asked to do this step.
 struct BodyTarget {
     /// Free pitch: the QP gets no pitch-torque objective at all.
@@ -121,6 +151,8 @@ struct BodyTarget {
     p_com: Vector3<f64>,
     v_com: Vector3<f64>,
     rot: UnitQuaternion<f64>,
+    /// How the hips' targets follow from the CoM's.
+    attach: Attachment,
     kp_pos: [f64; 3],
     kd_pos: [f64; 3],
     kp_rot: [f64; 3],
@@ -267,7 +299,7 @@ impl Planner {
 
         // The body target.
         let target = if !bounding {
-            self.standing_target(cmd, &feet, &stance, yaw_des)
+            self.standing_target(cmd, &feet, &stance, yaw_des, &r, &w)
         } else {
             self.bounding_target(template, &phases, &p, &r, &w, &com, &v_com, &v_cmd_world, yaw_des, t_now)
         };
@@ -322,7 +354,7 @@ impl Planner {
             for i in 0..4 {
                 put(&mut plan.f_world_n[i], &f[i]);
             }
-            self.hip_targets(&mut plan, t, &r, &w, &stance);
+            self.hip_targets(&mut plan, t, &stance);
         } else {
             self.f_prev = [Vector3::zeros(); 4];
         }
@@ -355,6 +387,8 @@ impl Planner {
         feet: &[Vector3<f64>; 4],
         stance: &[bool; 4],
         yaw_des: f64,
+        r: &Rotation3<f64>,
+        w: &Vector3<f64>,
     ) -> Option<BodyTarget> {
         if cmd.mode == UserCommand::MODE_DAMPING || !stance.iter().all(|&s| s) {
             return None;
@@ -368,6 +402,7 @@ impl Planner {
             p_com: Vector3::new(centre.x, centre.y, centre.z + height + self.model.com_body_m.z),
             v_com: Vector3::zeros(),
             rot: UnitQuaternion::from_euler_angles(0.0, 0.0, yaw_des),
+            attach: Attachment::Turning { r: *r, w_world: *w },
             kp_pos: c.kp_pos_stand,
             kd_pos: c.kd_pos_stand,
             kp_rot: c.kp_rot_stand,
@@ -412,11 +447,13 @@ impl Planner {
                 (UnitQuaternion::from_euler_angles(0.0, theta, yaw_des), false)
             }
         };
-        // Eqs 4-5: the CoM follows the hip, rigidly attached through the body.
-        let r_hc =
-            r * (self.model.com_body_m - (self.model.hips_body_m[pair[0]] + self.model.hips_body_m[pair[1]]) / 2.0);
-        let mut p_com = hip_des + r_hc;
-        let mut v_des = hip_vdes + w.cross(&r_hc);
+        let hip_to_com_body = self.model.com_body_m - (self.model.hips_body_m[pair[0]] + self.model.hips_body_m[pair[1]]) / 2.0;
+        let attach = if template == Template::Com && c.com_rigid_translation {
+            Attachment::Translating { rot_des: rot }
+        } else {
+            Attachment::Turning { r: *r, w_world: *w }
+        };
+        let (mut p_com, mut v_des) = attach.carry(&hip_des, &hip_vdes, &hip_to_com_body);
         p_com.y = p_com.y.clamp(com.y - c.lateral_com_clamp_m, com.y + c.lateral_com_clamp_m);
         v_des.x = v_des.x.clamp(v_com.x - c.velocity_clamp_mps[0], v_com.x + c.velocity_clamp_mps[0]);
         v_des.y = v_des.y.clamp(v_com.y - c.velocity_clamp_mps[1], v_com.y + c.velocity_clamp_mps[1]);
@@ -430,7 +467,7 @@ impl Planner {
             kp_rot[1] = 0.0;
             kd_rot[1] = 0.0;
         }
-        Some(BodyTarget { pitch_free, p_com, v_com: v_des, rot, kp_pos, kd_pos, kp_rot, kd_rot })
+        Some(BodyTarget { pitch_free, p_com, v_com: v_des, rot, attach, kp_pos, kd_pos, kp_rot, kd_rot })
     }
 
     /// Desired linear and angular accelerations, clamped (control.md).
@@ -461,21 +498,14 @@ impl Planner {
     }
 
     /// Desired hip positions and velocities of the stance legs (body rigid with the CoM target).
-    fn hip_targets(
-        &self,
-        plan: &mut LegPlan,
-        t: &BodyTarget,
-        r: &Rotation3<f64>,
-        w: &Vector3<f64>,
-        stance: &[bool; 4],
-    ) {
+    fn hip_targets(&self, plan: &mut LegPlan, t: &BodyTarget, stance: &[bool; 4]) {
         for i in 0..4 {
             if !stance[i] {
                 continue;
             }
-            let arm = r * (self.model.hips_body_m[i] - self.model.com_body_m);
-            put(&mut plan.p_hip_des_world_m[i], &(t.p_com + arm));
-            put(&mut plan.v_hip_des_world_mps[i], &(t.v_com + w.cross(&arm)));
+            let (p, v) = t.attach.carry(&t.p_com, &t.v_com, &(self.model.hips_body_m[i] - self.model.com_body_m));
+            put(&mut plan.p_hip_des_world_m[i], &p);
+            put(&mut plan.v_hip_des_world_mps[i], &v);
         }
     }
 
@@ -509,5 +539,46 @@ impl Planner {
         let mut target = hip + nominal + step + extra;
         target.z = self.model.foot_radius_m[i];
         target
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn pitched(pitch_rad: f64) -> Rotation3<f64> {
+        Rotation3::from_euler_angles(0.0, pitch_rad, 0.0)
+    }
+
+    #[test]
+    fn com_driving_moves_every_torso_point_with_the_hip_whatever_the_body_does() {
+        let hip = Vector3::new(1.0, 0.0, 0.28);
+        let v_hip = Vector3::new(2.0, 0.0, 0.0);
+        let hip_to_com = Vector3::new(-0.18, 0.0, 0.0);
+        let level = Attachment::Translating { rot_des: UnitQuaternion::identity() };
+        let (p, v) = level.carry(&hip, &v_hip, &hip_to_com);
+        assert!((p - Vector3::new(0.82, 0.0, 0.28)).norm() < 1e-12, "{p}");
+        assert_eq!(v, v_hip);
+        // Back from the CoM to the hip: the template's own target again.
+        let (p_h, v_h) = level.carry(&p, &v, &-hip_to_com);
+        assert!((p_h - hip).norm() < 1e-12 && v_h == v_hip, "{p_h} {v_h}");
+        // Through a body pitched and pitching, the same hip gives another CoM target.
+        let turning = Attachment::Turning { r: pitched(0.3), w_world: Vector3::new(0.0, 2.0, 0.0) };
+        let (p_t, v_t) = turning.carry(&hip, &v_hip, &hip_to_com);
+        assert!((p_t - p).norm() > 0.01 && (v_t - v).norm() > 0.1, "{p_t} {v_t}");
+    }
+
+    #[test]
+    fn the_turning_attachment_is_eqs_4_and_5() {
+        let hip = Vector3::new(0.0, 0.0, 0.3);
+        let v_hip = Vector3::new(1.0, 0.0, 0.0);
+        let hip_to_com = Vector3::new(-0.2, 0.0, 0.0);
+        let turning =
+            Attachment::Turning { r: pitched(std::f64::consts::FRAC_PI_2), w_world: Vector3::new(0.0, 1.0, 0.0) };
+        let (p, v) = turning.carry(&hip, &v_hip, &hip_to_com);
+        // Pitched nose-down 90 degrees, the body's -x points up: r_HC = (0, 0, 0.2).
+        assert!((p - Vector3::new(0.0, 0.0, 0.5)).norm() < 1e-12, "{p}");
+        // w x r_HC = (0, 1, 0) x (0, 0, 0.2) = (0.2, 0, 0).
+        assert!((v - Vector3::new(1.2, 0.0, 0.0)).norm() < 1e-12, "{v}");
     }
 }
