@@ -26,6 +26,14 @@ const FIGURE_WINDOW_S: f64 = 1.0;
 /// Peak forces are also given over this trailing mean, s: a touchdown in Bullet can put a
 /// one-step impulse of a few kN into the 1 ms samples, which decides a raw peak.
 const FORCE_SMOOTHING_S: f64 = 0.01;
+/// A leg pair is in stance while its vertical ground force is above this, N.
+const STANCE_FORCE_N: f64 = 10.0;
+/// Contact shorter than this is a touchdown bounce (measured 5-16 ms), not a stance, s. A
+/// scheduled stance is 104 ms, but at 3-4 m/s the front feet touch for only 45-52 ms.
+const MIN_STANCE_S: f64 = 0.03;
+/// Gaps in contact up to this long belong to the stance around them, s: at 4 m/s the feet
+/// bounce off for 4-10 ms within a stance; a pair's swing lasts 156 ms.
+const MAX_CONTACT_GAP_S: f64 = 0.015;
 const TEMPLATES: [&str; 3] = ["com", "lip", "slip"];
 
 /// The paper's figures (Section III, Gazebo): top tracked speed, m/s; pitch oscillation, rad.
@@ -210,6 +218,10 @@ pub struct Figures {
     pub cot: f64,
     /// The highest stride-averaged speed, m/s.
     pub reached_mps: f64,
+    /// Mean change of forward speed over a front / rear stance in the window, m/s (the paper
+    /// explains CoM driving's stall by a robot that speeds up in front stance and slows down
+    /// in rear stance).
+    pub stance_dv_mps: [Option<f64>; 2],
     /// Forward speed averaged over the stride before each sample, m/s.
     pub stride_speed: Vec<(f64, f64)>,
 }
@@ -310,8 +322,49 @@ pub fn figures(s: &Series, fell_at: Option<f64>, stand_s: f64, period_s: f64) ->
         // Not defined for a robot that is not moving forward.
         cot: if v >= MIN_TRACKED_MPS { mean(in_window(&s.power, w)) / (mass_kg * 9.81 * v) } else { f64::NAN },
         reached_mps: speed.iter().map(|p| p.1).fold(0.0, f64::max),
+        stance_dv_mps: stance_dv(s, w),
         stride_speed: speed,
     }
+}
+
+/// Forward speed gained over each stance of a pair that starts in `w`, s: (start, gain), in
+/// time order. A stance is vertical force above STANCE_FORCE_N for MIN_STANCE_S or more,
+/// counting gaps of up to MAX_CONTACT_GAP_S as contact.
+pub fn stance_speed_gains(speed: &[(f64, f64)], fz: &[(f64, f64)], w: (f64, f64)) -> Vec<(f64, f64)> {
+    let mut gains = Vec::new();
+    let mut push = |t0: f64, t1: f64| {
+        if t1 - t0 >= MIN_STANCE_S && t0 >= w.0 && t0 <= w.1 {
+            if let (Some(v0), Some(v1)) = (at(speed, t0), at(speed, t1)) {
+                gains.push((t0, v1 - v0));
+            }
+        }
+    };
+    // (first, last) sample in contact of the stance being read.
+    let mut stance: Option<(f64, f64)> = None;
+    for &(t, f) in fz {
+        let on = f > STANCE_FORCE_N;
+        stance = match stance {
+            Some((t0, t_last)) if !on && t - t_last > MAX_CONTACT_GAP_S => {
+                push(t0, t_last);
+                None
+            }
+            Some((t0, _)) if on => Some((t0, t)),
+            None if on => Some((t, t)),
+            other => other,
+        };
+    }
+    if let Some((t0, t_last)) = stance {
+        push(t0, t_last);
+    }
+    gains
+}
+
+/// Mean forward speed gained over a front and over a rear stance starting in `w`, m/s.
+fn stance_dv(s: &Series, w: (f64, f64)) -> [Option<f64>; 2] {
+    [&s.grf_front, &s.grf_rear].map(|fz| {
+        let g = stance_speed_gains(&s.speed, fz, w);
+        (!g.is_empty()).then(|| mean(g.iter().map(|p| p.1)))
+    })
 }
 
 /// The window of `FIGURE_WINDOW_S` around the first time the stride-averaged speed reaches `v`.
@@ -359,6 +412,8 @@ fn summary_json(
                 "hip_rmse_front_m": f.hip_rmse_front_m,
                 "hip_rmse_rear_m": f.hip_rmse_rear_m,
                 "window_s": [f.top_window_s.0, f.top_window_s.1],
+                "stance_dv_front_mps": f.stance_dv_mps[0],
+                "stance_dv_rear_mps": f.stance_dv_mps[1],
             }),
         );
         let peaks = peak_at_speed(s, f, common);
@@ -367,12 +422,17 @@ fn summary_json(
     }
     // The same comparison at whole speeds below the common one: the ordering may change with speed.
     let mut by_speed = serde_json::Map::new();
+    let mut dv_by_speed = serde_json::Map::new();
     for v in (1..).map(f64::from).take_while(|v| *v < common) {
         let mut row = serde_json::Map::new();
+        let mut dv_row = serde_json::Map::new();
         for (r, s, f) in runs {
             row.insert(r.name.into(), json!(peak_at_speed(s, f, v).map(|p| p.1)));
+            let dv = window_at_speed(s, f, v).map(|w| stance_dv(s, w));
+            dv_row.insert(r.name.into(), json!(dv.map(|d| json!({"front": d[0], "rear": d[1]}))));
         }
         by_speed.insert(format!("{v:.1}"), Value::Object(row));
+        dv_by_speed.insert(format!("{v:.1}"), Value::Object(dv_row));
     }
     let sim = bound_sim::SimConfig::from_config(cfg).ok();
     json!({
@@ -381,6 +441,7 @@ fn summary_json(
         "peak_fz_at_common_speed_n": at_common,
         "peak_fz_at_common_speed_10ms_n": at_common_smoothed,
         "peak_fz_10ms_n_by_speed": by_speed,
+        "stance_dv_mps_by_speed": dv_by_speed,
         "settings": {
             "conditions": format!("{:?}", args.conditions).to_lowercase(),
             "motor_derating": sim.as_ref().map(|c| c.torque_speed_limit),
@@ -404,6 +465,10 @@ fn command_text(args: &PaperArgs) -> String {
 
 fn fmt(v: &Value, digits: usize) -> String {
     v.as_f64().map_or("-".into(), |x| format!("{x:.digits$}"))
+}
+
+fn fmt_signed(v: &Value) -> String {
+    v.as_f64().map_or("-".into(), |x| format!("{x:+.2}"))
 }
 
 fn summary_md(s: &Value) -> String {
@@ -454,6 +519,13 @@ fn summary_md(s: &Value) -> String {
         md += "\n| speed m/s | peak Fz (10 ms mean) com N | lip N | slip N |\n|---|---|---|---|\n";
         for (v, row) in rows {
             md += &format!("| {v} | {} | {} | {} |\n", fmt(&row["com"], 0), fmt(&row["lip"], 0), fmt(&row["slip"], 0));
+        }
+    }
+    if let Some(rows) = s["stance_dv_mps_by_speed"].as_object().filter(|r| !r.is_empty()) {
+        md += "\nForward speed gained over a front / rear stance (mean over the second around the speed, m/s; the paper's CoM driving speeds up in front stance and slows down in rear stance):\n\n| speed m/s | com | lip | slip |\n|---|---|---|---|\n";
+        let cell = |d: &Value| format!("{} / {}", fmt_signed(&d["front"]), fmt_signed(&d["rear"]));
+        for (v, row) in rows {
+            md += &format!("| {v} | {} | {} | {} |\n", cell(&row["com"]), cell(&row["lip"]), cell(&row["slip"]));
         }
     }
     md
@@ -548,6 +620,33 @@ mod tests {
         // A robot that never gets within 10 %: no tracked speed.
         let slow: Vec<(f64, f64)> = command.iter().map(|&(t, c)| (t, 0.5 * c)).collect();
         assert_eq!(top_tracked(&slow, &command).0, 0.0);
+    }
+
+    #[test]
+    fn stance_speed_gains_count_each_stance_once_and_skip_bounces() {
+        // 1 ms samples over 1 s: stances of 0.1 s at 0.1, 0.4 and 0.7 s, the last with its feet
+        // off for 8 ms in the middle, and a 20 ms bounce at 0.9 s; the robot gains 0.5 m/s per
+        // second while in stance and loses 0.2 m/s per second while not.
+        let ms = |k: i32| f64::from(k) * 1e-3;
+        let in_stance = |t: f64| {
+            ([0.1, 0.4, 0.7].iter().any(|s| t >= *s && t < s + 0.1) && !(0.75..0.758).contains(&t))
+                || (0.9..0.92).contains(&t)
+        };
+        let fz: Vec<(f64, f64)> = (0..1000).map(|k| (ms(k), if in_stance(ms(k)) { 200.0 } else { 0.0 })).collect();
+        let mut v = 1.0;
+        let speed: Vec<(f64, f64)> = (0..1000)
+            .map(|k| {
+                v += if in_stance(ms(k)) { 0.5e-3 } else { -0.2e-3 };
+                (ms(k), v)
+            })
+            .collect();
+        let g = stance_speed_gains(&speed, &fz, (0.0, 1.0));
+        assert_eq!(g.len(), 3, "{g:?}");
+        for ((t0, dv), expected) in g.iter().zip([0.05, 0.05, 0.05 - 8.0 * 0.7e-3]) {
+            assert!((dv - expected).abs() < 1e-3, "stance at {t0}: {dv}, expected {expected}");
+        }
+        // Only stances that start in the window count.
+        assert_eq!(stance_speed_gains(&speed, &fz, (0.3, 0.6)).len(), 1);
     }
 
     #[test]

@@ -492,7 +492,7 @@ mod tests {
     fn the_flight_ramp_counts_real_flights_not_bounces() {
         let (air, ground) = ([0.0f32; 4], [1.0f32, 1.0, 0.0, 0.0]);
         let mut ramp = FlightRamp::default();
-        let mut feed = |ramp: &mut FlightRamp, contact: &[f32; 4], ticks: usize| {
+        let feed = |ramp: &mut FlightRamp, contact: &[f32; 4], ticks: usize| {
             for _ in 0..ticks {
                 ramp.observe(contact, 4.0);
             }

@@ -18,6 +18,12 @@ fn the_paper_experiment_writes_its_summary_and_figures() {
         }
         assert!(r.get("fell_at_s").is_some() && r.get("cot").is_some(), "{r}");
         assert!(v["peak_fz_at_common_speed_n"][t].as_f64().is_some(), "{v}");
+        // Speed change per stance at 1 m/s: measured when written, every template brakes in
+        // front stance and speeds up in rear stance by about 0.3 m/s (the opposite of the
+        // paper's account of CoM driving).
+        let dv = &v["stance_dv_mps_by_speed"]["1.0"][t];
+        let (front, rear) = (dv["front"].as_f64(), dv["rear"].as_f64());
+        assert!(front.is_some_and(|f| f < 0.0) && rear.is_some_and(|r| r > 0.0), "{t}: {dv}");
         assert!(dir.path().join(format!("fig4_{t}.png")).is_file());
         assert!(dir.path().join(format!("{t}.lcm")).is_file(), "each run's log, for bound report");
     }
