@@ -497,12 +497,10 @@ impl Planner {
         stance.map(|s| if s { Vector3::new(0.0, 0.0, fz) } else { Vector3::zeros() })
     }
 
-    /// Desired hip positions and velocities of the stance legs (body rigid with the CoM target).
+    /// Desired hip positions and velocities of the stance legs, carried from the CoM target as
+    /// the target's attachment says.
     fn hip_targets(&self, plan: &mut LegPlan, t: &BodyTarget, stance: &[bool; 4]) {
-        for i in 0..4 {
-            if !stance[i] {
-                continue;
-            }
+        for i in (0..4).filter(|&i| stance[i]) {
             let (p, v) = t.attach.carry(&t.p_com, &t.v_com, &(self.model.hips_body_m[i] - self.model.com_body_m));
             put(&mut plan.p_hip_des_world_m[i], &p);
             put(&mut plan.v_hip_des_world_mps[i], &v);
