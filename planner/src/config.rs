@@ -24,6 +24,16 @@ pub enum PitchReference {
     Cosine,
 }
 
+/// Which body PD gains CoM driving uses over a stance.
+#[derive(Debug, Clone, Copy, Deserialize, PartialEq, Eq)]
+#[serde(rename_all = "lowercase")]
+pub enum StanceGains {
+    /// Early gains up to `late_stance_phase`, late gains after it, as LIP and SLIP.
+    Phased,
+    /// The late gains over the whole stance (the authors' CoM-driving state).
+    Late,
+}
+
 #[derive(Debug, Clone, Copy, Deserialize, PartialEq, Eq)]
 #[serde(rename_all = "snake_case")]
 pub enum InertiaSource {
@@ -45,6 +55,8 @@ pub struct PlannerConfig {
     pub lip_k: f64,
     pub lip_variant: LipVariant,
     pub com_rigid_translation: bool,
+    pub com_velocity_clamp_mps: [f64; 2],
+    pub com_stance_gains: StanceGains,
     pub lip_height_m: f64,
     pub slip_amp_m: f64,
     pub slip_amp_per_mps: f64,

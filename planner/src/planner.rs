@@ -1,6 +1,6 @@
 //! The planner's step: `(state estimate, user command) -> leg plan`.
 
-use crate::config::{InertiaSource, PitchReference, PlannerConfig};
+use crate::config::{InertiaSource, PitchReference, PlannerConfig, StanceGains};
 use crate::gait::{self, Gait, LegPhase};
 use crate::qp::{ForceRequest, Qp, QpOutcome, QpSolver, QpWeights};
 use crate::swing;
@@ -455,9 +455,11 @@ impl Planner {
         };
         let (mut p_com, mut v_des) = attach.carry(&hip_des, &hip_vdes, &hip_to_com_body);
         p_com.y = p_com.y.clamp(com.y - c.lateral_com_clamp_m, com.y + c.lateral_com_clamp_m);
-        v_des.x = v_des.x.clamp(v_com.x - c.velocity_clamp_mps[0], v_com.x + c.velocity_clamp_mps[0]);
-        v_des.y = v_des.y.clamp(v_com.y - c.velocity_clamp_mps[1], v_com.y + c.velocity_clamp_mps[1]);
-        let late = leg_phase.phase > c.late_stance_phase;
+        let com_driving = template == Template::Com;
+        let v_clamp = if com_driving { &c.com_velocity_clamp_mps } else { &c.velocity_clamp_mps };
+        v_des.x = v_des.x.clamp(v_com.x - v_clamp[0], v_com.x + v_clamp[0]);
+        v_des.y = v_des.y.clamp(v_com.y - v_clamp[1], v_com.y + v_clamp[1]);
+        let late = leg_phase.phase > c.late_stance_phase || com_driving && c.com_stance_gains == StanceGains::Late;
         let (kp_pos, kd_pos, mut kp_rot, mut kd_rot) = if late {
             (c.kp_pos_late, c.kd_pos_late, c.kp_rot_late, c.kd_rot_late)
         } else {

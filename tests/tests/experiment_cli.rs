@@ -36,7 +36,16 @@ fn the_paper_experiment_writes_its_summary_and_figures() {
     let slip = &v["templates"]["slip"];
     assert!(slip["top_speed_mps"].as_f64().unwrap() >= 3.6, "SLIP: {slip}");
     assert!(slip["top_command_mps"].as_f64().unwrap() >= 4.0 && slip["fell_at_s"].is_null(), "SLIP at 4: {slip}");
-    assert!(v["templates"]["lip"]["top_speed_mps"].as_f64().unwrap() >= 3.0, "{v}");
+    let lip_top = v["templates"]["lip"]["top_speed_mps"].as_f64().unwrap();
+    assert!(lip_top >= 3.0, "{v}");
+    // CoM driving as the authors ran it stays far below LIP (measured when written: never
+    // within 10 % of the command, 1.21 m/s at most; the paper: 0.3 m/s), and at the highest
+    // speed all three reach SLIP's peak vertical force is below CoM driving's (measured:
+    // 10 ms mean 331 against 389 N).
+    let com = &v["templates"]["com"];
+    assert!(com["reached_mps"].as_f64().unwrap() < 0.5 * lip_top, "CoM driving: {com}");
+    let at_common = &v["peak_fz_at_common_speed_10ms_n"];
+    assert!(at_common["slip"].as_f64().unwrap() < at_common["com"].as_f64().unwrap(), "{at_common}");
     assert_eq!(v["settings"]["conditions"], "paper", "{v}");
     // The same plots from a run's log.
     let report = dir.path().join("report");

@@ -28,6 +28,8 @@ pub struct WbcConfig {
     pub compensation_front_kd: f64,
     pub compensation_delay_s: f64,
     pub force_ramp: f64,
+    pub com_compensation: bool,
+    pub com_force_ramp: bool,
     pub process_noise_p: f64,
     pub process_noise_v: f64,
     pub process_noise_foot: f64,

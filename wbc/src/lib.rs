@@ -245,10 +245,16 @@ impl Wbc {
             let (tau, q_des, dq_des, kp, kd) = if plan.stance[i] {
                 self.stance_ticks[i] += 1;
                 let n_stance = (1.0 / f64::from(plan.phase_rate_hz[i]).max(1e-3) * 1000.0).max(1.0);
-                let ramp = (c.force_ramp * f64::from(self.stance_ticks[i]) / n_stance).tanh();
+                let com_driving = plan.template_id == UserCommand::TEMPLATE_COM;
+                let ramp = if com_driving && !c.com_force_ramp {
+                    1.0
+                } else {
+                    (c.force_ramp * f64::from(self.stance_ticks[i]) / n_stance).tanh()
+                };
                 let mut f = v3(&plan.f_world_n[i]) * ramp;
                 // Eq 7: vertical PD on the hip height, late in stance, after the first seconds.
-                if f64::from(plan.phase[i]) > c.compensation_phase && t_bound_s > c.compensation_delay_s {
+                let compensate = !com_driving || c.com_compensation;
+                if compensate && f64::from(plan.phase[i]) > c.compensation_phase && t_bound_s > c.compensation_delay_s {
                     let kp_z = if leg.is_front() {
                         if plan.template_id == UserCommand::TEMPLATE_SLIP {
                             c.compensation_front_kp_slip
