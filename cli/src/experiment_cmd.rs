@@ -73,9 +73,10 @@ pub struct PaperArgs {
     /// Holding the top command after the ramp, s.
     #[arg(long, default_value_t = 3.0)]
     hold: f64,
-    /// Conditions: "paper" lays config/experiment/paper.toml (the authors' pitch reference,
-    /// eq 2 with the command's speed, no motor derating) over config/bound.toml; "ours" runs
-    /// config/bound.toml as it is.
+    /// Conditions: "paper" lays config/experiment/paper.toml (no motor derating, and CoM
+    /// driving with the authors' settings for it: +-0.2 m/s velocity clamp, late gains, trunk
+    /// at 0.318 m, no compensation or ramp-in) over config/bound.toml; "ours" runs
+    /// config/bound.toml as it is (CoM driving like for like with LIP and SLIP).
     #[arg(long, value_enum, default_value_t = Conditions::Paper)]
     conditions: Conditions,
     /// Settings over the conditions.
@@ -435,6 +436,7 @@ fn summary_json(
         dv_by_speed.insert(format!("{v:.1}"), Value::Object(dv_row));
     }
     let sim = bound_sim::SimConfig::from_config(cfg).ok();
+    let wbc = bound_wbc::WbcConfig::from_config(cfg).ok();
     json!({
         "templates": templates,
         "common_speed_mps": common,
@@ -448,6 +450,11 @@ fn summary_json(
             "command": command_text(args),
             "lip_variant": planner.as_ref().map(|p| format!("{:?}", p.lip_variant).to_lowercase()),
             "pitch_reference": planner.as_ref().map(|p| format!("{:?}", p.pitch_reference).to_lowercase()),
+            "com_velocity_clamp_mps": planner.as_ref().map(|p| p.com_velocity_clamp_mps),
+            "com_stance_gains": planner.as_ref().map(|p| format!("{:?}", p.com_stance_gains).to_lowercase()),
+            "com_hip_height_m": planner.as_ref().map(|p| p.com_hip_height_m),
+            "com_compensation": wbc.as_ref().map(|w| w.com_compensation),
+            "com_force_ramp": wbc.as_ref().map(|w| w.com_force_ramp),
             "tracking": format!("stride-averaged speed within {}% of the command for {} s", TRACKING_TOLERANCE * 100.0, TRACKED_FOR_S),
         },
     })
@@ -467,6 +474,14 @@ fn fmt(v: &Value, digits: usize) -> String {
     v.as_f64().map_or("-".into(), |x| format!("{x:.digits$}"))
 }
 
+fn on_off(v: &Value) -> &'static str {
+    if v.as_bool() == Some(true) {
+        "on"
+    } else {
+        "off"
+    }
+}
+
 fn fmt_signed(v: &Value) -> String {
     v.as_f64().map_or("-".into(), |x| format!("{x:+.2}"))
 }
@@ -475,11 +490,16 @@ fn summary_md(s: &Value) -> String {
     let mut md = String::from("# The paper's experiment: CoM driving vs LIP vs SLIP\n\n");
     let set = &s["settings"];
     md += &format!(
-        "Conditions: {} (pitch reference {}, LIP variant {}, motor derating {}). {}. Tracking: {}.\n\n",
+        "Conditions: {} (pitch reference {}, LIP variant {}, motor derating {}; CoM driving: velocity clamp {} m/s, {} gains, hip height {} m, compensation {}, ramp-in {}). {}. Tracking: {}.\n\n",
         set["conditions"].as_str().unwrap_or("?"),
         set["pitch_reference"].as_str().unwrap_or("?"),
         set["lip_variant"].as_str().unwrap_or("?"),
-        if set["motor_derating"].as_bool() == Some(true) { "on" } else { "off" },
+        on_off(&set["motor_derating"]),
+        fmt(&set["com_velocity_clamp_mps"][0], 1),
+        set["com_stance_gains"].as_str().unwrap_or("?"),
+        fmt(&set["com_hip_height_m"], 3),
+        on_off(&set["com_compensation"]),
+        on_off(&set["com_force_ramp"]),
         set["command"].as_str().unwrap_or(""),
         set["tracking"].as_str().unwrap_or("")
     );
