@@ -177,3 +177,33 @@ fn a_jump_in_the_estimates_restarts_the_gait() {
     let expected = fresh.step(&estimate(&fresh, 10, h, 0.0), &bound);
     assert_eq!((again.phase, again.stance, again.f_world_n), (expected.phase, expected.stance, expected.f_world_n));
 }
+
+/// CoM driving's velocity target is clamped around the measured velocity by its own
+/// `com_velocity_clamp_mps` (the authors' CoM state: 0.2 m/s): standing still under a 2 m/s
+/// command, the front pair asks for less forward force with 0.2 than with 1.9, and LIP and
+/// SLIP do not see the setting.
+#[test]
+fn com_driving_has_its_own_velocity_clamp() {
+    let forward_force = |template_id: i8, com_clamp_x: f64| {
+        let cfg = bound_planner::PlannerConfig {
+            com_velocity_clamp_mps: [com_clamp_x, 0.2],
+            ..bound_planner::PlannerConfig::defaults()
+        };
+        let mut planner = Planner::new(cfg, &bound_model::Robot::a1());
+        let h = stand_height(&planner);
+        let cmd = UserCommand { mode: UserCommand::MODE_BOUND, template_id, vx_mps: 2.0, ..Default::default() };
+        // The first tick of front stance, the robot still.
+        let mut e = estimate(&planner, 0, h, 0.0);
+        let sched = planner.gait().at(0.0);
+        for i in 0..4 {
+            e.contact[i] = if sched[i].stance { 1.0 } else { 0.0 };
+        }
+        let plan = planner.step(&e, &cmd);
+        assert!(plan.stance[0] && !plan.stance[2], "front stance");
+        net_force(&plan).x
+    };
+    let (tight, loose) = (forward_force(UserCommand::TEMPLATE_COM, 0.2), forward_force(UserCommand::TEMPLATE_COM, 1.9));
+    assert!(tight < loose - 5.0, "CoM driving: {tight} N with 0.2 m/s, {loose} N with 1.9");
+    let (a, b) = (forward_force(UserCommand::TEMPLATE_SLIP, 0.2), forward_force(UserCommand::TEMPLATE_SLIP, 1.9));
+    assert_eq!(a, b, "SLIP ignores CoM driving's clamp");
+}

@@ -296,3 +296,43 @@ fn the_estimate_follows_the_truth_while_bounding() {
     let rmse = (sq / n as f64).sqrt();
     assert!(rmse < 0.15, "forward velocity RMSE {rmse} m/s");
 }
+
+/// CoM driving without the ramp-in (`com_force_ramp = false`, the authors' CoM state) maps the
+/// planned force in full at the first stance tick; with it, and for the other templates
+/// either way, the force starts at tanh(force_ramp / N_stance) of the plan.
+#[test]
+fn com_driving_can_skip_the_force_ramp_in() {
+    let first_stance_tau = |template_id: i8, com_force_ramp: bool| {
+        let mut sim = Sim::a1_default();
+        let cfg = WbcConfig { com_force_ramp, ..WbcConfig::defaults() };
+        let (mut wbc, mut planner) = (Wbc::new(cfg, Robot::a1()), Planner::a1_default());
+        run(&mut sim, &mut wbc, &mut planner, &cmd(UserCommand::MODE_STAND), 1700);
+        let bound = UserCommand { mode: UserCommand::MODE_BOUND, template_id, ..Default::default() };
+        // One tick with every leg in swing, so the next one is the first of a stance.
+        let state = sim.state();
+        let swing = LegPlan { utime: state.utime, tick: state.tick, template_id, ..Default::default() };
+        let (c, _) = wbc.step(&state, Some(&swing), &bound);
+        let state = sim.step(&c);
+        let mut plan = LegPlan {
+            utime: state.utime,
+            tick: state.tick,
+            template_id,
+            stance: [true; 4],
+            phase: [0.0; 4],
+            phase_rate_hz: [9.6; 4],
+            ..Default::default()
+        };
+        for i in 0..4 {
+            plan.f_world_n[i] = [0.0, 0.0, 30.0];
+        }
+        let (c, _) = wbc.step(&state, Some(&plan), &bound);
+        Vector3::new(c.tau_ff[0], c.tau_ff[1], c.tau_ff[2]).cast::<f64>().norm()
+    };
+    let ramp = (WbcConfig::defaults().force_ramp / (1000.0 / 9.6_f64)).tanh();
+    let com_full = first_stance_tau(UserCommand::TEMPLATE_COM, false);
+    let com_ramped = first_stance_tau(UserCommand::TEMPLATE_COM, true);
+    let slip = first_stance_tau(UserCommand::TEMPLATE_SLIP, false);
+    assert!(com_full > 0.5, "a 30 N foot force takes torque: {com_full} N m");
+    assert!((com_ramped / com_full - ramp).abs() < 0.01, "{com_ramped} / {com_full} against {ramp}");
+    assert!((slip / com_full - ramp).abs() < 0.01, "SLIP keeps the ramp: {slip} / {com_full}");
+}
