@@ -374,14 +374,13 @@ fn window_at_speed(s: &Series, f: &Figures, v: f64) -> Option<(f64, f64)> {
     Some((t - FIGURE_WINDOW_S / 2.0, t + FIGURE_WINDOW_S / 2.0))
 }
 
-/// The highest vertical force of either leg pair around the first time at `v`: raw, and
-/// over the FORCE_SMOOTHING_S trailing mean.
-fn peak_at_speed(s: &Series, f: &Figures, v: f64) -> Option<(f64, f64)> {
-    let w = window_at_speed(s, f, v)?;
+/// The highest vertical force of either leg pair in the window `w`: raw, and over the
+/// FORCE_SMOOTHING_S trailing mean.
+fn peak_in(s: &Series, w: (f64, f64)) -> (f64, f64) {
     let raw = in_window(&s.grf_front, w).chain(in_window(&s.grf_rear, w)).fold(0.0, f64::max);
     let (front, rear) = (trailing_mean(&s.grf_front, FORCE_SMOOTHING_S), trailing_mean(&s.grf_rear, FORCE_SMOOTHING_S));
     let smoothed = in_window(&front, w).chain(in_window(&rear, w)).fold(0.0, f64::max);
-    Some((raw, smoothed))
+    (raw, smoothed)
 }
 
 fn summary_json(
@@ -417,7 +416,7 @@ fn summary_json(
                 "stance_dv_rear_mps": f.stance_dv_mps[1],
             }),
         );
-        let peaks = peak_at_speed(s, f, common);
+        let peaks = window_at_speed(s, f, common).map(|w| peak_in(s, w));
         at_common.insert(r.name.into(), json!(peaks.map(|p| p.0)));
         at_common_smoothed.insert(r.name.into(), json!(peaks.map(|p| p.1)));
     }
@@ -428,8 +427,9 @@ fn summary_json(
         let mut row = serde_json::Map::new();
         let mut dv_row = serde_json::Map::new();
         for (r, s, f) in runs {
-            row.insert(r.name.into(), json!(peak_at_speed(s, f, v).map(|p| p.1)));
-            let dv = window_at_speed(s, f, v).map(|w| stance_dv(s, w));
+            let w = window_at_speed(s, f, v);
+            row.insert(r.name.into(), json!(w.map(|w| peak_in(s, w).1)));
+            let dv = w.map(|w| stance_dv(s, w));
             dv_row.insert(r.name.into(), json!(dv.map(|d| json!({"front": d[0], "rear": d[1]}))));
         }
         by_speed.insert(format!("{v:.1}"), Value::Object(row));

@@ -448,14 +448,14 @@ impl Planner {
             }
         };
         let hip_to_com_body = self.model.com_body_m - (self.model.hips_body_m[pair[0]] + self.model.hips_body_m[pair[1]]) / 2.0;
-        let attach = if template == Template::Com && c.com_rigid_translation {
+        let com_driving = template == Template::Com;
+        let attach = if com_driving && c.com_rigid_translation {
             Attachment::Translating { rot_des: rot }
         } else {
             Attachment::Turning { r: *r, w_world: *w }
         };
         let (mut p_com, mut v_des) = attach.carry(&hip_des, &hip_vdes, &hip_to_com_body);
         p_com.y = p_com.y.clamp(com.y - c.lateral_com_clamp_m, com.y + c.lateral_com_clamp_m);
-        let com_driving = template == Template::Com;
         let v_clamp = if com_driving { &c.com_velocity_clamp_mps } else { &c.velocity_clamp_mps };
         v_des.x = v_des.x.clamp(v_com.x - v_clamp[0], v_com.x + v_clamp[0]);
         v_des.y = v_des.y.clamp(v_com.y - v_clamp[1], v_com.y + v_clamp[1]);

@@ -3,7 +3,7 @@
 use bound_model::{Leg, Robot};
 use bound_planner::Planner;
 use bound_sim::{Sim, StartPose};
-use bound_types::bound::{LegPlan, StateEstimate, UserCommand};
+use bound_types::bound::{A1State, LegPlan, StateEstimate, UserCommand};
 use bound_wbc::{Mode, Wbc, WbcConfig};
 use nalgebra::Vector3;
 
@@ -38,6 +38,19 @@ fn run_with(
 /// `run_with` under one fixed command.
 fn run(sim: &mut Sim, wbc: &mut Wbc, planner: &mut Planner, user: &UserCommand, steps: usize) {
     run_with(sim, wbc, planner, steps, |_| user.clone(), |_, _, _| {});
+}
+
+/// A plan with every leg in stance at `phase` of a 104 ms stance, answering `state`.
+fn all_stance_plan(state: &A1State, template_id: i8, phase: f32) -> LegPlan {
+    LegPlan {
+        utime: state.utime,
+        tick: state.tick,
+        template_id,
+        stance: [true; 4],
+        phase: [phase; 4],
+        phase_rate_hz: [9.6; 4],
+        ..Default::default()
+    }
 }
 
 /// SLIP bounding with the command ramping at 0.5 m/s² to `top`.
@@ -197,14 +210,7 @@ fn stance_force_mapping_has_the_right_sign() {
         let mut state = sim.step(&c);
         let weight = planner.model().mass_kg * 9.81;
         for _ in 0..400 {
-            let mut plan = LegPlan {
-                utime: state.utime,
-                tick: state.tick,
-                stance: [true; 4],
-                phase: [0.0; 4],
-                phase_rate_hz: [9.6; 4],
-                ..Default::default()
-            };
+            let mut plan = all_stance_plan(&state, UserCommand::TEMPLATE_COM, 0.0);
             for i in 0..4 {
                 plan.f_world_n[i] = [0.0, 0.0, sign * (weight / 4.0) as f32];
                 let hip = planner.model().hips_body_m[i];
@@ -234,14 +240,7 @@ fn stance_joint_rates_follow_the_planned_hip_velocity() {
         let (mut wbc, mut planner) = (Wbc::new(cfg, Robot::a1()), Planner::a1_default());
         run(&mut sim, &mut wbc, &mut planner, &cmd(UserCommand::MODE_STAND), 1700);
         let state = sim.state();
-        let mut plan = LegPlan {
-            utime: state.utime,
-            tick: state.tick,
-            stance: [true; 4],
-            phase: [0.5; 4],
-            phase_rate_hz: [9.6; 4],
-            ..Default::default()
-        };
+        let mut plan = all_stance_plan(&state, UserCommand::TEMPLATE_COM, 0.5);
         for i in 0..4 {
             plan.v_hip_des_world_mps[i] = [1.0, 0.0, 0.0];
         }
@@ -313,15 +312,7 @@ fn com_driving_can_skip_the_force_ramp_in() {
         let swing = LegPlan { utime: state.utime, tick: state.tick, template_id, ..Default::default() };
         let (c, _) = wbc.step(&state, Some(&swing), &bound);
         let state = sim.step(&c);
-        let mut plan = LegPlan {
-            utime: state.utime,
-            tick: state.tick,
-            template_id,
-            stance: [true; 4],
-            phase: [0.0; 4],
-            phase_rate_hz: [9.6; 4],
-            ..Default::default()
-        };
+        let mut plan = all_stance_plan(&state, template_id, 0.0);
         for i in 0..4 {
             plan.f_world_n[i] = [0.0, 0.0, 30.0];
         }
