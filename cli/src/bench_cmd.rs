@@ -19,7 +19,7 @@ const WARMUP_STEPS: usize = 1000;
 pub enum BenchCommand {
     /// The stance-force QP on instances drawn from bounding: clarabel (the planner's) and OSQP, same instances, same run.
     Qp {
-        #[arg(long, default_value_t = 10_000)]
+        #[arg(long, default_value_t = 10_000, value_parser = crate::arg_checks::count)]
         instances: usize,
         /// Also write the figures as JSON.
         #[arg(long, value_name = "FILE")]
@@ -27,7 +27,7 @@ pub enum BenchCommand {
     },
     /// The A1 standing under a joint PD at 1 kHz: per-step time, against pybullet when installed.
     Sim {
-        #[arg(long, default_value_t = 10_000)]
+        #[arg(long, default_value_t = 10_000, value_parser = crate::arg_checks::count)]
         steps: usize,
         /// Also write the figures as JSON.
         #[arg(long, value_name = "FILE")]

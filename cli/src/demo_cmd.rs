@@ -10,13 +10,13 @@ use std::path::PathBuf;
 #[derive(Args, Debug)]
 pub struct DemoArgs {
     /// Top commanded speed, m/s.
-    #[arg(long, default_value_t = 3.0)]
+    #[arg(long, default_value_t = 3.0, value_parser = crate::arg_checks::non_negative, allow_negative_numbers = true)]
     speed: f64,
     /// Ramp of the command, m/s².
-    #[arg(long, default_value_t = 0.25)]
+    #[arg(long, default_value_t = 0.25, value_parser = crate::arg_checks::positive, allow_negative_numbers = true)]
     ramp: f64,
     /// Bounding time after 2 s of standing, s.
-    #[arg(long, default_value_t = 14.0)]
+    #[arg(long, default_value_t = 14.0, value_parser = crate::arg_checks::positive, allow_negative_numbers = true)]
     duration: f64,
     /// The run folder (default runs/demo-<time>).
     #[arg(long, value_name = "DIR")]
@@ -24,6 +24,7 @@ pub struct DemoArgs {
 }
 
 pub fn run(args: DemoArgs) -> Result<()> {
+    crate::arg_checks::speed_command(&bound_config::Config::defaults(), "--speed", args.speed)?;
     let dir = args.out.unwrap_or_else(|| PathBuf::from(format!("runs/demo-{}", bound_bus::now_utime() / 1_000_000)));
     std::fs::create_dir_all(&dir).with_context(|| format!("cannot create {}", dir.display()))?;
     let (summary, log) = (dir.join("summary.json"), dir.join("run.lcm"));

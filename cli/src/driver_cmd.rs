@@ -129,7 +129,7 @@ pub struct ArmArgs {
     #[arg(long)]
     yes: bool,
     /// How long to wait for the driver to confirm, s.
-    #[arg(long, default_value_t = 3.0)]
+    #[arg(long, default_value_t = 3.0, value_parser = crate::arg_checks::positive, allow_negative_numbers = true)]
     timeout: f64,
 }
 

@@ -9,7 +9,7 @@
 
 use crate::report_cmd::{self, Line, Series};
 use crate::run_cmd::{self, Metrics, Scenario};
-use anyhow::{bail, Context, Result};
+use anyhow::{Context, Result};
 use clap::{Args, Subcommand};
 use plotters::style::{RGBColor, BLUE, GREEN, MAGENTA, RED};
 use serde_json::{json, Value};
@@ -58,20 +58,20 @@ pub struct PaperArgs {
     #[arg(long, value_name = "DIR")]
     out: Option<PathBuf>,
     /// Speed the command ramps to, m/s.
-    #[arg(long, default_value_t = 4.0)]
+    #[arg(long, default_value_t = 4.0, value_parser = crate::arg_checks::positive, allow_negative_numbers = true)]
     top: f64,
     /// Time ramp of the command, m/s²; without it the authors' ramp (control.md: +0.01 m/s after
     /// each of the first 20 flights, +0.008 to the 100th, then +0.006).
-    #[arg(long)]
+    #[arg(long, value_parser = crate::arg_checks::positive, allow_negative_numbers = true)]
     ramp: Option<f64>,
     /// With the authors' ramp: bounding time, s (about 80 s reach 4 m/s when every stride has its flights).
-    #[arg(long, default_value_t = 90.0)]
+    #[arg(long, default_value_t = 90.0, value_parser = crate::arg_checks::positive, allow_negative_numbers = true)]
     bound_s: f64,
     /// Standing before the ramp, s.
-    #[arg(long, default_value_t = 2.0)]
+    #[arg(long, default_value_t = 2.0, value_parser = crate::arg_checks::non_negative, allow_negative_numbers = true)]
     stand: f64,
     /// Holding the top command after the ramp, s.
-    #[arg(long, default_value_t = 3.0)]
+    #[arg(long, default_value_t = 3.0, value_parser = crate::arg_checks::non_negative, allow_negative_numbers = true)]
     hold: f64,
     /// Conditions: "paper" lays config/experiment/paper.toml (no motor derating, and CoM
     /// driving with the authors' settings for it: +-0.2 m/s velocity clamp, late gains, trunk
@@ -142,10 +142,8 @@ fn run_template(
 }
 
 fn paper(args: PaperArgs) -> Result<()> {
-    if !(args.top > 0.0 && args.ramp.is_none_or(|r| r > 0.0) && args.bound_s > 0.0) {
-        bail!("--top, --ramp and --bound-s must be > 0");
-    }
     let cfg = experiment_config(&args)?;
+    crate::arg_checks::speed_command(&cfg, "--top", args.top)?;
     let dir =
         args.out.clone().unwrap_or_else(|| PathBuf::from(format!("runs/paper-{}", bound_bus::now_utime() / 1_000_000)));
     std::fs::create_dir_all(&dir).with_context(|| format!("cannot create {}", dir.display()))?;

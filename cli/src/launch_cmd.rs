@@ -298,7 +298,7 @@ pub struct SwapArgs {
     /// The state source to run: sim or driver (a source group of the launch file).
     source: String,
     /// How long to wait for the new source's first state, s.
-    #[arg(long, default_value_t = 15.0)]
+    #[arg(long, default_value_t = 15.0, value_parser = crate::arg_checks::positive, allow_negative_numbers = true)]
     timeout: f64,
 }
 

@@ -3,6 +3,7 @@
 //! The library holds every command; `src/main.rs` is a one-line binary, and
 //! the `tests` crate builds the same entry point for its cross-process tests.
 
+mod arg_checks;
 mod bench_cmd;
 mod demo_cmd;
 mod driver_cmd;

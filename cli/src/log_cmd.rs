@@ -29,14 +29,14 @@ pub enum LogCommand {
         #[arg(long, default_value = ".*")]
         channels: String,
         /// Stop after this many seconds.
-        #[arg(long)]
+        #[arg(long, value_parser = crate::arg_checks::positive, allow_negative_numbers = true)]
         seconds: Option<f64>,
     },
     /// Replay FILE onto the bus with its original timing.
     Play {
         file: PathBuf,
         /// Time scale: 2 plays twice as fast; 0 as fast as possible.
-        #[arg(long, default_value_t = 1.0)]
+        #[arg(long, default_value_t = 1.0, value_parser = crate::arg_checks::non_negative, allow_negative_numbers = true)]
         speed: f64,
         /// Only channels matching this regex.
         #[arg(long, default_value = ".*")]

@@ -27,7 +27,7 @@ enum ModelAction {
         #[arg(long)]
         leg: Leg,
         /// Hip, thigh and calf angles, rad (negative values are fine).
-        #[arg(long, num_args = 3, allow_negative_numbers = true, value_names = ["Q0", "Q1", "Q2"])]
+        #[arg(long, num_args = 3, allow_negative_numbers = true, value_names = ["Q0", "Q1", "Q2"], value_parser = crate::arg_checks::finite)]
         q: Vec<f64>,
         #[arg(long)]
         json: bool,
@@ -37,7 +37,7 @@ enum ModelAction {
         #[arg(long)]
         leg: Leg,
         /// Foot target x, y, z in the body frame, m.
-        #[arg(long, num_args = 3, allow_negative_numbers = true, value_names = ["X", "Y", "Z"])]
+        #[arg(long, num_args = 3, allow_negative_numbers = true, value_names = ["X", "Y", "Z"], value_parser = crate::arg_checks::finite)]
         p: Vec<f64>,
         #[arg(long)]
         json: bool,

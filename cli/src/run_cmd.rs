@@ -32,19 +32,19 @@ pub(crate) const LOG_EPOCH_UTIME: i64 = 1_767_225_600_000_000;
 #[derive(Args, Debug, Clone)]
 pub struct RunArgs {
     /// Hip template: com, lip or slip.
-    #[arg(long, default_value = "slip")]
+    #[arg(long, default_value = "slip", value_parser = ["com", "lip", "slip"])]
     pub template: String,
     /// Commanded forward speed to ramp to, m/s.
-    #[arg(long, default_value_t = 1.0)]
+    #[arg(long, default_value_t = 1.0, value_parser = crate::arg_checks::non_negative, allow_negative_numbers = true)]
     pub speed: f64,
     /// Ramp of the commanded speed, m/s².
-    #[arg(long, default_value_t = 0.5)]
+    #[arg(long, default_value_t = 0.5, value_parser = crate::arg_checks::positive, allow_negative_numbers = true)]
     pub ramp: f64,
     /// Bounding time after standing, s.
-    #[arg(long, default_value_t = 10.0)]
+    #[arg(long, default_value_t = 10.0, value_parser = crate::arg_checks::positive, allow_negative_numbers = true)]
     pub duration: f64,
     /// Standing time before bounding, s.
-    #[arg(long, default_value_t = 2.0)]
+    #[arg(long, default_value_t = 2.0, value_parser = crate::arg_checks::non_negative, allow_negative_numbers = true)]
     pub stand: f64,
     /// Settings over config/bound.toml.
     #[arg(long, value_name = "FILE")]
@@ -418,6 +418,7 @@ fn over_lcm(args: &RunArgs, sc: &Scenario, steps: u64, m: &mut Metrics) -> Resul
 pub fn run(args: RunArgs) -> Result<()> {
     let template = template_id(&args.template)?;
     let cfg = bound_config::Config::load(args.config.as_deref())?;
+    crate::arg_checks::speed_command(&cfg, "--speed", args.speed)?;
     let dt = bound_sim::SimConfig::from_config(&cfg)?.dt_s;
     let sc = Scenario { template, speed: args.speed, ramp: args.ramp, stand_s: args.stand, dt, flights: None };
     let steps = ((args.stand + args.duration) / dt).round() as u64;

@@ -17,10 +17,10 @@ pub struct SendArgs {
     #[arg(long)]
     json: String,
     /// How many times to send it.
-    #[arg(long, default_value_t = 1)]
+    #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u32).range(1..))]
     count: u32,
     /// Pause between sends, seconds.
-    #[arg(long, default_value_t = 0.01)]
+    #[arg(long, default_value_t = 0.01, value_parser = crate::arg_checks::non_negative, allow_negative_numbers = true)]
     interval: f64,
     /// Also read these .lcm files.
     #[arg(long = "types", value_name = "FILE.lcm")]

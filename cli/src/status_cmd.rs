@@ -14,7 +14,7 @@ const SILENT_S: f64 = 2.0;
 #[derive(Args, Debug)]
 pub struct StatusArgs {
     /// Listen this long before answering, s (heartbeats come twice a second).
-    #[arg(long, default_value_t = 1.2)]
+    #[arg(long, default_value_t = 1.2, value_parser = crate::arg_checks::positive, allow_negative_numbers = true)]
     wait: f64,
     /// Keep listening and redraw every second until Ctrl-C.
     #[arg(long)]

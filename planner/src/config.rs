@@ -45,6 +45,7 @@ pub enum InertiaSource {
 #[serde(deny_unknown_fields)]
 pub struct PlannerConfig {
     pub rate_hz: f64,
+    pub max_speed_mps: f64,
     pub period_s: f64,
     pub duty: f64,
     pub offsets: [f64; 4],
@@ -117,14 +118,43 @@ impl PlannerConfig {
         if p.mu <= 0.0 || p.rate_hz <= 0.0 {
             return Err(bad("mu and rate_hz must be > 0"));
         }
+        if !(p.max_speed_mps.is_finite() && p.max_speed_mps > 0.0) {
+            return Err(bad("max_speed_mps must be a finite number > 0"));
+        }
         if p.max_normal_force_n > 0.0 && p.max_normal_force_n < p.min_normal_force_n {
             return Err(bad("max_normal_force_n is below min_normal_force_n"));
         }
         Ok(p)
     }
 
+    /// Whether `v_mps` is a forward speed bound takes as a command; the error says
+    /// the range and where it is set.
+    pub fn check_speed_command(&self, v_mps: f64) -> Result<(), SpeedOutOfRange> {
+        if v_mps.is_finite() && (0.0..=self.max_speed_mps).contains(&v_mps) {
+            Ok(())
+        } else {
+            Err(SpeedOutOfRange { v_mps, max_mps: self.max_speed_mps })
+        }
+    }
+
     pub fn defaults() -> PlannerConfig {
         PlannerConfig::from_config(&bound_config::Config::defaults())
             .expect("the bundled [planner] section is valid (tested)")
+    }
+}
+
+/// A commanded speed outside `0..=max_speed_mps`.
+#[derive(Debug, Clone, Copy, PartialEq, thiserror::Error)]
+#[error("{}", describe(*v_mps, *max_mps))]
+pub struct SpeedOutOfRange {
+    pub v_mps: f64,
+    pub max_mps: f64,
+}
+
+fn describe(v_mps: f64, max_mps: f64) -> String {
+    if v_mps.is_finite() && v_mps > max_mps {
+        format!("bound's top command is {max_mps:.1} m/s ([planner] max_speed_mps)")
+    } else {
+        format!("bound takes forward speeds from 0 to {max_mps:.1} m/s ([planner] max_speed_mps)")
     }
 }

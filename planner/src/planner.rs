@@ -143,7 +143,6 @@ impl Attachment {
     }
 }
 
-
 /// What the body PD is asked to do this step.
 struct BodyTarget {
     /// Free pitch: the QP gets no pitch-torque objective at all.
@@ -272,7 +271,8 @@ impl Planner {
         };
         let stance = phases.map(|l| l.stance);
         let heading = Rotation3::from_axis_angle(&Vector3::z_axis(), yaw);
-        let v_cmd_world = heading * Vector3::new(f64::from(cmd.vx_mps), f64::from(cmd.vy_mps), 0.0);
+        let vx_cmd = f64::from(cmd.vx_mps).clamp(-self.cfg.max_speed_mps, self.cfg.max_speed_mps);
+        let v_cmd_world = heading * Vector3::new(vx_cmd, f64::from(cmd.vy_mps), 0.0);
         let t_now = est.utime as f64 * 1e-6;
 
         // Touchdowns and lift-offs.
@@ -447,7 +447,8 @@ impl Planner {
                 (UnitQuaternion::from_euler_angles(0.0, theta, yaw_des), false)
             }
         };
-        let hip_to_com_body = self.model.com_body_m - (self.model.hips_body_m[pair[0]] + self.model.hips_body_m[pair[1]]) / 2.0;
+        let hip_to_com_body =
+            self.model.com_body_m - (self.model.hips_body_m[pair[0]] + self.model.hips_body_m[pair[1]]) / 2.0;
         let com_driving = template == Template::Com;
         let attach = if com_driving && c.com_rigid_translation {
             Attachment::Translating { rot_des: rot }

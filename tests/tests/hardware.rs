@@ -313,6 +313,10 @@ fn the_fake_launch_stands_the_robot_up_in_real_time() {
     let json: serde_json::Value =
         serde_json::from_slice(&run_ok(bound_on(url).args(["status", "--json"])).stdout).unwrap();
     let driver = json["processes"].as_array().unwrap().iter().find(|p| p["name"] == "a1-driver").unwrap().clone();
+    let wbc = json["processes"].as_array().unwrap().iter().find(|p| p["name"] == "wbc").unwrap().clone();
+    // wbc answers every state of the 1 kHz driver; this VM's stalls cost it a share of them.
+    let wbc_hz = wbc["loop_hz"].as_f64().unwrap();
+    assert!((500.0..1100.0).contains(&wbc_hz), "wbc's measured loop rate: {wbc}");
     let logs = std::fs::read_to_string(dir.path().join("a1-driver.log")).unwrap_or_default();
     assert!(samples.len() > 300, "SIM_TRUTH from the fake robot: {} samples", samples.len());
     let lying_z = samples[0].1.p_world_m[2];

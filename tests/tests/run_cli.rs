@@ -135,3 +135,46 @@ fn the_demo_leaves_a_run_folder_with_log_summary_and_plots() {
     let png = std::fs::read(out.join("speed.png")).unwrap();
     assert_eq!(&png[..8], b"\x89PNG\r\n\x1a\n");
 }
+
+/// Bad values on the command line: a one-line error naming the flag, a non-zero exit, and no
+/// run (nothing on stdout, no run folder).
+#[test]
+fn bad_command_line_values_are_refused_before_anything_runs() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("demo");
+    let out_arg = out.display().to_string();
+    let cases: &[(&[&str], &str)] = &[
+        (&["run", "--speed", "nan"], "invalid value 'nan' for '--speed <SPEED>': nan is not a finite number"),
+        (&["run", "--speed", "inf"], "inf is not a finite number"),
+        (&["run", "--speed", "50"], "error: --speed 50: bound's top command is 6.0 m/s ([planner] max_speed_mps)"),
+        (&["run", "--speed", "-1"], "'--speed <SPEED>': -1 must be 0 or more"),
+        (&["run", "--duration", "-1"], "'--duration <DURATION>': -1 must be above 0"),
+        (&["run", "--ramp", "0"], "'--ramp <RAMP>': 0 must be above 0"),
+        (&["run", "--stand", "fast"], "'--stand <STAND>': 'fast' is not a number"),
+        (&["run", "--template", "trot"], "invalid value 'trot' for '--template <TEMPLATE>'"),
+        (&["demo", "--speed", "50", "--out", &out_arg], "--speed 50: bound's top command is 6.0 m/s"),
+        (&["demo", "--duration", "nan", "--out", &out_arg], "nan is not a finite number"),
+        (&["experiment", "paper", "--top", "7", "--out", &out_arg], "--top 7: bound's top command is 6.0 m/s"),
+        (&["experiment", "paper", "--ramp", "-0.5", "--out", &out_arg], "-0.5 must be above 0"),
+        (&["model", "fk", "--leg", "FR", "--q", "0", "nan", "0"], "nan is not a finite number"),
+        (&["status", "--wait", "-1"], "-1 must be above 0"),
+        (&["log", "play", "x.lcm", "--speed", "-2"], "-2 must be 0 or more"),
+        (&["bench", "qp", "--instances", "0"], "a count of at least 1 is needed"),
+        (&["send", "X", "--type", "t", "--json", "{}", "--count", "0"], "--count <COUNT>"),
+    ];
+    for (args, expected) in cases {
+        let o = bound_tests::output_within(bound().args(*args), std::time::Duration::from_secs(30));
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(!o.status.success(), "{args:?} was accepted:\n{err}");
+        let first = err.lines().next().unwrap_or("");
+        assert!(first.contains(expected), "{args:?}: the first line of\n{err}\nshould say {expected:?}");
+        assert!(o.stdout.is_empty(), "{args:?} printed {}", String::from_utf8_lossy(&o.stdout));
+    }
+    assert!(!out.exists(), "a refused command made its run folder");
+    // With a user's lower top speed, the configured range is the one named.
+    let cfg = dir.path().join("slow.toml");
+    std::fs::write(&cfg, "[planner]\nmax_speed_mps = 2.5\n").unwrap();
+    let o = bound().args(["run", "--speed", "3", "--config"]).arg(&cfg).output().unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("--speed 3: bound's top command is 2.5 m/s ([planner] max_speed_mps)"), "{err}");
+}

@@ -114,7 +114,7 @@ pub fn run(
         let (command, estimate) = wbc.step(&s, plan.as_ref(), &u);
         lcm.publish(channels::A1_COMMAND, &command)?;
         lcm.publish(channels::STATE_ESTIMATE, &estimate)?;
-        if heartbeat.due(report.states).is_some() {
+        if let Some(loop_hz) = heartbeat.due(report.states) {
             let st = &wbc.stats;
             let counters = [
                 ("states", report.states as i64),
@@ -130,7 +130,7 @@ pub fn run(
                 "wbc",
                 ProcessStatus::RUNNING,
                 format!("{:?}", wbc.mode()).split([' ', '{']).next().unwrap_or("").to_string(),
-                0.0,
+                loop_hz,
                 0,
                 &counters,
             );

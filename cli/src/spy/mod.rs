@@ -31,7 +31,7 @@ pub struct SpyArgs {
     #[arg(long)]
     json: bool,
     /// With --once: how long to listen.
-    #[arg(long, default_value_t = 2.0, value_name = "N")]
+    #[arg(long, default_value_t = 2.0, value_name = "N", value_parser = crate::arg_checks::positive, allow_negative_numbers = true)]
     seconds: f64,
     /// Start Debian's graphical lcm-spy with bound's types.
     #[arg(long)]
