@@ -60,12 +60,6 @@ fn the_same_run_gives_the_same_log() {
     assert_eq!(first, None, "two identical runs differ at event {first:?}");
 }
 
-#[test]
-fn an_unknown_template_is_named() {
-    let out = bound().args(["run", "--template", "spring"]).output().unwrap();
-    assert!(String::from_utf8_lossy(&out.stderr).contains("use com, lip or slip"));
-}
-
 /// The payloads on `channel` in a log, in order.
 fn payloads(path: &std::path::Path, channel: &str) -> Vec<Vec<u8>> {
     bound_bus::log::LogReader::open(path)
@@ -171,6 +165,8 @@ fn bad_command_line_values_are_refused_before_anything_runs() {
         assert!(o.stdout.is_empty(), "{args:?} printed {}", String::from_utf8_lossy(&o.stdout));
     }
     assert!(!out.exists(), "a refused command made its run folder");
+    let o = bound().args(["run", "--template", "trot"]).output().unwrap();
+    assert!(String::from_utf8_lossy(&o.stderr).contains("[possible values: com, lip, slip]"), "the templates are listed");
     // With a user's lower top speed, the configured range is the one named.
     let cfg = dir.path().join("slow.toml");
     std::fs::write(&cfg, "[planner]\nmax_speed_mps = 2.5\n").unwrap();
