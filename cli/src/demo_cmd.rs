@@ -18,6 +18,9 @@ pub struct DemoArgs {
     /// Bounding time after 2 s of standing, s.
     #[arg(long, default_value_t = 14.0, value_parser = crate::arg_checks::positive, allow_negative_numbers = true)]
     duration: f64,
+    /// Physics engine (default: [sim] engine, bullet).
+    #[arg(long, value_enum)]
+    engine: Option<crate::EngineArg>,
     /// The run folder (default runs/demo-<time>).
     #[arg(long, value_name = "DIR")]
     out: Option<PathBuf>,
@@ -44,6 +47,7 @@ pub fn run(args: DemoArgs) -> Result<()> {
         log: Some(log.clone()),
         over_lcm: true,
         via_driver: false,
+        engine: args.engine,
         run_dir: Some(dir.clone()),
     };
     run_cmd::run(run)?;

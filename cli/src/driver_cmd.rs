@@ -95,20 +95,25 @@ pub struct FakeArgs {
     /// Stop after this many physics steps.
     #[arg(long)]
     steps: Option<u64>,
+    /// Physics engine behind the fake robot (default: [sim] engine, bullet).
+    #[arg(long, value_enum)]
+    engine: Option<crate::EngineArg>,
     #[command(flatten)]
     setup: crate::Setup,
 }
 
 pub fn run_fake(url: Option<&str>, args: FakeArgs) -> Result<()> {
-    let mut cfg = SimConfig::from_config(&args.setup.config()?)?;
+    let mut cfg =
+        SimConfig::from_config(&crate::with_engine(args.setup.config()?, args.engine.map(crate::EngineArg::engine))?)?;
     cfg.start_pose = if args.pose == "stand" { StartPose::Stand } else { StartPose::Lie };
     let robot = FakeRobot::new(Sim::new(cfg, args.setup.robot()?)?);
     let socket = UdpSocket::bind(args.bind).with_context(|| format!("cannot bind the fake robot to {}", args.bind))?;
     let lcm = if args.no_bus { None } else { Some(Lcm::from_env(url)?) };
     let stop = crate::stop_flag()?;
     eprintln!(
-        "a1-fake: the A1's low-level protocol on {} backed by the Bullet sim{} (Ctrl-C to stop)",
+        "a1-fake: the A1's low-level protocol on {} backed by the {} sim{} (Ctrl-C to stop)",
         socket.local_addr()?,
+        robot.sim().engine(),
         if lcm.is_some() { ", truth on SIM_TRUTH" } else { "" }
     );
     let clock = if args.lockstep { fake::Clock::Lockstep } else { fake::Clock::RealTime };

@@ -444,7 +444,8 @@ fn summary_json(
         "stance_dv_mps_by_speed": dv_by_speed,
         "settings": {
             "conditions": format!("{:?}", args.conditions).to_lowercase(),
-            "motor_derating": sim.as_ref().map(|c| c.torque_speed_limit),
+            "engine": sim.as_ref().map(|c| c.engine.name()),
+            "actuator": sim.as_ref().map(|c| format!("{:?}", c.actuator).to_lowercase()),
             "command": command_text(args),
             "lip_variant": planner.as_ref().map(|p| format!("{:?}", p.lip_variant).to_lowercase()),
             "pitch_reference": planner.as_ref().map(|p| format!("{:?}", p.pitch_reference).to_lowercase()),
@@ -488,11 +489,12 @@ fn summary_md(s: &Value) -> String {
     let mut md = String::from("# The paper's experiment: CoM driving vs LIP vs SLIP\n\n");
     let set = &s["settings"];
     md += &format!(
-        "Conditions: {} (pitch reference {}, LIP variant {}, motor derating {}; CoM driving: velocity clamp {} m/s, {} gains, hip height {} m, compensation {}, ramp-in {}). {}. Tracking: {}.\n\n",
+        "Conditions: {} (engine {}, actuator {}, pitch reference {}, LIP variant {}; CoM driving: velocity clamp {} m/s, {} gains, hip height {} m, compensation {}, ramp-in {}). {}. Tracking: {}.\n\n",
         set["conditions"].as_str().unwrap_or("?"),
+        set["engine"].as_str().unwrap_or("?"),
+        set["actuator"].as_str().unwrap_or("?"),
         set["pitch_reference"].as_str().unwrap_or("?"),
         set["lip_variant"].as_str().unwrap_or("?"),
-        on_off(&set["motor_derating"]),
         fmt(&set["com_velocity_clamp_mps"][0], 1),
         set["com_stance_gains"].as_str().unwrap_or("?"),
         fmt(&set["com_hip_height_m"], 3),

@@ -142,6 +142,33 @@ pub(crate) fn stop_flag() -> Result<std::sync::Arc<std::sync::atomic::AtomicBool
     Ok(stop)
 }
 
+/// The physics engine of a simulated run (`--engine`), over `[sim] engine`.
+#[derive(clap::ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
+pub(crate) enum EngineArg {
+    Bullet,
+    Mujoco,
+}
+
+impl EngineArg {
+    pub(crate) fn engine(self) -> bound_sim::Engine {
+        match self {
+            EngineArg::Bullet => bound_sim::Engine::Bullet,
+            EngineArg::Mujoco => bound_sim::Engine::Mujoco,
+        }
+    }
+}
+
+/// `cfg` with `[sim] engine` set to `engine` when one is given.
+pub(crate) fn with_engine(
+    cfg: bound_config::Config,
+    engine: Option<bound_sim::Engine>,
+) -> Result<bound_config::Config> {
+    Ok(match engine {
+        Some(e) => cfg.overlaid(&format!("[sim]\nengine = \"{}\"\n", e.name()), "--engine")?,
+        None => cfg,
+    })
+}
+
 /// `--config` and `--urdf`, as every process of the stack takes them.
 #[derive(clap::Args, Debug, Clone)]
 pub(crate) struct Setup {

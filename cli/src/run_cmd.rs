@@ -62,6 +62,9 @@ pub struct RunArgs {
     /// loop through the A1's UDP protocol on loopback (implies --over-lcm).
     #[arg(long)]
     pub via_driver: bool,
+    /// Physics engine (default: [sim] engine, bullet).
+    #[arg(long, value_enum)]
+    pub engine: Option<crate::EngineArg>,
     /// With --over-lcm: where each process's output goes (default runs/run-<time>).
     #[arg(long, value_name = "DIR")]
     pub run_dir: Option<PathBuf>,
@@ -313,6 +316,8 @@ fn over_lcm(args: &RunArgs, sc: &Scenario, steps: u64, m: &mut Metrics) -> Resul
     };
     let config: Vec<String> =
         args.config.iter().flat_map(|c| ["--config".to_string(), c.display().to_string()]).collect();
+    let engine: Vec<String> =
+        args.engine.iter().flat_map(|e| ["--engine".to_string(), e.engine().name().to_string()]).collect();
     let with = |base: &[&str]| base.iter().map(|s| s.to_string()).chain(config.iter().cloned()).collect::<Vec<_>>();
     let mut children = vec![
         spawn(&dir, "planner", None, &with(&["planner", "--lockstep"]))?,
@@ -335,10 +340,15 @@ fn over_lcm(args: &RunArgs, sc: &Scenario, steps: u64, m: &mut Metrics) -> Resul
             &dir,
             "a1-fake",
             None,
-            &with(&["fake-a1", "--lockstep", "--pose", "stand", "--bind", &addr, "--steps", &steps_arg]),
+            &with(&["fake-a1", "--lockstep", "--pose", "stand", "--bind", &addr, "--steps", &steps_arg])
+                .into_iter()
+                .chain(engine.iter().cloned())
+                .collect::<Vec<_>>(),
         )?);
     } else {
-        children.push(spawn(&dir, "sim", None, &with(&["sim", "--lockstep", "--steps", &steps_arg]))?);
+        let sim_args: Vec<String> =
+            with(&["sim", "--lockstep", "--steps", &steps_arg]).into_iter().chain(engine.iter().cloned()).collect();
+        children.push(spawn(&dir, "sim", None, &sim_args)?);
     }
     let stop = crate::stop_flag()?;
     let pb = progress(steps);
@@ -417,7 +427,10 @@ fn over_lcm(args: &RunArgs, sc: &Scenario, steps: u64, m: &mut Metrics) -> Resul
 
 pub fn run(args: RunArgs) -> Result<()> {
     let template = template_id(&args.template)?;
-    let cfg = bound_config::Config::load(args.config.as_deref())?;
+    let cfg = crate::with_engine(
+        bound_config::Config::load(args.config.as_deref())?,
+        args.engine.map(crate::EngineArg::engine),
+    )?;
     crate::arg_checks::speed_command(&cfg, "--speed", args.speed)?;
     let dt = bound_sim::SimConfig::from_config(&cfg)?.dt_s;
     let sc = Scenario { template, speed: args.speed, ramp: args.ramp, stand_s: args.stand, dt, flights: None };
@@ -442,6 +455,7 @@ pub fn run(args: RunArgs) -> Result<()> {
     let rtf = m.sim_s / m.stepping_s.unwrap_or(wall);
     let out = json!({
         "template": args.template,
+        "engine": bound_sim::SimConfig::from_config(&cfg)?.engine.name(),
         "cmd_speed_mps": args.speed,
         "ramp_mps2": args.ramp,
         "mean_speed_mps": mean(&m.speeds),
@@ -461,8 +475,9 @@ pub fn run(args: RunArgs) -> Result<()> {
         "log": args.log.as_ref().map(|p| p.display().to_string()),
     });
     println!(
-        "{}: commanded {:.2} m/s, held {:.2} m/s over the last half, {}; pitch amplitude {:.3} rad, peak foot force {:.0} N; estimator vx RMSE {:.3} m/s; {:.1}x real time{}",
+        "{} ({}): commanded {:.2} m/s, held {:.2} m/s over the last half, {}; pitch amplitude {:.3} rad, peak foot force {:.0} N; estimator vx RMSE {:.3} m/s; {:.1}x real time{}",
         args.template,
+        out["engine"].as_str().unwrap_or("?"),
         args.speed,
         mean(&m.speeds),
         match m.fell_at { Some(t) => format!("fell at {t:.2} s"), None => "did not fall".into() },

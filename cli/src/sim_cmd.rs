@@ -11,6 +11,9 @@ pub struct SimArgs {
     /// Step only when the command answering the last state has arrived (deterministic, as fast as the loop allows).
     #[arg(long)]
     lockstep: bool,
+    /// Physics engine (default: [sim] engine, bullet).
+    #[arg(long, value_enum)]
+    engine: Option<crate::EngineArg>,
     #[command(flatten)]
     setup: crate::Setup,
     /// Stop after this many steps.
@@ -19,11 +22,17 @@ pub struct SimArgs {
 }
 
 pub fn run(url: Option<&str>, args: SimArgs) -> Result<()> {
-    let sim = Sim::new(SimConfig::from_config(&args.setup.config()?)?, args.setup.robot()?)?;
+    let cfg = crate::with_engine(args.setup.config()?, args.engine.map(crate::EngineArg::engine))?;
+    let sim = Sim::new(SimConfig::from_config(&cfg)?, args.setup.robot()?)?;
     let lcm = Lcm::from_env_polled(url)?;
     let stop = crate::stop_flag()?;
     let clock = if args.lockstep { Clock::Lockstep } else { Clock::RealTime };
-    eprintln!("sim: {} on {} (Ctrl-C to stop)", if args.lockstep { "lockstep" } else { "real time, 1 kHz" }, lcm.url());
+    eprintln!(
+        "sim: {}, {} on {} (Ctrl-C to stop)",
+        sim.engine(),
+        if args.lockstep { "lockstep" } else { "real time, 1 kHz" },
+        lcm.url()
+    );
     let report = process::run(sim, &lcm, &RunOptions { clock, max_steps: args.steps }, &stop)?;
     eprintln!(
         "sim: {} steps in {:.3} s ({:.2}x real time), {} overruns losing {:.3} s, {} lockstep timeouts, {} commands",

@@ -65,7 +65,7 @@ pub struct FakeRobot {
 
 impl FakeRobot {
     /// The robot, motors off until the first command.
-    pub fn new(mut sim: Sim) -> FakeRobot {
+    pub fn new(sim: Sim) -> FakeRobot {
         let state = sim.state();
         let command = A1Command { mode: A1Command::MODE_SERVO, ..Default::default() };
         FakeRobot { sim, state, command, motor_modes: [0; MOTORS], counters: FakeCounters::default() }

@@ -6,6 +6,7 @@
 #include <BulletDynamics/Featherstone/btMultiBodyConstraintSolver.h>
 #include <BulletDynamics/Featherstone/btMultiBodyDynamicsWorld.h>
 #include <BulletDynamics/Featherstone/btMultiBodyJointLimitConstraint.h>
+#include <BulletDynamics/Featherstone/btMultiBodyJointMotor.h>
 #include <BulletDynamics/Featherstone/btMultiBodyLinkCollider.h>
 
 #include <memory>
@@ -24,6 +25,7 @@ struct bs_world {
     std::vector<std::unique_ptr<btCollisionShape>> shapes;
     std::vector<std::unique_ptr<btMultiBodyLinkCollider>> colliders;
     std::vector<std::unique_ptr<btMultiBodyJointLimitConstraint>> limits;
+    std::vector<std::unique_ptr<btMultiBodyJointMotor>> frictions;
     std::vector<int> fixed;
 };
 
@@ -66,6 +68,7 @@ extern "C" bs_world *bs_create(const bs_settings *s) {
 extern "C" void bs_destroy(bs_world *w) {
     if (!w) return;
     for (auto &c : w->limits) w->world->removeMultiBodyConstraint(c.get());
+    for (auto &c : w->frictions) w->world->removeMultiBodyConstraint(c.get());
     for (auto &c : w->colliders) w->world->removeCollisionObject(c.get());
     if (w->body) {
         w->world->removeMultiBody(w->body);
@@ -73,6 +76,7 @@ extern "C" void bs_destroy(bs_world *w) {
     }
     w->world->removeRigidBody(w->ground.get());
     w->limits.clear();
+    w->frictions.clear();
     w->colliders.clear();
     w->world.reset();
     delete w;
@@ -145,6 +149,16 @@ extern "C" int bs_build(bs_world *w, double base_mass, const double base_inertia
         c->setMaxAppliedImpulse(1e4);  // the default (100) lets a loaded joint stay past its stop
         w->world->addMultiBodyConstraint(c.get());
         w->limits.push_back(std::move(c));
+    }
+    // Joint friction as Bullet suggests for it: a motor holding zero velocity
+    // that can spend at most the friction torque.
+    if (w->settings.joint_friction_nm > 0) {
+        for (int i = 0; i < n_links; i++) {
+            if (links[i].fixed) continue;
+            auto m = std::make_unique<btMultiBodyJointMotor>(mb, i, 0.0, w->settings.joint_friction_nm * w->settings.dt_s);
+            w->world->addMultiBodyConstraint(m.get());
+            w->frictions.push_back(std::move(m));
+        }
     }
     return 0;
 }

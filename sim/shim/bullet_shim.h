@@ -23,6 +23,7 @@ typedef struct {
     int cone_friction;
     double ground_friction;
     double restitution;
+    double joint_friction_nm;      /* Coulomb friction of every revolute joint (a velocity motor), N m */
 } bs_settings;
 
 /* One multibody link, in Bullet's terms (frames are inertial frames). */

@@ -1,10 +1,13 @@
 //! The `[sim]` section of config/bound.toml (defaults and their sources are there).
 
+use crate::actuator::ActuatorModel;
+use crate::engine::Engine;
 use serde::Deserialize;
 
 #[derive(Debug, Clone, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct SimConfig {
+    pub engine: Engine,
     pub dt_s: f64,
     pub gravity_mps2: f64,
     pub solver_iterations: i32,
@@ -21,8 +24,10 @@ pub struct SimConfig {
     pub collision_margin_m: f64,
     pub self_collision: bool,
     pub damping_kd: f64,
-    pub torque_speed_limit: bool,
-    pub torque_speed_knee: f64,
+    pub actuator: ActuatorModel,
+    pub armature_kgm2: f64,
+    pub joint_friction_nm: f64,
+    pub joint_damping_nms: f64,
     pub command_latency_steps: usize,
     pub noise_seed: u64,
     pub q_noise_rad: f64,
@@ -32,6 +37,25 @@ pub struct SimConfig {
     pub lockstep_timeout_s: f64,
     pub start_pose: StartPose,
     pub lie_q_rad: [f64; 3],
+    pub mujoco: MujocoConfig,
+}
+
+/// `[sim.mujoco]`: MuJoCo's own contact and solver settings.
+#[derive(Debug, Clone, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct MujocoConfig {
+    pub solref: [f64; 2],
+    pub solimp: [f64; 3],
+    pub cone: String,
+    pub impratio: f64,
+    pub condim: u32,
+    pub torsional_friction: f64,
+    pub rolling_friction: f64,
+    pub integrator: String,
+    pub iterations: u32,
+    pub noslip_iterations: u32,
+    pub limit_solref: [f64; 2],
+    pub limit_solimp: [f64; 3],
 }
 
 /// Where a reset puts the robot.
@@ -52,6 +76,22 @@ impl SimConfig {
         }
         if s.friction < 0.0 || s.solver_iterations < 1 {
             return Err(bad("friction must be >= 0 and solver_iterations >= 1"));
+        }
+        if [s.armature_kgm2, s.joint_friction_nm, s.joint_damping_nms].iter().any(|x| !(x.is_finite() && *x >= 0.0)) {
+            return Err(bad("armature_kgm2, joint_friction_nm and joint_damping_nms must be finite and >= 0"));
+        }
+        let m = &s.mujoco;
+        if !["pyramidal", "elliptic"].contains(&m.cone.as_str()) {
+            return Err(bad("mujoco.cone must be \"pyramidal\" or \"elliptic\""));
+        }
+        if !["Euler", "RK4"].contains(&m.integrator.as_str()) {
+            return Err(bad("mujoco.integrator must be \"Euler\" or \"RK4\""));
+        }
+        if ![1, 3, 4, 6].contains(&m.condim) {
+            return Err(bad("mujoco.condim must be 1, 3, 4 or 6"));
+        }
+        if !(m.solref[0] > 0.0 && m.solref[1] > 0.0 && m.impratio >= 1.0) {
+            return Err(bad("mujoco.solref must be > 0 and mujoco.impratio >= 1"));
         }
         Ok(s)
     }

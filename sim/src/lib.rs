@@ -1,32 +1,32 @@
-//! The A1 in Bullet, for bound.
+//! The simulated A1, for bound, in Bullet or MuJoCo.
 //!
 //! [`Sim`] is the pure step function: `step(command) -> state`, with the
 //! state identical in type and meaning to what the real robot's driver
 //! publishes (`a1_state_t`), plus ground truth (`sim_truth_t`). Everything
 //! about the robot comes from the URDF through `bound-model`; every setting
-//! from `[sim]` in config/bound.toml. Runs are deterministic: the same
-//! commands give the same states, bit for bit.
+//! from `[sim]` in config/bound.toml. The servo, the actuator model, latency,
+//! sensors and pushes are the sim's own; the bodies and contacts are a
+//! [`Physics`] engine's ([`Engine::Bullet`] or [`Engine::Mujoco`]). Runs are
+//! deterministic: the same commands give the same states, bit for bit.
 //!
 //! [`process`] wraps it as the `sim` process on LCM, in real time or in
 //! lockstep with the controller.
 
 pub mod actuator;
+pub mod bullet;
 mod config;
-mod description;
-mod ffi;
+pub mod engine;
+pub mod mujoco;
 pub mod process;
-mod world;
 
-pub use config::{SimConfig, StartPose};
-pub use description::Description;
-pub use world::Contacts;
+pub use config::{MujocoConfig, SimConfig, StartPose};
+pub use engine::{Engine, Physics, Reading};
 
 use bound_model::{Leg, Robot, Shape, JOINTS_PER_LEG, NUM_JOINTS, STAND_Q_RAD};
 use bound_types::bound::{A1Command, A1State, SimControl, SimTruth};
 use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
 use rand::{rngs::StdRng, Rng, SeedableRng};
 use std::collections::VecDeque;
-use world::{BaseState, World};
 
 /// Clearance between the lowest point and the ground at a reset, m.
 const RESET_CLEARANCE_M: f64 = 0.0005;
@@ -55,26 +55,19 @@ pub struct SimStats {
 pub struct Sim {
     cfg: SimConfig,
     robot: Robot,
-    desc: Description,
-    world: World,
+    physics: Box<dyn Physics>,
+    /// The engine's reading after the last step or reset.
+    now: Reading,
+    /// The sensors' reading of this tick (noise drawn once per tick).
+    sensed: A1State,
     tick: i64,
-    link_q: Vec<f64>,
-    link_dq: Vec<f64>,
-    link_tau: Vec<f64>,
-    /// Joint limits per Bullet link (lower > upper: none), for the hard stops.
-    link_lower: Vec<f64>,
-    link_upper: Vec<f64>,
-    q: [f64; NUM_JOINTS],
-    dq: [f64; NUM_JOINTS],
+    limits_rad: [(f64, f64); NUM_JOINTS],
+    effort_nm: [f64; NUM_JOINTS],
+    velocity_radps: [f64; NUM_JOINTS],
     tau: [f64; NUM_JOINTS],
-    trunk: Isometry3<f64>,
-    trunk_vel: Vector3<f64>,
-    omega: Vector3<f64>,
     accel_world: Vector3<f64>,
-    contacts: Contacts,
     push: Option<(Vector3<f64>, u64)>,
     pending: VecDeque<A1Command>,
-    friction: f64,
     rng: StdRng,
     pub stats: SimStats,
 }
@@ -84,43 +77,39 @@ fn stand_pose_q() -> [f64; NUM_JOINTS] {
 }
 
 impl Sim {
-    /// A simulation of `robot` with `cfg`, reset to the configured start pose.
+    /// A simulation of `robot` with `cfg` in its configured engine, reset to the configured start pose.
     pub fn new(cfg: SimConfig, robot: Robot) -> Result<Sim, SimError> {
-        let desc = Description::from_robot(&robot).map_err(SimError::Robot)?;
-        let world = Self::make_world(&cfg, &desc, cfg.friction)?;
-        let n = desc.links.len();
+        let physics: Box<dyn Physics> = match cfg.engine {
+            Engine::Bullet => Box::new(bullet::BulletPhysics::new(&cfg, &robot).map_err(SimError::Robot)?),
+            Engine::Mujoco => Box::new(mujoco::MujocoPhysics::new(&cfg, &robot).map_err(SimError::Robot)?),
+        };
+        let (mut limits_rad, mut effort_nm, mut velocity_radps) =
+            ([(0.0, 0.0); NUM_JOINTS], [0.0; NUM_JOINTS], [0.0; NUM_JOINTS]);
+        for leg in Leg::ALL {
+            for (k, &ji) in robot.leg(leg).joints.iter().enumerate() {
+                let j = &robot.joints[ji];
+                let i = leg.index() * JOINTS_PER_LEG + k;
+                (limits_rad[i], effort_nm[i], velocity_radps[i]) =
+                    ((j.lower_rad, j.upper_rad), j.effort_nm, j.velocity_radps);
+            }
+        }
         let mut sim = Sim {
-            friction: cfg.friction,
             rng: StdRng::seed_from_u64(cfg.noise_seed),
             cfg,
             robot,
-            desc,
-            world,
+            physics,
+            now: Reading::default(),
+            sensed: A1State::default(),
             tick: 0,
-            link_q: vec![0.0; n],
-            link_dq: vec![0.0; n],
-            link_tau: vec![0.0; n],
-            link_lower: vec![1.0; n],
-            link_upper: vec![-1.0; n],
-            q: [0.0; NUM_JOINTS],
-            dq: [0.0; NUM_JOINTS],
+            limits_rad,
+            effort_nm,
+            velocity_radps,
             tau: [0.0; NUM_JOINTS],
-            trunk: Isometry3::identity(),
-            trunk_vel: Vector3::zeros(),
-            omega: Vector3::zeros(),
             accel_world: Vector3::zeros(),
-            contacts: Contacts {
-                force_world_n: vec![Vector3::zeros(); n + 1],
-                points: vec![0; n + 1],
-                max_penetration_m: 0.0,
-            },
             push: None,
             pending: VecDeque::new(),
             stats: SimStats::default(),
         };
-        for (i, &l) in sim.desc.joint_link.iter().enumerate() {
-            (sim.link_lower[l], sim.link_upper[l]) = sim.desc.limits_rad[i];
-        }
         let pose = sim.cfg.start_pose;
         sim.reset(pose)?;
         Ok(sim)
@@ -131,22 +120,9 @@ impl Sim {
         Sim::new(SimConfig::defaults(), Robot::a1()).expect("the bundled A1 simulates (tested)")
     }
 
-    fn make_world(cfg: &SimConfig, desc: &Description, friction: f64) -> Result<World, SimError> {
-        let settings = ffi::bs_settings {
-            dt_s: cfg.dt_s,
-            gravity_z: -cfg.gravity_mps2,
-            solver_iterations: cfg.solver_iterations,
-            contact_erp: cfg.contact_erp,
-            joint_limit_erp: cfg.joint_limit_erp,
-            friction_erp: cfg.friction_erp,
-            linear_slop: cfg.linear_slop,
-            split_impulse: i32::from(cfg.split_impulse),
-            residual_threshold: cfg.residual_threshold,
-            cone_friction: i32::from(cfg.cone_friction),
-            ground_friction: 1.0,
-            restitution: cfg.restitution,
-        };
-        World::new(&settings, desc, cfg.collision_margin_m, friction, cfg.self_collision).map_err(SimError::Robot)
+    /// The engine this simulation runs on.
+    pub fn engine(&self) -> Engine {
+        self.physics.engine()
     }
 
     pub fn config(&self) -> &SimConfig {
@@ -203,40 +179,26 @@ impl Sim {
 
     /// Puts the trunk at `trunk_world` with joint angles `q`, at rest, in a fresh world.
     pub fn reset_to(&mut self, trunk_world: &Isometry3<f64>, q: &[f64; NUM_JOINTS]) -> Result<(), SimError> {
-        self.world = Self::make_world(&self.cfg, &self.desc, self.friction)?;
-        let mut link_q = vec![0.0; self.desc.links.len()];
-        for (i, &l) in self.desc.joint_link.iter().enumerate() {
-            link_q[l] = q[i];
-        }
-        let base =
-            BaseState { pose: trunk_world * self.desc.base_inertial, vel: Vector3::zeros(), omega: Vector3::zeros() };
-        self.world.set_state(&base, &link_q, &vec![0.0; link_q.len()]);
+        self.physics.reset(trunk_world, q).map_err(SimError::Robot)?;
         self.tick = 0;
         self.push = None;
         self.pending.clear();
         self.tau = [0.0; NUM_JOINTS];
-        self.accel_world = Vector3::zeros();
         self.read_back(true);
         Ok(())
     }
 
-    /// Reads joints, base and contacts from Bullet after a step or reset.
+    /// Reads the engine after a step or reset, and the sensors once.
     fn read_back(&mut self, at_rest: bool) {
-        self.world.joints(&mut self.link_q, &mut self.link_dq);
-        for (i, &l) in self.desc.joint_link.iter().enumerate() {
-            self.q[i] = self.link_q[l];
-            self.dq[i] = self.link_dq[l];
-        }
-        let base = self.world.base();
-        let trunk = base.pose * self.desc.base_inertial.inverse();
-        let arm = trunk.translation.vector - base.pose.translation.vector;
-        let trunk_vel = base.vel + base.omega.cross(&arm);
-        self.accel_world = if at_rest { Vector3::zeros() } else { (trunk_vel - self.trunk_vel) / self.cfg.dt_s };
-        self.trunk = trunk;
-        self.trunk_vel = trunk_vel;
-        self.omega = base.omega;
-        self.contacts = self.world.contacts();
-        self.stats.max_penetration_m = self.stats.max_penetration_m.max(self.contacts.max_penetration_m);
+        let now = self.physics.read();
+        self.accel_world = if at_rest {
+            Vector3::zeros()
+        } else {
+            (now.v_trunk_world_mps - self.now.v_trunk_world_mps) / self.cfg.dt_s
+        };
+        self.stats.max_penetration_m = self.stats.max_penetration_m.max(now.max_penetration_m);
+        self.now = now;
+        self.sensed = self.sense();
     }
 
     /// The command that acts on this step, after the configured latency.
@@ -257,16 +219,10 @@ impl Sim {
             self.stats.bad_commands += 1;
         }
         let mut tau = [0.0; NUM_JOINTS];
+        let (q, dq) = (self.now.q_rad, self.now.dq_radps);
         for i in 0..NUM_JOINTS {
-            let raw = actuator::servo_torque(cmd, i, self.q[i], self.dq[i], self.cfg.damping_kd);
-            let t = actuator::clamp_torque(
-                raw,
-                self.dq[i],
-                self.desc.effort_nm[i],
-                self.desc.velocity_radps[i],
-                self.cfg.torque_speed_limit,
-                self.cfg.torque_speed_knee,
-            );
+            let raw = actuator::servo_torque(cmd, i, q[i], dq[i], self.cfg.damping_kd);
+            let t = actuator::clamp_torque(raw, dq[i], self.effort_nm[i], self.velocity_radps[i], self.cfg.actuator);
             if t != raw {
                 self.stats.clamped_torques += 1;
             }
@@ -279,9 +235,10 @@ impl Sim {
     pub fn step(&mut self, cmd: &A1Command) -> A1State {
         let acting = self.acting_command(cmd);
         self.tau = self.joint_torques(&acting);
-        self.link_tau.iter_mut().for_each(|t| *t = 0.0);
-        for (i, &l) in self.desc.joint_link.iter().enumerate() {
-            self.link_tau[l] = self.tau[i];
+        // The joints' own viscous damping, beside the motor (not limited by it).
+        let mut applied = self.tau;
+        for (t, dq) in applied.iter_mut().zip(&self.now.dq_radps) {
+            *t -= self.cfg.joint_damping_nms * dq;
         }
         let push = match &mut self.push {
             Some((f, left)) if *left > 0 => {
@@ -290,8 +247,8 @@ impl Sim {
             }
             _ => Vector3::zeros(),
         };
-        self.world.step(&self.link_tau, &push);
-        if self.cfg.hard_joint_stops && self.world.project_joint_limits(&self.link_lower, &self.link_upper) > 0 {
+        self.physics.step(&applied, &push);
+        if self.cfg.hard_joint_stops && self.physics.hold_joint_stops(&self.limits_rad) > 0 {
             self.stats.joint_stop_corrections += 1;
         }
         self.tick += 1;
@@ -309,10 +266,15 @@ impl Sim {
         sigma * (-2.0 * u1.ln()).sqrt() * (std::f64::consts::TAU * u2).cos()
     }
 
-    /// The robot's sensors now, as `a1_state_t`.
-    pub fn state(&mut self) -> A1State {
-        let r = self.trunk.rotation;
-        let gyro = r.inverse() * self.omega;
+    /// The robot's sensors at this tick, as `a1_state_t` (the same on every call).
+    pub fn state(&self) -> A1State {
+        self.sensed.clone()
+    }
+
+    /// Reads the sensors, drawing this tick's noise.
+    fn sense(&mut self) -> A1State {
+        let r = self.now.trunk_world.rotation;
+        let gyro = r.inverse() * self.now.omega_world_radps;
         let specific_force = r.inverse() * (self.accel_world + Vector3::new(0.0, 0.0, self.cfg.gravity_mps2));
         let mut s = A1State {
             utime: (self.time_s() * 1e6).round() as i64,
@@ -323,8 +285,8 @@ impl Sim {
         let (qn, dqn, gn, an) =
             (self.cfg.q_noise_rad, self.cfg.dq_noise_radps, self.cfg.gyro_noise_radps, self.cfg.accel_noise_mps2);
         for i in 0..NUM_JOINTS {
-            s.q[i] = (self.q[i] + self.noise(qn)) as f32;
-            s.dq[i] = (self.dq[i] + self.noise(dqn)) as f32;
+            s.q[i] = (self.now.q_rad[i] + self.noise(qn)) as f32;
+            s.dq[i] = (self.now.dq_radps[i] + self.noise(dqn)) as f32;
             s.tau_est[i] = self.tau[i] as f32;
         }
         s.quat = [r.w as f32, r.i as f32, r.j as f32, r.k as f32];
@@ -341,50 +303,53 @@ impl Sim {
 
     /// Contact force of the ground on a foot, world frame, N.
     pub fn foot_force_world(&self, leg: Leg) -> Vector3<f64> {
-        self.contacts.force_world_n[self.desc.foot_link[leg.index()] + 1]
+        self.now.f_foot_world_n[leg.index()]
     }
 
-    /// Contact force of the ground on every Bullet link but the feet, N (knees, trunk: should be zero).
+    /// Contact force of the ground on anything but the feet, N (knees, trunk: should be zero).
     pub fn non_foot_contact_n(&self) -> f64 {
-        let feet: Vec<usize> = self.desc.foot_link.iter().map(|l| l + 1).collect();
-        self.contacts.force_world_n.iter().enumerate().filter(|(i, _)| !feet.contains(i)).map(|(_, f)| f.norm()).sum()
+        self.now.non_foot_contact_n
     }
 
     /// Foot centre in world, m.
     pub fn foot_position_world(&self, leg: Leg) -> Vector3<f64> {
-        self.world.link_pose(self.desc.foot_link[leg.index()]).translation.vector
+        self.now.p_foot_world_m[leg.index()]
     }
 
     /// The trunk frame in world.
     pub fn trunk_pose(&self) -> Isometry3<f64> {
-        self.trunk
+        self.now.trunk_world
     }
 
     pub fn trunk_velocity(&self) -> Vector3<f64> {
-        self.trunk_vel
+        self.now.v_trunk_world_mps
     }
 
     /// Joint angles and velocities, legs FR, FL, RR, RL.
     pub fn joints(&self) -> (&[f64; NUM_JOINTS], &[f64; NUM_JOINTS]) {
-        (&self.q, &self.dq)
+        (&self.now.q_rad, &self.now.dq_radps)
     }
 
-    /// Torques applied in the last step, N·m.
+    /// Torques the motors gave in the last step, N·m.
     pub fn applied_torques(&self) -> &[f64; NUM_JOINTS] {
         &self.tau
     }
 
     /// The truth, as `sim_truth_t`.
     pub fn truth(&self) -> SimTruth {
-        let p = self.trunk.translation.vector;
-        let r = self.trunk.rotation;
+        let p = self.now.trunk_world.translation.vector;
+        let r = self.now.trunk_world.rotation;
         let mut t = SimTruth {
             utime: (self.time_s() * 1e6).round() as i64,
             tick: self.tick,
             p_world_m: [p.x, p.y, p.z],
             quat: [r.w, r.i, r.j, r.k],
-            v_world_mps: [self.trunk_vel.x, self.trunk_vel.y, self.trunk_vel.z],
-            omega_world_radps: [self.omega.x, self.omega.y, self.omega.z],
+            v_world_mps: [self.now.v_trunk_world_mps.x, self.now.v_trunk_world_mps.y, self.now.v_trunk_world_mps.z],
+            omega_world_radps: [
+                self.now.omega_world_radps.x,
+                self.now.omega_world_radps.y,
+                self.now.omega_world_radps.z,
+            ],
             ..Default::default()
         };
         for leg in Leg::ALL {
@@ -393,7 +358,7 @@ impl Sim {
             let pf = self.foot_position_world(leg);
             t.f_foot_world_n[i] = [f.x as f32, f.y as f32, f.z as f32];
             t.p_foot_world_m[i] = [pf.x as f32, pf.y as f32, pf.z as f32];
-            t.foot_contact[i] = self.contacts.points[self.desc.foot_link[i] + 1] > 0;
+            t.foot_contact[i] = self.now.foot_points[i] > 0;
         }
         t
     }
@@ -414,8 +379,7 @@ impl Sim {
                 self.push = Some((f, steps));
             }
             SimControl::SET_FRICTION if c.friction.is_finite() && c.friction >= 0.0 => {
-                self.friction = c.friction.into();
-                self.world.set_friction(self.friction);
+                self.physics.set_friction(c.friction.into());
             }
             _ => {}
         }

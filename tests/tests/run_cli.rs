@@ -166,7 +166,10 @@ fn bad_command_line_values_are_refused_before_anything_runs() {
     }
     assert!(!out.exists(), "a refused command made its run folder");
     let o = bound().args(["run", "--template", "trot"]).output().unwrap();
-    assert!(String::from_utf8_lossy(&o.stderr).contains("[possible values: com, lip, slip]"), "the templates are listed");
+    assert!(
+        String::from_utf8_lossy(&o.stderr).contains("[possible values: com, lip, slip]"),
+        "the templates are listed"
+    );
     // With a user's lower top speed, the configured range is the one named.
     let cfg = dir.path().join("slow.toml");
     std::fs::write(&cfg, "[planner]\nmax_speed_mps = 2.5\n").unwrap();

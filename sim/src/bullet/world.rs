@@ -1,7 +1,7 @@
 //! A safe owner of one Bullet world with the robot in it.
 
-use crate::description::Description;
-use crate::ffi::*;
+use super::description::Description;
+use super::ffi::*;
 use nalgebra::{Isometry3, Quaternion, Translation3, UnitQuaternion, Vector3};
 
 /// Base state in Bullet's terms: the base inertial frame in world.

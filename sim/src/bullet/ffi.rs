@@ -23,6 +23,7 @@ pub struct bs_settings {
     pub cone_friction: c_int,
     pub ground_friction: f64,
     pub restitution: f64,
+    pub joint_friction_nm: f64,
 }
 
 #[repr(C)]

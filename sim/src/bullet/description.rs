@@ -8,7 +8,7 @@
 //! their parent; links with mass on fixed joints (the feet) stay links of
 //! their own so their contacts are reported apart.
 
-use crate::ffi::{bs_link, bs_shape, BS_BOX, BS_CAPSULE_Z, BS_CYLINDER_Z, BS_SPHERE};
+use super::ffi::{bs_link, bs_shape, BS_BOX, BS_CAPSULE_Z, BS_CYLINDER_Z, BS_SPHERE};
 use bound_model::{JointKind, Leg, Robot, Shape, JOINTS_PER_LEG, NUM_JOINTS};
 use nalgebra::{Isometry3, Matrix3, Rotation3, Translation3, UnitQuaternion, Vector3};
 
@@ -74,7 +74,9 @@ fn v(a: &Vector3<f64>) -> [f64; 3] {
 }
 
 impl Description {
-    pub fn from_robot(robot: &Robot) -> Result<Description, String> {
+    /// `armature_kgm2` is added to each moving body's inertia about its joint axis
+    /// (Bullet's multibody has no rotor-inertia term; see `[sim] armature_kgm2`).
+    pub fn from_robot(robot: &Robot, armature_kgm2: f64) -> Result<Description, String> {
         // Each URDF link: its body and its frame in the body's reference frame.
         let n = robot.links.len();
         let mut body_of: Vec<Option<(usize, Isometry3<f64>)>> = vec![None; n];
@@ -124,6 +126,14 @@ impl Description {
             body.mass += l.mass_kg;
             body.first_moment += l.mass_kg * com.coords;
             body.inertia_origin += inertia_about_origin(l.mass_kg, &com.coords, &(r * l.inertia_kgm2 * r.transpose()));
+        }
+        for body in bodies.iter_mut() {
+            let Some(j) = body.joint.map(|j| &robot.joints[j]) else { continue };
+            if j.kind != JointKind::Fixed {
+                // The body's reference frame is the child link frame, whose axes the joint axis is in.
+                let a = j.axis.into_inner();
+                body.inertia_origin += armature_kgm2 * a * a.transpose();
+            }
         }
         for (bi, body) in bodies.iter_mut().enumerate() {
             if body.mass <= 0.0 {
