@@ -25,7 +25,7 @@ pub enum BenchCommand {
         #[arg(long, value_name = "FILE")]
         json: Option<PathBuf>,
     },
-    /// The A1 standing under a joint PD at 1 kHz: per-step time, against pybullet when installed.
+    /// The A1 standing under a joint PD at 1 kHz: per-step time in Bullet and MuJoCo, against pybullet when installed.
     Sim {
         #[arg(long, default_value_t = 10_000, value_parser = crate::arg_checks::count)]
         steps: usize,
@@ -65,13 +65,18 @@ fn pybullet(steps: usize) -> Result<Value, String> {
     serde_json::from_str(&line).map_err(|e| format!("unexpected pybullet output ({e}): {line}"))
 }
 
-fn bench_sim(steps: usize, json_file: Option<PathBuf>, no_pybullet: bool) -> Result<()> {
-    let mut sim = Sim::a1_default();
+/// Per-step times of `steps` steps standing under a joint PD in `engine`: p50, p99 (µs),
+/// the real-time factor and the base height.
+fn time_engine(engine: bound_sim::Engine, steps: usize) -> Result<Value> {
+    let mut cfg = bound_sim::SimConfig::defaults();
+    cfg.engine = engine;
+    let mut sim = Sim::new(cfg, bound_model::Robot::a1())?;
     let cmd = Sim::hold_command(&bound_model::stand_q_all(), BENCH_KP, BENCH_KD);
     for _ in 0..WARMUP_STEPS {
         sim.step(&cmd);
     }
     let pb = indicatif::ProgressBar::new(steps as u64);
+    pb.set_message(engine.name());
     let mut times = Vec::with_capacity(steps);
     let start = Instant::now();
     for k in 0..steps {
@@ -87,21 +92,34 @@ fn bench_sim(steps: usize, json_file: Option<PathBuf>, no_pybullet: bool) -> Res
     times.sort_by(f64::total_cmp);
     let (p50, p99) = (percentile(&times, 0.5), percentile(&times, 0.99));
     let rtf = steps as f64 * sim.config().dt_s / wall;
-    println!("bound sim: {steps} steps standing under joint PD: p50 {p50:.1} us, p99 {p99:.1} us per step, {rtf:.1}x real time");
-    let mut out = json!({"step_us_p50": p50, "step_us_p99": p99, "realtime_factor": rtf, "steps": steps,
-                         "base_z_m": sim.trunk_pose().translation.z});
+    println!("{engine}: {steps} steps standing under joint PD: p50 {p50:.1} us, p99 {p99:.1} us per step, {rtf:.1}x real time");
+    Ok(
+        json!({"step_us_p50": p50, "step_us_p99": p99, "realtime_factor": rtf, "base_z_m": sim.trunk_pose().translation.z}),
+    )
+}
+
+fn bench_sim(steps: usize, json_file: Option<PathBuf>, no_pybullet: bool) -> Result<()> {
+    let mut out = json!({"steps": steps});
+    for engine in bound_sim::Engine::ALL {
+        out[engine.name()] = time_engine(engine, steps)?;
+    }
+    let p50 = |e: &str| out[e]["step_us_p50"].as_f64().unwrap_or(f64::NAN);
+    let (bullet, mujoco) = (p50("bullet"), p50("mujoco"));
+    out["ratio_p50_mujoco_vs_bullet"] = json!(mujoco / bullet);
+    println!("mujoco/bullet per step (p50) = {:.2}", mujoco / bullet);
     if !no_pybullet {
         eprintln!("running the same work in pybullet...");
         match pybullet(steps) {
             Ok(pb) => {
                 let their = pb["loop_us_p50"].as_f64().unwrap_or(f64::NAN);
-                let ratio = p50 / their;
                 println!(
-                    "pybullet {}: p50 {:.1} us per loop (stepSimulation alone {:.1} us), p99 {:.1} us; bound/pybullet = {ratio:.2} (goal <= 0.6)",
-                    pb["pybullet_version"], their, pb["step_us_p50"].as_f64().unwrap_or(f64::NAN), pb["loop_us_p99"].as_f64().unwrap_or(f64::NAN)
+                    "pybullet {}: p50 {:.1} us per loop (stepSimulation alone {:.1} us), p99 {:.1} us; bound bullet/pybullet = {:.2}, bound mujoco/pybullet = {:.2}",
+                    pb["pybullet_version"], their, pb["step_us_p50"].as_f64().unwrap_or(f64::NAN), pb["loop_us_p99"].as_f64().unwrap_or(f64::NAN),
+                    bullet / their, mujoco / their
                 );
                 out["pybullet"] = pb;
-                out["ratio_p50_vs_pybullet"] = json!(ratio);
+                out["ratio_p50_bullet_vs_pybullet"] = json!(bullet / their);
+                out["ratio_p50_mujoco_vs_pybullet"] = json!(mujoco / their);
             }
             Err(why) => {
                 println!("pybullet comparison skipped: {why}");

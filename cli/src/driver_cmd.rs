@@ -40,7 +40,8 @@ fn parse_addr(text: &str, key: &str) -> Result<SocketAddr> {
 }
 
 pub fn run_driver(url: Option<&str>, args: DriverArgs) -> Result<()> {
-    let mut cfg = DriverConfig::from_config(&args.setup.config()?)?;
+    let all = args.setup.config()?;
+    let mut cfg = DriverConfig::from_config(&all)?;
     if let Some(r) = &args.rate {
         cfg.rate_hz = r.parse()?;
     }
@@ -66,7 +67,7 @@ pub fn run_driver(url: Option<&str>, args: DriverArgs) -> Result<()> {
         lcm.url()
     );
     let pacing = if args.lockstep {
-        driver::Pacing::Lockstep { timeout: Duration::from_secs(1) }
+        driver::Pacing::Lockstep { timeout: crate::lockstep_timeout(&all)? }
     } else {
         driver::Pacing::RealTime
     };

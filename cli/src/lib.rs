@@ -158,6 +158,11 @@ impl EngineArg {
     }
 }
 
+/// How long a lockstep process waits for the message it needs (`[sim] lockstep_timeout_s`).
+pub(crate) fn lockstep_timeout(cfg: &bound_config::Config) -> Result<std::time::Duration> {
+    Ok(std::time::Duration::from_secs_f64(bound_sim::SimConfig::from_config(cfg)?.lockstep_timeout_s))
+}
+
 /// `cfg` with `[sim] engine` set to `engine` when one is given.
 pub(crate) fn with_engine(
     cfg: bound_config::Config,

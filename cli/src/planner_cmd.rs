@@ -18,7 +18,9 @@ pub struct PlannerArgs {
 }
 
 pub fn run(url: Option<&str>, args: PlannerArgs) -> Result<()> {
-    let planner = Planner::new(PlannerConfig::from_config(&args.setup.config()?)?, &args.setup.robot()?);
+    let cfg = args.setup.config()?;
+    let planner = Planner::new(PlannerConfig::from_config(&cfg)?, &args.setup.robot()?);
+    let schedule = bound_planner::PlanSchedule::from_config(&cfg)?;
     let lcm = Lcm::from_env_polled(url)?;
     let stop = crate::stop_flag()?;
     eprintln!(
@@ -26,8 +28,8 @@ pub fn run(url: Option<&str>, args: PlannerArgs) -> Result<()> {
         planner.config().rate_hz,
         lcm.url()
     );
-    let lockstep = args.lockstep.then_some(std::time::Duration::from_secs(1));
-    let r = bound_planner::process::run(planner, &lcm, args.plans, lockstep, &stop)?;
+    let lockstep = args.lockstep.then_some(crate::lockstep_timeout(&cfg)?);
+    let r = bound_planner::process::run(planner, schedule, &lcm, args.plans, lockstep, &stop)?;
     eprintln!(
         "planner: {} estimates, {} plans, {} infeasible, {} failed QPs, {} lockstep timeouts",
         r.estimates, r.plans, r.qp_infeasible, r.qp_failed, r.lockstep_timeouts

@@ -11,23 +11,14 @@
 use crate::supervise::{spawn, terminate};
 use anyhow::{bail, Context, Result};
 use bound_bus::log::LogWriter;
-use bound_planner::Planner;
-use bound_sim::Sim;
-use bound_types::bound::{LegPlan, SimTruth, StateEstimate, UserCommand};
+use bound_stack::Stack;
+pub(crate) use bound_stack::{FlightRamp, Metrics, Scenario};
+use bound_types::bound::{SimTruth, StateEstimate, UserCommand};
 use bound_types::channels;
-use bound_wbc::{Wbc, WbcConfig};
 use clap::Args;
-use lcm_codec::Message;
-use nalgebra::{Quaternion, UnitQuaternion};
 use serde_json::json;
 use std::path::PathBuf;
 use std::time::Instant;
-
-/// A trunk lower than this or tilted more than this has fallen, m / rad.
-const FALLEN_HEIGHT_M: f64 = 0.15;
-const FALLEN_TILT_RAD: f64 = 1.0;
-/// Log time origin: sim time 0 is this utime (2026-01-01), so logs look like logs.
-pub(crate) const LOG_EPOCH_UTIME: i64 = 1_767_225_600_000_000;
 
 #[derive(Args, Debug, Clone)]
 pub struct RunArgs {
@@ -79,146 +70,7 @@ pub(crate) fn template_id(name: &str) -> Result<i8> {
     })
 }
 
-/// The operator's side of a run: the user command of each tick.
-#[derive(Debug, Clone)]
-pub(crate) struct Scenario {
-    pub template: i8,
-    pub speed: f64,
-    /// Time ramp of the command, m/s² (unless `flights` is set).
-    pub ramp: f64,
-    pub stand_s: f64,
-    pub dt: f64,
-    /// The authors' ramp instead of the time ramp: the command grows after every flight.
-    pub flights: Option<FlightRamp>,
-}
-
-/// The authors' speed ramp (control.md): +0.01 m/s after each of the first 20
-/// flights (all four feet off the ground), +0.008 up to the 100th, then +0.006.
-#[derive(Debug, Clone, Default)]
-pub(crate) struct FlightRamp {
-    pub flights: u32,
-    pub v_mps: f64,
-    /// Ticks the feet have been off the ground so far (0 on the ground).
-    airborne_ticks: u32,
-}
-
-/// Contact estimate below which a foot counts as off the ground.
-const AIRBORNE_CONTACT: f32 = 0.5;
-/// A flight counts once all four feet have been off the ground this many ticks: feet
-/// bouncing at a touchdown (1-3 ms off) are not flights (the gait's flights last 26 ms).
-/// Measured: without it the ramp ran ahead from 2 m/s, when the front feet began to bounce.
-const FLIGHT_MIN_TICKS: u32 = 5;
-
-impl FlightRamp {
-    fn step_mps(&self) -> f64 {
-        match self.flights {
-            0..20 => 0.01,
-            20..100 => 0.008,
-            _ => 0.006,
-        }
-    }
-
-    /// Takes one tick's estimate; counts a flight when all four feet have been off the
-    /// ground for FLIGHT_MIN_TICKS.
-    pub fn observe(&mut self, contact: &[f32; 4], top_mps: f64) {
-        let airborne = contact.iter().all(|c| *c < AIRBORNE_CONTACT);
-        self.airborne_ticks = if airborne { self.airborne_ticks + 1 } else { 0 };
-        if self.airborne_ticks == FLIGHT_MIN_TICKS {
-            self.v_mps = (self.v_mps + self.step_mps()).min(top_mps);
-            self.flights += 1;
-        }
-    }
-}
-
-impl Scenario {
-    fn user(&self, tick: i64) -> UserCommand {
-        let t = tick as f64 * self.dt;
-        let bounding = t >= self.stand_s;
-        let v = match (&self.flights, bounding) {
-            (_, false) => 0.0,
-            (Some(f), true) => f.v_mps,
-            (None, true) => ((t - self.stand_s) * self.ramp).min(self.speed),
-        };
-        UserCommand {
-            utime: (t * 1e6).round() as i64,
-            mode: if bounding { UserCommand::MODE_BOUND } else { UserCommand::MODE_STAND },
-            template_id: self.template,
-            vx_mps: v as f32,
-            ..Default::default()
-        }
-    }
-
-    /// Follows the run (the flight ramp counts flights from the estimates).
-    fn observe(&mut self, tick: i64, estimate: &StateEstimate) {
-        let bounding = tick as f64 * self.dt >= self.stand_s;
-        if let (Some(f), true) = (&mut self.flights, bounding) {
-            f.observe(&estimate.contact, self.speed);
-        }
-    }
-}
-
-/// What a run measured, from the truth and the estimate of each tick.
-#[derive(Default)]
-pub(crate) struct Metrics {
-    pub half_s: f64,
-    speeds: Vec<f64>,
-    pitches: Vec<f64>,
-    est_err: Vec<f64>,
-    peak_fz: f64,
-    pub fell_at: Option<f64>,
-    /// Closest approach of any joint to its URDF limit while bounding, rad, and the joint.
-    limit_margin: Option<(f64, usize)>,
-    sim_s: f64,
-    /// Over LCM: wall time from the first state to the last, s.
-    stepping_s: Option<f64>,
-}
-
-impl Metrics {
-    /// Takes tick `t_s`'s truth and estimate; returns false once the robot has fallen.
-    fn observe(&mut self, t_s: f64, truth: &SimTruth, est: &StateEstimate) -> bool {
-        self.sim_s = t_s;
-        let q = truth.quat;
-        let rot = UnitQuaternion::from_quaternion(Quaternion::new(q[0], q[1], q[2], q[3]));
-        let (roll, pitch, _) = rot.euler_angles();
-        if truth.p_world_m[2] < FALLEN_HEIGHT_M || roll.abs() > FALLEN_TILT_RAD || pitch.abs() > FALLEN_TILT_RAD {
-            self.fell_at = Some(t_s);
-            return false;
-        }
-        if t_s >= self.half_s {
-            self.speeds.push(truth.v_world_mps[0]);
-            self.pitches.push(pitch);
-            self.est_err.push(f64::from(est.v_world_mps[0]) - truth.v_world_mps[0]);
-            self.peak_fz = truth.f_foot_world_n.iter().map(|f| f64::from(f[2])).fold(self.peak_fz, f64::max);
-        }
-        true
-    }
-}
-
-impl Metrics {
-    /// Metrics that start counting averages at `half_s`.
-    pub fn from(half_s: f64) -> Metrics {
-        Metrics { half_s, ..Default::default() }
-    }
-
-    fn joint_margins(&mut self, limits: &[(f64, f64)], q: &[f32; 12]) {
-        for (i, (lo, hi)) in limits.iter().enumerate() {
-            let margin = (f64::from(q[i]) - lo).min(hi - f64::from(q[i]));
-            if self.limit_margin.is_none_or(|(m, _)| margin < m) {
-                self.limit_margin = Some((margin, i));
-            }
-        }
-    }
-}
-
-fn mean(x: &[f64]) -> f64 {
-    if x.is_empty() {
-        f64::NAN
-    } else {
-        x.iter().sum::<f64>() / x.len() as f64
-    }
-}
-
-/// Sim, wbc and planner wired directly.
+/// The stack in this process (sim, wbc and planner wired directly), under `sc`.
 pub(crate) fn in_process(
     log_path: Option<&std::path::Path>,
     cfg: &bound_config::Config,
@@ -228,51 +80,33 @@ pub(crate) fn in_process(
     pb: &indicatif::ProgressBar,
 ) -> Result<()> {
     let mut sc = sc.clone();
-    let mut sim = Sim::new(bound_sim::SimConfig::from_config(cfg)?, bound_model::Robot::a1())?;
-    let mut wbc = Wbc::new(WbcConfig::from_config(cfg)?, bound_model::Robot::a1());
-    let mut planner = Planner::new(bound_planner::PlannerConfig::from_config(cfg)?, &bound_model::Robot::a1());
+    let robot = bound_model::Robot::a1();
+    let mut stack = Stack::from_config(cfg, &robot)?;
     let mut log = match log_path {
         Some(p) => Some(LogWriter::create(p).with_context(|| format!("cannot create {}", p.display()))?),
         None => None,
     };
-    let robot = bound_model::Robot::a1();
     let limits: Vec<(f64, f64)> = bound_model::Leg::ALL.iter().flat_map(|&l| robot.leg_limits(l)).collect();
-    let mut state = sim.state();
-    let mut plan: Option<LegPlan> = None;
     for k in 0..steps {
-        let user = sc.user(state.tick);
-        let (command, estimate) = wbc.step(&state, plan.as_ref(), &user);
-        sc.observe(state.tick, &estimate);
-        let planned = estimate.tick % 2 == 0;
-        if planned {
-            plan = Some(planner.step(&estimate, &user));
-        }
-        let truth = sim.truth();
+        let user = sc.user(stack.state().tick);
+        let t = stack.step(&user);
+        sc.observe(t.state.tick, &t.estimate);
         if let Some(log) = &mut log {
-            let at = LOG_EPOCH_UTIME + state.utime;
-            log.write(at, channels::A1_STATE, &state.encode()?)?;
-            log.write(at, channels::USER_COMMAND, &user.encode()?)?;
-            log.write(at, channels::STATE_ESTIMATE, &estimate.encode()?)?;
-            log.write(at, channels::A1_COMMAND, &command.encode()?)?;
-            log.write(at, channels::SIM_TRUTH, &truth.encode()?)?;
-            if planned {
-                log.write(at, channels::LEG_PLAN, &plan.as_ref().expect("just planned").encode()?)?;
-            }
+            bound_stack::record_tick(log, &t)?;
         }
         if user.mode == UserCommand::MODE_BOUND {
-            m.joint_margins(&limits, &state.q);
+            m.joint_margins(&limits, &t.state.q);
         }
-        if !m.observe(state.tick as f64 * sc.dt, &truth, &estimate) {
+        if !m.observe(t.state.tick as f64 * sc.dt, &t.truth, &t.estimate) {
             break;
         }
-        state = sim.step(&command);
         if k % 200 == 0 {
             pb.set_position(k);
             pb.set_message(format!(
                 "t {:.1} s, command {:.2} m/s, speed {:.2} m/s",
                 k as f64 * sc.dt,
                 user.vx_mps,
-                truth.v_world_mps[0]
+                t.truth.v_world_mps[0]
             ));
         }
     }
@@ -294,8 +128,9 @@ fn free_udp_port() -> Result<u16> {
     Ok(std::net::UdpSocket::bind("127.0.0.1:0")?.local_addr()?.port())
 }
 
-/// The processes on the bus, supervised from here.
-fn over_lcm(args: &RunArgs, sc: &Scenario, steps: u64, m: &mut Metrics) -> Result<PathBuf> {
+/// The processes on the bus, supervised from here; the run folder and the wall time from
+/// the first state to the last, s.
+fn over_lcm(args: &RunArgs, sc: &Scenario, steps: u64, m: &mut Metrics) -> Result<(PathBuf, Option<f64>)> {
     use bound_types::bound::A1State;
     let dir = args
         .run_dir
@@ -418,11 +253,11 @@ fn over_lcm(args: &RunArgs, sc: &Scenario, steps: u64, m: &mut Metrics) -> Resul
     if let Some(f) = failure {
         bail!("{f}; each process's output is in {}", dir.display());
     }
-    m.stepping_s = match (stepping, last_state) {
+    let stepping_s = match (stepping, last_state) {
         (Some(a), Some(b)) => Some((b - a).as_secs_f64()),
         _ => None,
     };
-    Ok(dir)
+    Ok((dir, stepping_s))
 }
 
 pub fn run(args: RunArgs) -> Result<()> {
@@ -435,38 +270,34 @@ pub fn run(args: RunArgs) -> Result<()> {
     let dt = bound_sim::SimConfig::from_config(&cfg)?.dt_s;
     let sc = Scenario { template, speed: args.speed, ramp: args.ramp, stand_s: args.stand, dt, flights: None };
     let steps = ((args.stand + args.duration) / dt).round() as u64;
-    let mut m = Metrics { half_s: args.stand + args.duration / 2.0, ..Default::default() };
+    let mut m = Metrics::from(args.stand + args.duration / 2.0);
     let started = Instant::now();
-    let run_dir = if args.over_lcm || args.via_driver {
-        Some(over_lcm(&args, &sc, steps, &mut m)?)
+    let (run_dir, stepping_s) = if args.over_lcm || args.via_driver {
+        let (dir, stepping) = over_lcm(&args, &sc, steps, &mut m)?;
+        (Some(dir), stepping)
     } else {
         let pb = progress(steps);
         in_process(args.log.as_deref(), &cfg, &sc, steps, &mut m, &pb)?;
-        None
+        (None, None)
     };
     let wall = started.elapsed().as_secs_f64();
-    let amp = if m.pitches.is_empty() {
-        f64::NAN
-    } else {
-        (m.pitches.iter().cloned().fold(f64::MIN, f64::max) - m.pitches.iter().cloned().fold(f64::MAX, f64::min)) / 2.0
-    };
-    let rmse = mean(&m.est_err.iter().map(|e| e * e).collect::<Vec<_>>()).sqrt();
+    let (amp, rmse) = (m.pitch_amplitude_rad(), m.estimator_vx_rmse_mps());
     // Simulated seconds per wall second while stepping (over LCM, without the processes' start-up).
-    let rtf = m.sim_s / m.stepping_s.unwrap_or(wall);
+    let rtf = m.sim_s / stepping_s.unwrap_or(wall);
     let out = json!({
         "template": args.template,
         "engine": bound_sim::SimConfig::from_config(&cfg)?.engine.name(),
         "cmd_speed_mps": args.speed,
         "ramp_mps2": args.ramp,
-        "mean_speed_mps": mean(&m.speeds),
+        "mean_speed_mps": m.mean_speed_mps(),
         "fell": m.fell_at.is_some(),
         "fell_at_s": m.fell_at,
         "pitch_amp_rad": amp,
-        "peak_fz_n": m.peak_fz,
+        "peak_fz_n": m.peak_fz_n(),
         "min_joint_limit_margin_rad": m.limit_margin.map(|(v, _)| v),
         "min_joint_limit_margin_joint": m.limit_margin.map(|(_, i)| bound_model::Leg::ALL[i / 3].joint_name(i % 3)),
         "estimator_vx_rmse_mps": rmse,
-        "estimator_vx_bias_mps": mean(&m.est_err),
+        "estimator_vx_bias_mps": m.estimator_vx_bias_mps(),
         "rtf": rtf,
         "wall_s": wall,
         "over_lcm": args.over_lcm || args.via_driver,
@@ -479,10 +310,10 @@ pub fn run(args: RunArgs) -> Result<()> {
         args.template,
         out["engine"].as_str().unwrap_or("?"),
         args.speed,
-        mean(&m.speeds),
+        m.mean_speed_mps(),
         match m.fell_at { Some(t) => format!("fell at {t:.2} s"), None => "did not fall".into() },
         amp,
-        m.peak_fz,
+        m.peak_fz_n(),
         rmse,
         rtf,
         if args.via_driver {
@@ -498,31 +329,4 @@ pub fn run(args: RunArgs) -> Result<()> {
             .with_context(|| format!("cannot write {}", f.display()))?;
     }
     Ok(())
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn the_flight_ramp_counts_real_flights_not_bounces() {
-        let (air, ground) = ([0.0f32; 4], [1.0f32, 1.0, 0.0, 0.0]);
-        let mut ramp = FlightRamp::default();
-        let feed = |ramp: &mut FlightRamp, contact: &[f32; 4], ticks: usize| {
-            for _ in 0..ticks {
-                ramp.observe(contact, 4.0);
-            }
-        };
-        // A touchdown bounce: 3 ticks off, then down again.
-        feed(&mut ramp, &air, 3);
-        feed(&mut ramp, &ground, 50);
-        assert_eq!(ramp.flights, 0, "a bounce is not a flight");
-        // 25 strides' flights of 26 ticks each.
-        for _ in 0..25 {
-            feed(&mut ramp, &air, 26);
-            feed(&mut ramp, &ground, 104);
-        }
-        assert_eq!(ramp.flights, 25, "one count per flight");
-        assert!((ramp.v_mps - (20.0 * 0.01 + 5.0 * 0.008)).abs() < 1e-12, "authors' steps: {}", ramp.v_mps);
-    }
 }

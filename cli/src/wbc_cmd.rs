@@ -4,7 +4,6 @@ use anyhow::Result;
 use bound_bus::Lcm;
 use bound_wbc::{Wbc, WbcConfig};
 use clap::Args;
-use std::time::Duration;
 
 #[derive(Args, Debug)]
 pub struct WbcArgs {
@@ -16,7 +15,9 @@ pub struct WbcArgs {
 }
 
 pub fn run(url: Option<&str>, args: WbcArgs) -> Result<()> {
-    let wbc = Wbc::new(WbcConfig::from_config(&args.setup.config()?)?, args.setup.robot()?);
+    let cfg = args.setup.config()?;
+    let wbc = Wbc::new(WbcConfig::from_config(&cfg)?, args.setup.robot()?);
+    let schedule = bound_planner::PlanSchedule::from_config(&cfg)?;
     let lcm = Lcm::from_env_polled(url)?;
     let stop = crate::stop_flag()?;
     eprintln!(
@@ -24,7 +25,7 @@ pub fn run(url: Option<&str>, args: WbcArgs) -> Result<()> {
         lcm.url(),
         if args.lockstep { " in lockstep" } else { "" }
     );
-    let r = bound_wbc::process::run(wbc, &lcm, args.lockstep, Duration::from_secs(1), &stop)?;
+    let r = bound_wbc::process::run(wbc, schedule, &lcm, args.lockstep, crate::lockstep_timeout(&cfg)?, &stop)?;
     eprintln!("wbc: {} states, {} lockstep timeouts", r.states, r.lockstep_timeouts);
     Ok(())
 }

@@ -15,8 +15,10 @@ pub mod gait;
 mod planner;
 pub mod process;
 pub mod qp;
+pub mod schedule;
 pub mod swing;
 pub mod templates;
 
 pub use config::PlannerConfig;
 pub use planner::{BodyModel, Planner, PlannerStats};
+pub use schedule::PlanSchedule;

@@ -1,13 +1,13 @@
 //! The `planner` process: [`Planner`](crate::Planner) on LCM.
 //!
-//! Driven by `STATE_ESTIMATE` (1 kHz from wbc): it plans on every estimate
-//! whose tick is a multiple of `1000 / rate_hz` (every second one at the
-//! authors' 500 Hz) and publishes `LEG_PLAN`, using the latest
+//! Driven by `STATE_ESTIMATE` (1 kHz from wbc): it plans on the estimates the
+//! [`PlanSchedule`] names (every second one at the authors' 500 Hz on a
+//! 1 kHz tick) and publishes `LEG_PLAN`, using the latest
 //! `USER_COMMAND` (damping until one arrives). Because it follows ticks, not
 //! the wall clock, the same estimates give the same plans, in real time or
 //! in lockstep. A heartbeat goes to `BOUND_STATUS` twice a second.
 
-use crate::Planner;
+use crate::{PlanSchedule, Planner};
 use bound_bus::stamped::Stamped;
 use bound_bus::{BusError, Lcm};
 use bound_types::bound::{ProcessStatus, StateEstimate, UserCommand};
@@ -33,6 +33,7 @@ pub struct RunReport {
 /// which message happened to arrive first.
 pub fn run(
     mut planner: Planner,
+    schedule: PlanSchedule,
     lcm: &Lcm,
     max_plans: Option<u64>,
     lockstep: Option<Duration>,
@@ -40,7 +41,6 @@ pub fn run(
 ) -> Result<RunReport, BusError> {
     let estimates = lcm.subscribe::<StateEstimate>(channels::STATE_ESTIMATE, QUEUE)?;
     let commands = lcm.subscribe::<UserCommand>(channels::USER_COMMAND, 16)?;
-    let every = (1000.0 / planner.config().rate_hz).round().max(1.0) as i64;
     let mut cmd = UserCommand { mode: UserCommand::MODE_DAMPING, ..Default::default() };
     let mut report = RunReport::default();
     let mut recent = Stamped::new(|c: &UserCommand| c.utime);
@@ -55,7 +55,7 @@ pub fn run(
         }
         if let Some(e) = lcm.recv_timeout(&estimates, Duration::from_millis(50)) {
             report.estimates += 1;
-            if e.msg.tick % every == 0 {
+            if schedule.plans_at(e.msg.tick) {
                 // A command sent just before this estimate must apply to it; in lockstep,
                 // exactly the one of this estimate's time (a newer one may have arrived).
                 match lockstep {

@@ -29,8 +29,17 @@ fn plans_every_second_estimate_with_the_latest_command() {
     let planner_bus = Lcm::new(&url).unwrap();
     let stop = AtomicBool::new(false);
     std::thread::scope(|s| {
-        let h = s
-            .spawn(|| bound_planner::process::run(Planner::a1_default(), &planner_bus, Some(10), None, &stop).unwrap());
+        let h = s.spawn(|| {
+            bound_planner::process::run(
+                Planner::a1_default(),
+                bound_planner::PlanSchedule::defaults(),
+                &planner_bus,
+                Some(10),
+                None,
+                &stop,
+            )
+            .unwrap()
+        });
         std::thread::sleep(Duration::from_millis(100));
         let reference = Planner::a1_default();
         bus.publish(channels::USER_COMMAND, &UserCommand { mode: UserCommand::MODE_STAND, ..Default::default() })

@@ -71,11 +71,18 @@ fn bench_sim_writes_its_figures() {
     let out = run_ok(bound().args(["bench", "sim", "--steps", "500", "--no-pybullet", "--json"]).arg(&file));
     assert!(String::from_utf8_lossy(&out.stdout).contains("us per step"));
     let v: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&file).unwrap()).unwrap();
-    for key in ["step_us_p50", "step_us_p99", "realtime_factor"] {
-        assert!(v[key].as_f64().is_some_and(|x| x > 0.0), "{key} in {v}");
+    for engine in ["bullet", "mujoco"] {
+        let e = &v[engine];
+        for key in ["step_us_p50", "step_us_p99", "realtime_factor"] {
+            assert!(e[key].as_f64().is_some_and(|x| x > 0.0), "{engine} {key} in {v}");
+        }
+        assert!(e["step_us_p99"].as_f64() >= e["step_us_p50"].as_f64());
+        assert!((e["base_z_m"].as_f64().unwrap() - 0.33).abs() < 0.02, "{engine} stands: {v}");
     }
+    let ratio = v["ratio_p50_mujoco_vs_bullet"].as_f64().unwrap();
+    let expected = v["mujoco"]["step_us_p50"].as_f64().unwrap() / v["bullet"]["step_us_p50"].as_f64().unwrap();
+    assert!((ratio - expected).abs() < 1e-9, "{v}");
     assert_eq!(v["steps"], 500);
-    assert!(v["step_us_p99"].as_f64() >= v["step_us_p50"].as_f64());
 }
 
 #[test]

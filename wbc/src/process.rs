@@ -10,6 +10,7 @@
 use crate::Wbc;
 use bound_bus::stamped::Stamped;
 use bound_bus::{BusError, Lcm, Received};
+use bound_planner::PlanSchedule;
 use bound_types::bound::{A1State, LegPlan, ProcessStatus, UserCommand};
 use bound_types::{channels, HeartbeatClock};
 use crossbeam_channel::Receiver;
@@ -56,6 +57,7 @@ fn wait_for<T: Clone>(
 /// Runs the controller on the bus until `stop` is set.
 pub fn run(
     mut wbc: Wbc,
+    schedule: PlanSchedule,
     lcm: &Lcm,
     lockstep: bool,
     timeout: Duration,
@@ -95,8 +97,7 @@ pub fn run(
             if found.is_some() {
                 user = found;
             }
-            if s.tick >= 1 {
-                let want = (s.tick - 1) / 2 * 2;
+            if let Some(want) = schedule.plan_for_state(s.tick) {
                 if !wait_for(lcm, &plans, &mut plan, timeout, |p| p.tick >= want) {
                     report.lockstep_timeouts += 1;
                 }

@@ -1,9 +1,10 @@
-//! The controller against the simulated robot, in process.
+//! The controller against the simulated robot, in process (the stack's one loop).
 
 use bound_model::{Leg, Robot};
-use bound_planner::Planner;
-use bound_sim::{Sim, StartPose};
-use bound_types::bound::{A1State, LegPlan, StateEstimate, UserCommand};
+use bound_planner::{PlanSchedule, Planner};
+use bound_sim::{Engine, Sim, StartPose};
+use bound_stack::{Stack, Tick};
+use bound_types::bound::{A1State, LegPlan, UserCommand};
 use bound_wbc::{Mode, Wbc, WbcConfig};
 use nalgebra::Vector3;
 
@@ -11,33 +12,23 @@ fn cmd(mode: i8) -> UserCommand {
     UserCommand { mode, template_id: UserCommand::TEMPLATE_SLIP, ..Default::default() }
 }
 
-/// Runs sim, wbc and (every second tick) the planner for `steps` ticks, with
-/// the user command of tick `k` from `user(k)`; `each` sees the sim and the
-/// estimate of every tick before it is stepped.
-fn run_with(
-    sim: &mut Sim,
-    wbc: &mut Wbc,
-    planner: &mut Planner,
-    steps: usize,
-    user: impl Fn(usize) -> UserCommand,
-    mut each: impl FnMut(usize, &Sim, &StateEstimate),
-) {
-    let mut state = sim.state();
-    let mut plan: Option<LegPlan> = None;
+/// The stack of `sim` and `wbc` with the default planner.
+fn stack(sim: Sim, wbc: Wbc) -> Stack {
+    Stack::new(sim, wbc, Planner::a1_default(), PlanSchedule::defaults())
+}
+
+/// Steps `st` for `steps` ticks with the user command of tick `k` from
+/// `user(k)`; `each` sees every tick.
+fn run_with(st: &mut Stack, steps: usize, user: impl Fn(usize) -> UserCommand, mut each: impl FnMut(usize, &Tick)) {
     for k in 0..steps {
-        let u = user(k);
-        let (command, estimate) = wbc.step(&state, plan.as_ref(), &u);
-        if estimate.tick % 2 == 0 {
-            plan = Some(planner.step(&estimate, &u));
-        }
-        each(k, sim, &estimate);
-        state = sim.step(&command);
+        let t = st.step(&user(k));
+        each(k, &t);
     }
 }
 
 /// `run_with` under one fixed command.
-fn run(sim: &mut Sim, wbc: &mut Wbc, planner: &mut Planner, user: &UserCommand, steps: usize) {
-    run_with(sim, wbc, planner, steps, |_| user.clone(), |_, _, _| {});
+fn run(st: &mut Stack, user: &UserCommand, steps: usize) {
+    run_with(st, steps, |_| user.clone(), |_, _| {});
 }
 
 /// A plan with every leg in stance at `phase` of a 104 ms stance, answering `state`.
@@ -68,8 +59,9 @@ fn stands_up_from_lying() {
     let mut sim = Sim::a1_default();
     sim.reset(StartPose::Lie).unwrap();
     let lying = sim.trunk_pose().translation.z;
-    let (mut wbc, mut planner) = (Wbc::a1_default(), Planner::a1_default());
-    run(&mut sim, &mut wbc, &mut planner, &cmd(UserCommand::MODE_STAND), 3000);
+    let mut st = stack(sim, Wbc::a1_default());
+    run(&mut st, &cmd(UserCommand::MODE_STAND), 3000);
+    let Stack { sim, wbc, .. } = &st;
     let z = sim.trunk_pose().translation.z;
     assert_eq!(wbc.mode(), &Mode::Standing);
     assert!(lying < 0.15 && (z - 0.33).abs() < 0.03, "lying at {lying} m, stood to {z} m");
@@ -79,26 +71,23 @@ fn stands_up_from_lying() {
 
 #[test]
 fn the_estimate_follows_the_truth_standing_and_pushed() {
-    let mut sim = Sim::a1_default();
-    let (mut wbc, mut planner) = (Wbc::a1_default(), Planner::a1_default());
-    run(&mut sim, &mut wbc, &mut planner, &cmd(UserCommand::MODE_STAND), 2000);
+    let mut st = stack(Sim::a1_default(), Wbc::a1_default());
+    run(&mut st, &cmd(UserCommand::MODE_STAND), 2000);
     let push = bound_types::bound::SimControl {
         command: bound_types::bound::SimControl::PUSH,
         push_force_world_n: [40.0, 20.0, 0.0],
         push_duration_s: 0.5,
         ..Default::default()
     };
-    sim.control(&push).unwrap();
+    st.sim.control(&push).unwrap();
     let (mut sq_err, mut n, mut max_speed) = (0.0, 0, 0.0f64);
     let user = cmd(UserCommand::MODE_STAND);
     run_with(
-        &mut sim,
-        &mut wbc,
-        &mut planner,
+        &mut st,
         1500,
         |_| user.clone(),
-        |_, sim, est| {
-            let truth = sim.truth();
+        |_, t| {
+            let (truth, est) = (&t.truth, &t.estimate);
             sq_err += (0..3).map(|k| (f64::from(est.v_world_mps[k]) - truth.v_world_mps[k]).powi(2)).sum::<f64>();
             n += 1;
             max_speed = max_speed.max(truth.v_world_mps[0].hypot(truth.v_world_mps[1]));
@@ -135,9 +124,9 @@ fn a_nan_or_absurd_state_means_damping() {
 
 #[test]
 fn a_stale_plan_is_never_tracked() {
-    let mut sim = Sim::a1_default();
-    let (mut wbc, mut planner) = (Wbc::a1_default(), Planner::a1_default());
-    run(&mut sim, &mut wbc, &mut planner, &cmd(UserCommand::MODE_STAND), 1700);
+    let mut st = stack(Sim::a1_default(), Wbc::a1_default());
+    run(&mut st, &cmd(UserCommand::MODE_STAND), 1700);
+    let Stack { sim, wbc, planner, .. } = &mut st;
     assert_eq!(wbc.mode(), &Mode::Standing);
     let bound = cmd(UserCommand::MODE_BOUND);
     let s0 = sim.state();
@@ -201,9 +190,9 @@ fn a_new_state_source_resets_to_damping() {
 #[test]
 fn stance_force_mapping_has_the_right_sign() {
     let height_after = |sign: f32| {
-        let mut sim = Sim::a1_default();
-        let (mut wbc, mut planner) = (Wbc::a1_default(), Planner::a1_default());
-        run(&mut sim, &mut wbc, &mut planner, &cmd(UserCommand::MODE_STAND), 1700);
+        let mut st = stack(Sim::a1_default(), Wbc::a1_default());
+        run(&mut st, &cmd(UserCommand::MODE_STAND), 1700);
+        let Stack { sim, wbc, planner, .. } = &mut st;
         let bound = cmd(UserCommand::MODE_BOUND);
         let s0 = sim.state();
         let (c, mut est) = wbc.step(&s0, None, &bound);
@@ -235,10 +224,10 @@ fn stance_force_mapping_has_the_right_sign() {
 #[test]
 fn stance_joint_rates_follow_the_planned_hip_velocity() {
     let dq_des_with = |rates: bool| {
-        let mut sim = Sim::a1_default();
         let cfg = WbcConfig { stance_joint_rates: rates, ..WbcConfig::defaults() };
-        let (mut wbc, mut planner) = (Wbc::new(cfg, Robot::a1()), Planner::a1_default());
-        run(&mut sim, &mut wbc, &mut planner, &cmd(UserCommand::MODE_STAND), 1700);
+        let mut st = stack(Sim::a1_default(), Wbc::new(cfg, Robot::a1()));
+        run(&mut st, &cmd(UserCommand::MODE_STAND), 1700);
+        let Stack { sim, wbc, .. } = &mut st;
         let state = sim.state();
         let mut plan = all_stance_plan(&state, UserCommand::TEMPLATE_COM, 0.5);
         for i in 0..4 {
@@ -260,35 +249,54 @@ fn stance_joint_rates_follow_the_planned_hip_velocity() {
     assert!(c.dq_des.iter().all(|&d| d == 0.0), "off: {:?}", c.dq_des);
 }
 
-/// Stand, then SLIP bounding ramping to 1 m/s: it must not fall, and it must move.
-#[test]
-fn a_short_slip_bound_does_not_fall() {
-    let mut sim = Sim::a1_default();
-    let (mut wbc, mut planner) = (Wbc::a1_default(), Planner::a1_default());
-    run(&mut sim, &mut wbc, &mut planner, &cmd(UserCommand::MODE_STAND), 2000);
-    let x0 = sim.truth().p_world_m[0];
-    let (mut lowest, mut worst_tilt) = (f64::INFINITY, 0.0f64);
-    run_with(&mut sim, &mut wbc, &mut planner, 4000, slip_ramp(1.0), |_, sim, _| {
-        lowest = lowest.min(sim.truth().p_world_m[2]);
-        let (roll, pitch, _) = sim.trunk_pose().rotation.euler_angles();
+/// Stand, then bound with `template`, the command ramping to 1 m/s at 0.5 m/s², in
+/// `engine`: it must not fall (the stack's one definition), nor tilt past 0.6 rad, and
+/// it must move. (CoM driving holds the trunk lowest: 0.17 m at the lowest, measured.)
+fn bounds_at_1_mps(engine: Engine, template_id: i8) {
+    let mut st = Stack::a1_in(engine);
+    run(&mut st, &cmd(UserCommand::MODE_STAND), 2000);
+    let x0 = st.sim.truth().p_world_m[0];
+    let mut worst_tilt = 0.0f64;
+    let ramp = |k: usize| UserCommand { template_id, ..slip_ramp(1.0)(k) };
+    run_with(&mut st, 4000, ramp, |_, t| {
+        assert!(
+            bound_stack::Fall::of(&t.truth).is_none(),
+            "{engine}, template {template_id}: fell at tick {}",
+            t.state.tick
+        );
+        let q = t.truth.quat;
+        let (roll, pitch, _) =
+            nalgebra::UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(q[0], q[1], q[2], q[3])).euler_angles();
         worst_tilt = worst_tilt.max(roll.abs()).max(pitch.abs());
     });
-    assert!(lowest > 0.18, "the trunk dropped to {lowest} m");
-    assert!(worst_tilt < 0.6, "tilted {worst_tilt} rad");
-    let travelled = sim.truth().p_world_m[0] - x0;
-    assert!(travelled > 1.0, "bounded forward only {travelled} m in 4 s");
+    assert!(worst_tilt < 0.6, "{engine}, template {template_id}: tilted {worst_tilt} rad");
+    let travelled = st.sim.truth().p_world_m[0] - x0;
+    assert!(travelled > 1.0, "{engine}, template {template_id}: bounded forward only {travelled} m in 4 s");
+}
+
+#[test]
+fn every_template_bounds_at_1_mps_in_bullet() {
+    for t in [UserCommand::TEMPLATE_COM, UserCommand::TEMPLATE_LIP, UserCommand::TEMPLATE_SLIP] {
+        bounds_at_1_mps(Engine::Bullet, t);
+    }
+}
+
+#[test]
+fn every_template_bounds_at_1_mps_in_mujoco() {
+    for t in [UserCommand::TEMPLATE_COM, UserCommand::TEMPLATE_LIP, UserCommand::TEMPLATE_SLIP] {
+        bounds_at_1_mps(Engine::Mujoco, t);
+    }
 }
 
 /// While bounding at 1 m/s the estimated forward velocity stays near the truth.
 #[test]
 fn the_estimate_follows_the_truth_while_bounding() {
-    let mut sim = Sim::a1_default();
-    let (mut wbc, mut planner) = (Wbc::a1_default(), Planner::a1_default());
-    run(&mut sim, &mut wbc, &mut planner, &cmd(UserCommand::MODE_STAND), 2000);
+    let mut st = stack(Sim::a1_default(), Wbc::a1_default());
+    run(&mut st, &cmd(UserCommand::MODE_STAND), 2000);
     let (mut sq, mut n) = (0.0, 0);
-    run_with(&mut sim, &mut wbc, &mut planner, 6000, slip_ramp(1.0), |k, sim, est| {
+    run_with(&mut st, 6000, slip_ramp(1.0), |k, t| {
         if k >= 3000 {
-            sq += (f64::from(est.v_world_mps[0]) - sim.truth().v_world_mps[0]).powi(2);
+            sq += (f64::from(t.estimate.v_world_mps[0]) - t.truth.v_world_mps[0]).powi(2);
             n += 1;
         }
     });
@@ -302,10 +310,10 @@ fn the_estimate_follows_the_truth_while_bounding() {
 #[test]
 fn com_driving_can_skip_the_force_ramp_in() {
     let first_stance_tau = |template_id: i8, com_force_ramp: bool| {
-        let mut sim = Sim::a1_default();
         let cfg = WbcConfig { com_force_ramp, ..WbcConfig::defaults() };
-        let (mut wbc, mut planner) = (Wbc::new(cfg, Robot::a1()), Planner::a1_default());
-        run(&mut sim, &mut wbc, &mut planner, &cmd(UserCommand::MODE_STAND), 1700);
+        let mut st = stack(Sim::a1_default(), Wbc::new(cfg, Robot::a1()));
+        run(&mut st, &cmd(UserCommand::MODE_STAND), 1700);
+        let Stack { sim, wbc, .. } = &mut st;
         let bound = UserCommand { mode: UserCommand::MODE_BOUND, template_id, ..Default::default() };
         // One tick with every leg in swing, so the next one is the first of a stance.
         let state = sim.state();
