@@ -169,12 +169,13 @@ fn paper(args: PaperArgs) -> Result<()> {
         runs.push(r.with_context(|| format!("the {name} run failed"))?);
     }
     runs.sort_by_key(|r| TEMPLATES.iter().position(|t| *t == r.name));
-    let period_s = bound_planner::PlannerConfig::from_config(&cfg)?.period_s;
+    let planner_cfg = bound_planner::PlannerConfig::from_config(&cfg)?;
+    let (period_s, gravity_mps2) = (planner_cfg.period_s, planner_cfg.gravity_mps2);
     let analysed: Vec<(TemplateRun, Series, Figures)> = runs
         .into_iter()
         .map(|r| {
             let s = report_cmd::read_series(&r.log)?;
-            let f = figures(&s, r.fell_at, args.stand, period_s);
+            let f = figures(&s, r.fell_at, args.stand, period_s, gravity_mps2);
             Ok((r, s, f))
         })
         .collect::<Result<_>>()?;
@@ -286,7 +287,7 @@ pub fn top_tracked(speed: &[(f64, f64)], command: &[(f64, f64)]) -> (f64, (f64, 
 }
 
 /// The figures of a run from its series.
-pub fn figures(s: &Series, fell_at: Option<f64>, stand_s: f64, period_s: f64) -> Figures {
+pub fn figures(s: &Series, fell_at: Option<f64>, stand_s: f64, period_s: f64, gravity_mps2: f64) -> Figures {
     let speed = trailing_mean(&s.speed, period_s);
     let (top, window) = top_tracked(&speed, &s.t_cmd);
     // Without a tracked window, the figures are taken over the last strides before the end.
@@ -319,7 +320,7 @@ pub fn figures(s: &Series, fell_at: Option<f64>, stand_s: f64, period_s: f64) ->
         top_command_mps: if top > 0.0 { at(&s.t_cmd, w.1).unwrap_or(0.0) } else { 0.0 },
         max_joint_speed_radps: in_window(&s.joint_speed, w).fold(0.0, f64::max),
         // Not defined for a robot that is not moving forward.
-        cot: if v >= MIN_TRACKED_MPS { mean(in_window(&s.power, w)) / (mass_kg * 9.81 * v) } else { f64::NAN },
+        cot: if v >= MIN_TRACKED_MPS { mean(in_window(&s.power, w)) / (mass_kg * gravity_mps2 * v) } else { f64::NAN },
         reached_mps: speed.iter().map(|p| p.1).fold(0.0, f64::max),
         stance_dv_mps: stance_dv(s, w),
         stride_speed: speed,

@@ -92,6 +92,21 @@ impl Config {
         }
     }
 
+    /// One key of a section: for a setting that one part of the stack reads from
+    /// another's section, so each fact has one key (gravity and the control tick in
+    /// `[sim]`, the damping gain in `[driver]`).
+    pub fn key<T: DeserializeOwned>(&self, section: &str, key: &str) -> Result<T, ConfigError> {
+        let value =
+            self.table.get(section).and_then(|s| s.get(key)).cloned().ok_or_else(|| ConfigError::Section {
+                section: section.into(),
+                message: format!("'{key}' is missing"),
+            })?;
+        value.try_into().map_err(|e: toml::de::Error| ConfigError::Section {
+            section: section.into(),
+            message: format!("'{key}': {e}"),
+        })
+    }
+
     /// Section `name` as `T`.
     pub fn section<T: DeserializeOwned>(&self, name: &str) -> Result<T, ConfigError> {
         let value = self.table.get(name).cloned().unwrap_or(Value::Table(Table::new()));

@@ -105,19 +105,38 @@ fn arming_over_the_bus_request() {
 /// wbc, the driver and the fake robot at 1 kHz, datagrams passed directly;
 /// one fake physics step per cycle. Returns the fake's trunk height.
 fn stand_up(armed: bool, pose: StartPose, seconds: f64) -> (f64, Driver) {
+    stand_up_at(1000.0, armed, pose, seconds)
+}
+
+/// As `stand_up`, with the driver at `rate_hz` ([driver] rate_hz, `driver --rate`): the
+/// fake robot's 1 kHz physics holds each command for 1000 / rate_hz steps.
+fn stand_up_at(rate_hz: f64, armed: bool, pose: StartPose, seconds: f64) -> (f64, Driver) {
     let mut f = fake(pose);
-    let mut d = driver(armed);
+    let cfg = DriverConfig { rate_hz, ..DriverConfig::defaults() };
+    let mut d = Driver::new(cfg, &Robot::a1(), armed);
     let mut wbc = Wbc::a1_default();
     let user = UserCommand { mode: UserCommand::MODE_STAND, ..Default::default() };
-    for k in 0..(seconds * 1000.0) as i64 {
-        let now_us = k * 1000;
+    let (period_us, steps_per_cycle) = ((1e6 / rate_hz) as i64, (1000.0 / rate_hz).round() as usize);
+    for k in 0..(seconds * rate_hz) as i64 {
+        let now_us = k * period_us;
         let reply = f.on_datagram(&d.cycle(now_us)).expect("the fake takes the driver's datagrams");
         let state = d.on_datagram(&reply, now_us + 100).expect("the driver takes the fake's");
         let (command, _) = wbc.step(&state, None, &user);
         d.on_command(command, now_us + 200);
-        f.step();
+        for _ in 0..steps_per_cycle {
+            f.step();
+        }
     }
     (f.sim().truth().p_world_m[2], d)
+}
+
+#[test]
+fn at_500_hz_the_driver_stands_the_fake_robot_up_too() {
+    let (z, d) = stand_up_at(500.0, true, StartPose::Lie, 3.0);
+    assert_eq!(d.safety.trip(), None);
+    assert_eq!(d.safety.counters.trips, 0);
+    assert!(z > 0.26, "at 500 Hz: trunk at {z:.3} m after standing up from lying");
+    assert_eq!((d.counters.crc_errors, d.counters.lost_replies), (0, 0));
 }
 
 #[test]

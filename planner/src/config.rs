@@ -45,6 +45,9 @@ pub enum InertiaSource {
 #[serde(deny_unknown_fields)]
 pub struct PlannerConfig {
     pub rate_hz: f64,
+    /// Gravity, m/s²: `[sim] gravity_mps2`.
+    #[serde(skip)]
+    pub gravity_mps2: f64,
     pub max_speed_mps: f64,
     pub period_s: f64,
     pub duty: f64,
@@ -110,7 +113,8 @@ pub struct PlannerConfig {
 
 impl PlannerConfig {
     pub fn from_config(c: &bound_config::Config) -> Result<PlannerConfig, bound_config::ConfigError> {
-        let p: PlannerConfig = c.section("planner")?;
+        let mut p: PlannerConfig = c.section("planner")?;
+        p.gravity_mps2 = c.key("sim", "gravity_mps2")?;
         let bad = |m: &str| bound_config::ConfigError::Section { section: "planner".into(), message: m.into() };
         if !(p.period_s > 0.0 && p.duty > 0.0 && p.duty < 1.0) {
             return Err(bad("period_s must be > 0 and duty in (0, 1)"));

@@ -10,6 +10,7 @@
 //! config/bound.toml with its source; the single rigid body comes from the
 //! URDF through `bound-model`. [`process`] runs it on LCM.
 
+pub mod clock;
 pub mod config;
 pub mod gait;
 mod planner;
@@ -19,6 +20,7 @@ pub mod schedule;
 pub mod swing;
 pub mod templates;
 
+pub use clock::{FrozenClock, Stopwatch, WallClock};
 pub use config::PlannerConfig;
 pub use planner::{BodyModel, Planner, PlannerStats};
 pub use schedule::PlanSchedule;

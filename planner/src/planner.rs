@@ -8,7 +8,6 @@ use crate::templates::{self, StanceTime, Template, Touchdown};
 use bound_model::{stand_q_all, Leg, Robot};
 use bound_types::bound::{LegPlan, StateEstimate, UserCommand};
 use nalgebra::{Matrix3, Quaternion, Rotation3, UnitQuaternion, Vector3};
-use std::time::Instant;
 
 /// The unitree_guide controller's tuned body inertia (control.md), kg m².
 const UNITREE_GUIDE_INERTIA: [f64; 3] = [0.132, 0.3475, 0.3775];
@@ -84,6 +83,8 @@ pub struct Planner {
     last_tick: Option<i64>,
     solver: QpSolver,
     pub stats: PlannerStats,
+    /// Times the QP (the caller's clock; see [`crate::clock`]).
+    clock: Box<dyn crate::Stopwatch>,
 }
 
 /// An estimate the planner can use: every value finite and a unit quaternion
@@ -163,8 +164,8 @@ impl Planner {
         Planner {
             model: BodyModel::from_robot(robot, &cfg),
             gait: Gait::bounding(&cfg),
+            gravity: cfg.gravity_mps2,
             cfg,
-            gravity: 9.81,
             bound_start_utime: None,
             prev_stance: [true; 4],
             touchdown: [None; 2],
@@ -177,7 +178,15 @@ impl Planner {
             last_tick: None,
             solver: QpSolver::default(),
             stats: PlannerStats::default(),
+            clock: Box::new(crate::WallClock::default()),
         }
+    }
+
+    /// This planner timing its QP with `clock` (a [`FrozenClock`](crate::FrozenClock)
+    /// makes every plan deterministic, `qp_solve_us` included).
+    pub fn with_clock(mut self, clock: Box<dyn crate::Stopwatch>) -> Planner {
+        self.clock = clock;
+        self
     }
 
     /// Forgets the gait, touchdowns, swing starts and heading: after a swap of
@@ -306,7 +315,7 @@ impl Planner {
 
         // Forces.
         if let Some(t) = &target {
-            let started = Instant::now();
+            let started_us = self.clock.now_us();
             let (a_lin, a_ang) = self.body_pd(t, &com, &v_com, &rot, &w);
             let inertia_world = r * self.model.inertia_kgm2 * r.transpose();
             let m = self.model.mass_kg;
@@ -349,7 +358,7 @@ impl Planner {
                 }
                 QpOutcome::NoStance => [Vector3::zeros(); 4],
             };
-            plan.qp_solve_us = started.elapsed().as_secs_f32() * 1e6;
+            plan.qp_solve_us = (self.clock.now_us() - started_us) as f32;
             self.f_prev = f;
             for i in 0..4 {
                 put(&mut plan.f_world_n[i], &f[i]);

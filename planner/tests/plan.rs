@@ -50,6 +50,22 @@ fn standing_at_the_target_height_carries_the_weight() {
     assert!(plan.qp_solve_us > 0.0 && plan.qp_iterations > 0);
 }
 
+/// Gravity is `[sim] gravity_mps2`, the one key for it (the planner had 9.81 built in).
+#[test]
+fn standing_carries_the_configured_gravity() {
+    let cfg = bound_config::Config::with_overrides("[sim]\ngravity_mps2 = 5.0\n", "moon.toml").unwrap();
+    let mut planner = Planner::new(bound_planner::PlannerConfig::from_config(&cfg).unwrap(), &bound_model::Robot::a1());
+    let h = planner.config().stand_height_m;
+    let cmd = UserCommand { mode: UserCommand::MODE_STAND, ..Default::default() };
+    let mut plan = LegPlan::default();
+    for k in 0..5 {
+        plan = planner.step(&estimate(&planner, 2 * k, h, 0.0), &cmd);
+    }
+    let weight = planner.model().mass_kg * 5.0;
+    let f = net_force(&plan);
+    assert!((f.z - weight).abs() < 0.05 * weight, "net {f} vs m g {weight} at g = 5 m/s²");
+}
+
 #[test]
 fn damping_plans_no_force() {
     let mut planner = Planner::a1_default();

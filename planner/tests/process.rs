@@ -49,6 +49,12 @@ fn plans_every_second_estimate_with_the_latest_command() {
             bus.publish(channels::STATE_ESTIMATE, &standing_estimate(&reference, tick)).unwrap();
             std::thread::sleep(Duration::from_millis(2));
         }
+        // One lost estimate must fail the test, not hang it: stop the planner after a deadline.
+        let deadline = std::time::Instant::now() + Duration::from_secs(5);
+        while !h.is_finished() && std::time::Instant::now() < deadline {
+            std::thread::sleep(Duration::from_millis(10));
+        }
+        stop.store(true, std::sync::atomic::Ordering::Relaxed);
         let report = h.join().unwrap();
         assert_eq!((report.estimates, report.plans), (19, 10), "{report:?}");
     });

@@ -23,6 +23,8 @@ pub struct SimConfig {
     pub restitution: f64,
     pub collision_margin_m: f64,
     pub self_collision: bool,
+    /// The A1's damping gain in `MODE_DAMPING`, N m s/rad: `[driver] damping_kd`.
+    #[serde(skip)]
     pub damping_kd: f64,
     pub actuator: ActuatorModel,
     pub armature_kgm2: f64,
@@ -69,7 +71,8 @@ pub enum StartPose {
 impl SimConfig {
     /// The `[sim]` section of a merged configuration.
     pub fn from_config(c: &bound_config::Config) -> Result<SimConfig, bound_config::ConfigError> {
-        let s: SimConfig = c.section("sim")?;
+        let mut s: SimConfig = c.section("sim")?;
+        s.damping_kd = c.key("driver", "damping_kd")?;
         let bad = |m: &str| bound_config::ConfigError::Section { section: "sim".into(), message: m.into() };
         if !(s.dt_s > 0.0 && s.dt_s <= 0.01) {
             return Err(bad("dt_s must be in (0, 0.01] s"));

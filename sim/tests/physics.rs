@@ -216,6 +216,18 @@ fn config_overrides_take_effect_and_bad_ones_are_refused() {
     let c = bound_config::Config::with_overrides("[sim]\nfriction = 0.3\nstart_pose = \"lie\"\n", "test.toml").unwrap();
     let cfg = SimConfig::from_config(&c).unwrap();
     assert_eq!((cfg.friction, cfg.start_pose), (0.3, StartPose::Lie));
+    // The damping gain is the driver's key, the one for the A1's damping mode (the sim had its own).
+    let c = bound_config::Config::with_overrides("[driver]\ndamping_kd = 5.0\n", "test.toml").unwrap();
+    let mut sim = Sim::new(SimConfig::from_config(&c).unwrap(), bound_model::Robot::a1()).unwrap();
+    let damping = A1Command { mode: A1Command::MODE_DAMPING, ..Default::default() };
+    run(&mut sim, &damping, 100);
+    let dq = sim.joints().1[2];
+    sim.step(&damping);
+    assert!(dq.abs() > 1e-3, "the calf is moving under damping ({dq} rad/s)");
+    assert!((sim.applied_torques()[2] + 5.0 * dq).abs() < 1e-9, "tau {} for dq {dq}", sim.applied_torques()[2]);
+    assert_eq!(sim.config().damping_kd, 5.0);
+    let c = bound_config::Config::with_overrides("[sim]\ndamping_kd = 5.0\n", "test.toml").unwrap_err();
+    assert!(c.to_string().contains("'sim.damping_kd' is not a setting of bound"), "{c}");
     let c = bound_config::Config::with_overrides("[sim]\ndt_s = 0.5\n", "test.toml").unwrap();
     assert!(SimConfig::from_config(&c).unwrap_err().to_string().contains("dt_s"));
 }

@@ -70,17 +70,21 @@ fn payloads(path: &std::path::Path, channel: &str) -> Vec<Vec<u8>> {
         .collect()
 }
 
-#[test]
-fn over_lcm_in_lockstep_equals_in_process() {
+/// `bound run` with `extra` arguments in process and over LCM (on `port`) give the
+/// same states, commands and estimates, message for message.
+fn over_lcm_equals_in_process(extra: &[&str], port: u16) {
     bound_tests::require_private_netns();
     let _machine = bound_tests::exclusive();
     let dir = tempfile::tempdir().unwrap();
     let (inproc, over) = (dir.path().join("in.lcm"), dir.path().join("over.lcm"));
-    let common = ["run", "--speed", "1", "--stand", "0.5", "--duration", "1.5"];
-    run_ok(bound().args(common).arg("--log").arg(&inproc));
+    let common: Vec<&str> = ["run", "--speed", "1", "--stand", "0.5", "--duration", "1.5"]
+        .into_iter()
+        .chain(extra.iter().copied())
+        .collect();
+    run_ok(bound().args(&common).arg("--log").arg(&inproc));
     let out = run_ok(
-        bound_tests::bound_on("udpm://239.255.76.67:17901?ttl=0")
-            .args(common)
+        bound_tests::bound_on(&format!("udpm://239.255.76.67:{port}?ttl=0"))
+            .args(&common)
             .args(["--over-lcm", "--run-dir"])
             .arg(dir.path().join("run"))
             .arg("--log")
@@ -92,12 +96,32 @@ fn over_lcm_in_lockstep_equals_in_process() {
         assert_eq!(a.len(), 2000, "{channel}: in process");
         assert!(b.len() >= a.len(), "{channel}: {} over LCM, {} in process", b.len(), a.len());
         let first = a.iter().zip(&b).position(|(x, y)| x != y);
-        assert_eq!(first, None, "{channel}: over LCM and in process differ at message {first:?}");
+        assert_eq!(first, None, "{extra:?} {channel}: over LCM and in process differ at message {first:?}");
     }
     for name in ["sim", "wbc", "planner"] {
         let log = std::fs::read_to_string(dir.path().join("run").join(format!("{name}.log"))).unwrap();
         assert!(log.contains("0 lockstep timeouts"), "{name}: {log}");
     }
+}
+
+#[test]
+fn over_lcm_in_lockstep_equals_in_process() {
+    over_lcm_equals_in_process(&[], 17901);
+}
+
+/// With sensor noise on, in MuJoCo: the sim process publishes the same noisy state the
+/// in-process loop uses (it drew the noise a second time before: the runs differed).
+#[test]
+fn over_lcm_equals_in_process_with_sensor_noise_in_mujoco() {
+    let dir = tempfile::tempdir().unwrap();
+    let cfg = dir.path().join("noisy.toml");
+    std::fs::write(
+        &cfg,
+        "[sim]\nq_noise_rad = 0.001\ndq_noise_radps = 0.05\ngyro_noise_radps = 0.01\naccel_noise_mps2 = 0.1\n",
+    )
+    .unwrap();
+    let cfg = cfg.display().to_string();
+    over_lcm_equals_in_process(&["--engine", "mujoco", "--config", &cfg], 17902);
 }
 
 #[test]

@@ -8,7 +8,15 @@ pub struct WbcConfig {
     pub plan_stale_ms: f64,
     pub absurd_q_rad: f64,
     pub absurd_dq_radps: f64,
+    /// The A1's damping gain, N m s/rad: `[driver] damping_kd`.
+    #[serde(skip)]
     pub damping_kd: f64,
+    /// Gravity, m/s²: `[sim] gravity_mps2`.
+    #[serde(skip)]
+    pub gravity_mps2: f64,
+    /// The control tick, s: `[sim] dt_s`.
+    #[serde(skip)]
+    pub tick_s: f64,
     pub stand_up_s: f64,
     pub stand_kp: f64,
     pub stand_kd: f64,
@@ -44,7 +52,10 @@ pub struct WbcConfig {
 
 impl WbcConfig {
     pub fn from_config(c: &bound_config::Config) -> Result<WbcConfig, bound_config::ConfigError> {
-        let w: WbcConfig = c.section("wbc")?;
+        let mut w: WbcConfig = c.section("wbc")?;
+        w.damping_kd = c.key("driver", "damping_kd")?;
+        w.gravity_mps2 = c.key("sim", "gravity_mps2")?;
+        w.tick_s = c.key("sim", "dt_s")?;
         if !(w.stand_up_s > 0.0 && w.plan_stale_ms > 0.0) {
             return Err(bound_config::ConfigError::Section {
                 section: "wbc".into(),

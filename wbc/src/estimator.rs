@@ -17,7 +17,6 @@ use nalgebra::{DMatrix, DVector, Quaternion, UnitQuaternion, Vector3};
 
 const N: usize = 18;
 const M: usize = 28;
-const GRAVITY: f64 = 9.81;
 
 pub struct Estimator {
     cfg: WbcConfig,
@@ -93,11 +92,11 @@ impl Estimator {
             }
             self.initialised = true;
         }
-        let dt = self.last_utime.map_or(0.001, |u| ((s.utime - u) as f64 * 1e-6).clamp(1e-4, 0.02));
+        let dt = self.last_utime.map_or(self.cfg.tick_s, |u| ((s.utime - u) as f64 * 1e-6).clamp(1e-4, 0.02));
         self.last_utime = Some(s.utime);
         let c = &self.cfg;
         // Predict.
-        let a_world = r * accel - Vector3::new(0.0, 0.0, GRAVITY);
+        let a_world = r * accel - Vector3::new(0.0, 0.0, self.cfg.gravity_mps2);
         let mut f = DMatrix::identity(N, N);
         for k in 0..3 {
             f[(k, 3 + k)] = dt;

@@ -50,11 +50,11 @@ pub struct WbcStats {
     pub missed_states: u64,
 }
 
-/// A tick this far past the previous one (or not after it) is a new source,
-/// not lost or skipped states: 0.5 s at 1 kHz. (A restarted source counts
-/// from 0 again and a swapped one changes `source`; a machine that stalls for
-/// tens of ms must not reset the estimator in the middle of a stride.)
-const MAX_TICK_GAP: i64 = 500;
+/// A tick this much later than the previous one (or not after it) is a new
+/// source, not lost or skipped states, s. (A restarted source counts from 0
+/// again and a swapped one changes `source`; a machine that stalls for tens
+/// of ms must not reset the estimator in the middle of a stride.)
+const NEW_SOURCE_GAP_S: f64 = 0.5;
 
 pub struct Wbc {
     cfg: WbcConfig,
@@ -150,8 +150,9 @@ impl Wbc {
     pub fn step(&mut self, s: &A1State, plan: Option<&LegPlan>, cmd: &UserCommand) -> (A1Command, StateEstimate) {
         self.stats.steps += 1;
         // A few lost states are not a new source; going back or far ahead is.
-        let jumped = self.last_tick.is_some_and(|t| s.tick <= t || s.tick > t + MAX_TICK_GAP);
-        self.stats.missed_states += self.last_tick.map_or(0, |t| (s.tick - t - 1).clamp(0, MAX_TICK_GAP) as u64);
+        let max_gap = (NEW_SOURCE_GAP_S / self.cfg.tick_s).round() as i64;
+        let jumped = self.last_tick.is_some_and(|t| s.tick <= t || s.tick > t + max_gap);
+        self.stats.missed_states += self.last_tick.map_or(0, |t| (s.tick - t - 1).clamp(0, max_gap) as u64);
         let switched = self.last_source.as_deref().is_some_and(|src| src != s.source);
         if jumped || switched {
             self.stats.source_changes += 1;
@@ -244,7 +245,7 @@ impl Wbc {
             let hip_body = self.robot.leg(leg).hip_position();
             let (tau, q_des, dq_des, kp, kd) = if plan.stance[i] {
                 self.stance_ticks[i] += 1;
-                let n_stance = (1.0 / f64::from(plan.phase_rate_hz[i]).max(1e-3) * 1000.0).max(1.0);
+                let n_stance = (1.0 / (f64::from(plan.phase_rate_hz[i]).max(1e-3) * self.cfg.tick_s)).max(1.0);
                 let com_driving = plan.template_id == UserCommand::TEMPLATE_COM;
                 let ramp = if com_driving && !c.com_force_ramp {
                     1.0

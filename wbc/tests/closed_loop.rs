@@ -250,26 +250,16 @@ fn stance_joint_rates_follow_the_planned_hip_velocity() {
 }
 
 /// Stand, then bound with `template`, the command ramping to 1 m/s at 0.5 m/s², in
-/// `engine`: it must not fall (the stack's one definition), nor tilt past 0.6 rad, and
-/// it must move. (CoM driving holds the trunk lowest: 0.17 m at the lowest, measured.)
+/// `engine`: it must not fall (the stack's one definition of a fall) and it must move.
 fn bounds_at_1_mps(engine: Engine, template_id: i8) {
     let mut st = Stack::a1_in(engine);
     run(&mut st, &cmd(UserCommand::MODE_STAND), 2000);
     let x0 = st.sim.truth().p_world_m[0];
-    let mut worst_tilt = 0.0f64;
     let ramp = |k: usize| UserCommand { template_id, ..slip_ramp(1.0)(k) };
     run_with(&mut st, 4000, ramp, |_, t| {
-        assert!(
-            bound_stack::Fall::of(&t.truth).is_none(),
-            "{engine}, template {template_id}: fell at tick {}",
-            t.state.tick
-        );
-        let q = t.truth.quat;
-        let (roll, pitch, _) =
-            nalgebra::UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(q[0], q[1], q[2], q[3])).euler_angles();
-        worst_tilt = worst_tilt.max(roll.abs()).max(pitch.abs());
+        let fall = bound_stack::Fall::of(&t.truth);
+        assert!(fall.is_none(), "{engine}, template {template_id}: {fall:?} at tick {}", t.state.tick);
     });
-    assert!(worst_tilt < 0.6, "{engine}, template {template_id}: tilted {worst_tilt} rad");
     let travelled = st.sim.truth().p_world_m[0] - x0;
     assert!(travelled > 1.0, "{engine}, template {template_id}: bounded forward only {travelled} m in 4 s");
 }
@@ -334,4 +324,54 @@ fn com_driving_can_skip_the_force_ramp_in() {
     assert!(com_full > 0.5, "a 30 N foot force takes torque: {com_full} N m");
     assert!((com_ramped / com_full - ramp).abs() < 0.01, "{com_ramped} / {com_full} against {ramp}");
     assert!((slip / com_full - ramp).abs() < 0.01, "SLIP keeps the ramp: {slip} / {com_full}");
+}
+
+/// Gravity is `[sim] gravity_mps2` for the estimator too (it had 9.81 built in): standing
+/// under a lighter gravity, the estimate holds the true height; with 9.81 it does not.
+#[test]
+fn the_estimator_uses_the_configured_gravity() {
+    let cfg = bound_config::Config::with_overrides("[sim]\ngravity_mps2 = 5.0\n", "light.toml").unwrap();
+    let height_error = |wbc_cfg: WbcConfig| {
+        let sim = Sim::new(bound_sim::SimConfig::from_config(&cfg).unwrap(), Robot::a1()).unwrap();
+        let planner = Planner::new(bound_planner::PlannerConfig::from_config(&cfg).unwrap(), &Robot::a1());
+        let mut st = Stack::new(sim, Wbc::new(wbc_cfg, Robot::a1()), planner, PlanSchedule::defaults());
+        let mut worst = 0.0f64;
+        run_with(
+            &mut st,
+            2000,
+            |_| cmd(UserCommand::MODE_STAND),
+            |k, t| {
+                if k > 500 {
+                    worst = worst.max((f64::from(t.estimate.p_world_m[2]) - t.truth.p_world_m[2]).abs());
+                }
+            },
+        );
+        worst
+    };
+    let configured = WbcConfig::from_config(&cfg).unwrap();
+    assert_eq!(configured.gravity_mps2, 5.0);
+    let right = height_error(configured.clone());
+    let wrong = height_error(WbcConfig { gravity_mps2: 9.81, ..configured });
+    assert!(right < 0.01, "height estimate off by {right} m under the configured gravity");
+    assert!(wrong > 2.0 * right, "a built-in 9.81 is off by {wrong} m (configured: {right} m)");
+}
+
+/// The control tick is `[sim] dt_s` (wbc counted 1 kHz ticks): at a 2 ms tick, 0.4 s of
+/// missed states are a stall and 0.6 s a new source.
+#[test]
+fn a_new_source_is_told_by_time_on_any_tick() {
+    let cfg = bound_config::Config::with_overrides("[sim]\ndt_s = 0.002\n", "500hz.toml").unwrap();
+    let mut wbc = Wbc::new(WbcConfig::from_config(&cfg).unwrap(), Robot::a1());
+    let user = cmd(UserCommand::MODE_STAND);
+    let mut s = Sim::a1_default().state();
+    wbc.step(&s, None, &user);
+    s.tick += 200;
+    s.utime += 400_000;
+    wbc.step(&s, None, &user);
+    assert_eq!(wbc.stats.source_changes, 0, "0.4 s at 2 ms ticks is a stall");
+    assert_eq!(wbc.stats.missed_states, 199);
+    s.tick += 300;
+    s.utime += 600_000;
+    wbc.step(&s, None, &user);
+    assert_eq!(wbc.stats.source_changes, 1, "0.6 s is a new source");
 }
