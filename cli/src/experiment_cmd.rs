@@ -73,12 +73,18 @@ pub struct PaperArgs {
     /// Holding the top command after the ramp, s.
     #[arg(long, default_value_t = 3.0, value_parser = crate::arg_checks::non_negative, allow_negative_numbers = true)]
     hold: f64,
-    /// Conditions: "paper" lays config/experiment/paper.toml (no motor derating, and CoM
-    /// driving with the authors' settings for it: +-0.2 m/s velocity clamp, late gains, trunk
-    /// at 0.318 m, no compensation or ramp-in) over config/bound.toml; "ours" runs
-    /// config/bound.toml as it is (CoM driving like for like with LIP and SLIP).
+    /// Conditions: "paper" lays config/experiment/paper.toml over config/bound.toml (the
+    /// authors' Gazebo actuator, foot friction 0.6, legs colliding, and CoM driving with the
+    /// authors' settings for it: +-0.2 m/s velocity clamp, late gains, trunk at 0.318 m, no
+    /// compensation or ramp-in); "a1" lays config/experiment/a1.toml (a real A1 as far as
+    /// sourced: the linear motor curve, rotor inertia, joint friction, one cycle of latency,
+    /// sensor noise, legs colliding); "ours" runs config/bound.toml as it is.
     #[arg(long, value_enum, default_value_t = Conditions::Paper)]
     conditions: Conditions,
+    /// Physics engine: bullet, mujoco, or both (side by side: one folder each, and a summary
+    /// of the two).
+    #[arg(long, value_enum, default_value_t = EngineChoice::Bullet)]
+    engine: EngineChoice,
     /// Settings over the conditions.
     #[arg(long, value_name = "FILE")]
     config: Option<PathBuf>,
@@ -87,8 +93,29 @@ pub struct PaperArgs {
 #[derive(clap::ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Conditions {
     Paper,
+    A1,
     Ours,
 }
+
+#[derive(clap::ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
+pub enum EngineChoice {
+    Bullet,
+    Mujoco,
+    Both,
+}
+
+impl EngineChoice {
+    fn engines(self) -> Vec<bound_sim::Engine> {
+        match self {
+            EngineChoice::Bullet => vec![bound_sim::Engine::Bullet],
+            EngineChoice::Mujoco => vec![bound_sim::Engine::Mujoco],
+            EngineChoice::Both => bound_sim::Engine::ALL.to_vec(),
+        }
+    }
+}
+
+/// A real A1 as far as sourced (the file beside config/bound.toml).
+const A1_CONDITIONS: &str = include_str!("../../config/experiment/a1.toml");
 
 /// The authors' conditions (one source: the file beside config/bound.toml).
 const PAPER_CONDITIONS: &str = include_str!("../../config/experiment/paper.toml");
@@ -96,8 +123,10 @@ const PAPER_CONDITIONS: &str = include_str!("../../config/experiment/paper.toml"
 /// config/bound.toml, then the conditions, then the user's file.
 fn experiment_config(args: &PaperArgs) -> Result<bound_config::Config> {
     let mut cfg = bound_config::Config::defaults();
-    if args.conditions == Conditions::Paper {
-        cfg = cfg.overlaid(PAPER_CONDITIONS, "config/experiment/paper.toml")?;
+    match args.conditions {
+        Conditions::Paper => cfg = cfg.overlaid(PAPER_CONDITIONS, "config/experiment/paper.toml")?,
+        Conditions::A1 => cfg = cfg.overlaid(A1_CONDITIONS, "config/experiment/a1.toml")?,
+        Conditions::Ours => {}
     }
     if let Some(p) = &args.config {
         let text = std::fs::read_to_string(p).with_context(|| format!("cannot read {}", p.display()))?;
@@ -117,6 +146,8 @@ struct TemplateRun {
     name: &'static str,
     log: PathBuf,
     fell_at: Option<f64>,
+    /// Steps on which the legs touched each other.
+    leg_contact_steps: u64,
 }
 
 fn run_template(
@@ -137,17 +168,46 @@ fn run_template(
     let log = dir.join(format!("{name}.lcm"));
     pb.set_length(steps);
     pb.set_prefix(name);
-    run_cmd::in_process(Some(&log), cfg, &sc, steps, &mut m, &pb)?;
-    Ok(TemplateRun { name, log, fell_at: m.fell_at })
+    let stats = run_cmd::in_process(Some(&log), cfg, &sc, steps, &mut m, &pb)?;
+    Ok(TemplateRun { name, log, fell_at: m.fell_at, leg_contact_steps: stats.self_contact_steps })
 }
 
 fn paper(args: PaperArgs) -> Result<()> {
-    let cfg = experiment_config(&args)?;
-    crate::arg_checks::speed_command(&cfg, "--top", args.top)?;
+    let base = experiment_config(&args)?;
+    crate::arg_checks::speed_command(&base, "--top", args.top)?;
     let dir =
         args.out.clone().unwrap_or_else(|| PathBuf::from(format!("runs/paper-{}", bound_bus::now_utime() / 1_000_000)));
     std::fs::create_dir_all(&dir).with_context(|| format!("cannot create {}", dir.display()))?;
-    eprintln!("experiment paper: com, lip, slip; {}; in {}", command_text(&args), dir.display());
+    let engines = args.engine.engines();
+    let mut summaries = Vec::new();
+    for &engine in &engines {
+        let cfg = crate::with_engine(base.clone(), Some(engine))?;
+        let edir = if engines.len() > 1 { dir.join(engine.name()) } else { dir.clone() };
+        std::fs::create_dir_all(&edir).with_context(|| format!("cannot create {}", edir.display()))?;
+        eprintln!("experiment paper: com, lip, slip in {engine}; {}; in {}", command_text(&args), edir.display());
+        summaries.push((engine, paper_in(&args, &cfg, &edir)?));
+    }
+    let summary = if summaries.len() == 1 {
+        summaries.pop().expect("one engine").1
+    } else {
+        let both = json!({ "engines": summaries.iter().map(|(e, s)| (e.name().to_string(), s.clone())).collect::<serde_json::Map<_, _>>() });
+        std::fs::write(dir.join("summary.json"), serde_json::to_string_pretty(&both)? + "\n")?;
+        let md = engines_md(&both);
+        std::fs::write(dir.join("summary.md"), &md)?;
+        print!("{md}");
+        both
+    };
+    if let Some(j) = &args.json {
+        std::fs::write(j, serde_json::to_string_pretty(&summary)? + "\n")
+            .with_context(|| format!("cannot write {}", j.display()))?;
+    }
+    eprintln!("experiment paper: figures and logs in {}", dir.display());
+    Ok(())
+}
+
+/// The three templates in the engine of `cfg`: runs, summary (returned, and written with
+/// the figures into `dir`).
+fn paper_in(args: &PaperArgs, cfg: &bound_config::Config, dir: &Path) -> Result<Value> {
     let bars = indicatif::MultiProgress::new();
     let style =
         indicatif::ProgressStyle::with_template("{prefix:>5} {bar:40} {percent}% {msg}").expect("valid template");
@@ -159,7 +219,7 @@ fn paper(args: PaperArgs) -> Result<()> {
             s.spawn(|| loop {
                 let Some(name) = queue.lock().expect("queue").pop() else { break };
                 let pb = bars.add(indicatif::ProgressBar::new(1).with_style(style.clone()));
-                let r = run_template(name, &args, &cfg, &dir, pb);
+                let r = run_template(name, args, cfg, dir, pb);
                 results.lock().expect("results").push((name, r));
             });
         }
@@ -169,7 +229,7 @@ fn paper(args: PaperArgs) -> Result<()> {
         runs.push(r.with_context(|| format!("the {name} run failed"))?);
     }
     runs.sort_by_key(|r| TEMPLATES.iter().position(|t| *t == r.name));
-    let planner_cfg = bound_planner::PlannerConfig::from_config(&cfg)?;
+    let planner_cfg = bound_planner::PlannerConfig::from_config(cfg)?;
     let (period_s, gravity_mps2) = (planner_cfg.period_s, planner_cfg.gravity_mps2);
     let analysed: Vec<(TemplateRun, Series, Figures)> = runs
         .into_iter()
@@ -181,18 +241,56 @@ fn paper(args: PaperArgs) -> Result<()> {
         .collect::<Result<_>>()?;
     // The highest (stride-averaged) speed every template reached, tracked or not.
     let common = analysed.iter().map(|(_, _, f)| f.reached_mps).fold(f64::INFINITY, f64::min);
-    let summary = summary_json(&args, &cfg, &analysed, common);
-    let text = serde_json::to_string_pretty(&summary)? + "\n";
-    std::fs::write(dir.join("summary.json"), &text)?;
-    if let Some(j) = &args.json {
-        std::fs::write(j, &text).with_context(|| format!("cannot write {}", j.display()))?;
-    }
+    let summary = summary_json(args, cfg, &analysed, common);
+    std::fs::write(dir.join("summary.json"), serde_json::to_string_pretty(&summary)? + "\n")?;
     let md = summary_md(&summary);
     std::fs::write(dir.join("summary.md"), &md)?;
-    draw(&dir, &analysed)?;
+    draw(dir, &analysed)?;
     print!("{md}");
-    eprintln!("experiment paper: figures and logs in {}", dir.display());
-    Ok(())
+    Ok(summary)
+}
+
+/// The engines side by side: one row per template and engine, then each engine's summary.
+fn engines_md(both: &Value) -> String {
+    let mut md = String::from("# The paper's experiment in two engines\n\n");
+    md += "| template | engine | top tracked m/s (command) | highest m/s | fell at s | pitch amplitude rad | fastest joint rad/s | joint speed p99.9 rad/s | leg contact steps | CoT |\n|---|---|---|---|---|---|---|---|---|---|\n";
+    let engines = both["engines"].as_object().cloned().unwrap_or_default();
+    for (name, _, _) in PAPER {
+        for (engine, s) in &engines {
+            let t = &s["templates"][name];
+            if t.is_null() {
+                continue;
+            }
+            md += &format!(
+                "| {name} | {engine} | {} ({}) | {} | {} | {} | {} | {} | {} | {} |\n",
+                fmt(&t["top_speed_mps"], 2),
+                fmt(&t["top_command_mps"], 2),
+                fmt(&t["reached_mps"], 2),
+                fmt(&t["fell_at_s"], 1),
+                fmt(&t["pitch_amp_rad"], 3),
+                fmt(&t["max_joint_speed_radps"], 1),
+                fmt(&t["joint_speed_p999_radps"], 1),
+                t["leg_contact_steps"],
+                fmt(&t["cot"], 2),
+            );
+        }
+    }
+    for (engine, s) in &engines {
+        md += &format!(
+            "\n## {engine}\n\n{}",
+            summary_md(s).replacen("# The paper's experiment: CoM driving vs LIP vs SLIP\n\n", "", 1)
+        );
+    }
+    md
+}
+
+/// The `q` quantile of `x` (0 for none), nearest rank.
+fn quantile(mut x: Vec<f64>, q: f64) -> f64 {
+    if x.is_empty() {
+        return 0.0;
+    }
+    x.sort_by(f64::total_cmp);
+    x[((q * x.len() as f64).ceil() as usize).clamp(1, x.len()) - 1]
 }
 
 /// The figures of one run.
@@ -215,6 +313,8 @@ pub struct Figures {
     pub top_command_mps: f64,
     /// The fastest joint in the top speed's window, rad/s (the A1's limit: 21).
     pub max_joint_speed_radps: f64,
+    /// 99.9th percentile of the fastest joint's |dq| over the window, rad/s.
+    pub joint_speed_p999_radps: f64,
     pub cot: f64,
     /// The highest stride-averaged speed, m/s.
     pub reached_mps: f64,
@@ -319,6 +419,7 @@ pub fn figures(s: &Series, fell_at: Option<f64>, stand_s: f64, period_s: f64, gr
         peak_fz_rear_smoothed_n: in_window(&trailing_mean(&s.grf_rear, FORCE_SMOOTHING_S), last).fold(0.0, f64::max),
         top_command_mps: if top > 0.0 { at(&s.t_cmd, w.1).unwrap_or(0.0) } else { 0.0 },
         max_joint_speed_radps: in_window(&s.joint_speed, w).fold(0.0, f64::max),
+        joint_speed_p999_radps: quantile(in_window(&s.joint_speed, w).collect(), 0.999),
         // Not defined for a robot that is not moving forward.
         cot: if v >= MIN_TRACKED_MPS { mean(in_window(&s.power, w)) / (mass_kg * gravity_mps2 * v) } else { f64::NAN },
         reached_mps: speed.iter().map(|p| p.1).fold(0.0, f64::max),
@@ -407,6 +508,8 @@ fn summary_json(
                 "peak_fz_rear_10ms_n": f.peak_fz_rear_smoothed_n,
                 "top_command_mps": f.top_command_mps,
                 "max_joint_speed_radps": f.max_joint_speed_radps,
+                "joint_speed_p999_radps": f.joint_speed_p999_radps,
+                "leg_contact_steps": r.leg_contact_steps,
                 "cot": f.cot,
                 "hip_rmse_front_m": f.hip_rmse_front_m,
                 "hip_rmse_rear_m": f.hip_rmse_rear_m,
@@ -504,14 +607,14 @@ fn summary_md(s: &Value) -> String {
         set["command"].as_str().unwrap_or(""),
         set["tracking"].as_str().unwrap_or("")
     );
-    md += "| template | top tracked speed m/s (command) | paper (Gazebo) | highest speed m/s | fell at s | pitch amplitude rad | pitch mean rad | paper pitch | peak Fz front / rear N (10 ms mean) | fastest joint rad/s | CoT |\n|---|---|---|---|---|---|---|---|---|---|---|\n";
+    md += "| template | top tracked speed m/s (command) | paper (Gazebo) | highest speed m/s | fell at s | pitch amplitude rad | pitch mean rad | paper pitch | peak Fz front / rear N (10 ms mean) | fastest joint rad/s (p99.9) | leg contact steps | CoT |\n|---|---|---|---|---|---|---|---|---|---|---|---|\n";
     for (name, paper_speed, paper_pitch) in PAPER {
         let t = &s["templates"][name];
         if t.is_null() {
             continue;
         }
         md += &format!(
-            "| {name} | {} ({}) | {paper_speed} | {} | {} | {} | {} | {paper_pitch} | {} / {} ({} / {}) | {} | {} |\n",
+            "| {name} | {} ({}) | {paper_speed} | {} | {} | {} | {} | {paper_pitch} | {} / {} ({} / {}) | {} ({}) | {} | {} |\n",
             fmt(&t["top_speed_mps"], 2),
             fmt(&t["top_command_mps"], 2),
             fmt(&t["reached_mps"], 2),
@@ -523,6 +626,8 @@ fn summary_md(s: &Value) -> String {
             fmt(&t["peak_fz_front_10ms_n"], 0),
             fmt(&t["peak_fz_rear_10ms_n"], 0),
             fmt(&t["max_joint_speed_radps"], 1),
+            fmt(&t["joint_speed_p999_radps"], 1),
+            t["leg_contact_steps"],
             fmt(&t["cot"], 2),
         );
     }

@@ -68,6 +68,9 @@ struct ProcessSpec {
 struct LaunchSection {
     #[serde(default)]
     source: Option<String>,
+    /// Physics engine of the simulated processes (`sim`, `fake-a1`): "bullet" or "mujoco".
+    #[serde(default)]
+    engine: Option<String>,
 }
 
 #[derive(Debug, Clone, Deserialize)]
@@ -87,6 +90,10 @@ impl LaunchFile {
         }
         if let Some(p) = f.process.iter().find(|p| p.command.is_empty() && p.program.is_none()) {
             bail!("launch file {origin}: process '{}' has an empty command", p.name);
+        }
+        if let Some(e) = &f.launch.engine {
+            bound_sim::Engine::from_name(e)
+                .map_err(|why| anyhow::anyhow!("launch file {origin}: [launch] engine: {why}"))?;
         }
         let groups = f.groups();
         match &f.launch.source {
@@ -132,6 +139,18 @@ pub struct LaunchArgs {
     /// Run folder (default runs/launch-<time>).
     #[arg(long, value_name = "DIR")]
     run_dir: Option<PathBuf>,
+    /// Physics engine of the simulated processes (over the file's [launch] engine; default bullet).
+    #[arg(long, value_enum)]
+    engine: Option<crate::EngineArg>,
+}
+
+/// The simulated processes (`sim`, `fake-a1`) of `file` run in `engine`.
+fn set_engine(file: &mut LaunchFile, engine: bound_sim::Engine) {
+    for p in file.process.iter_mut().filter(|p| p.program.is_none()) {
+        if matches!(p.command.first().map(String::as_str), Some("sim" | "fake-a1")) {
+            p.command.extend(["--engine".to_string(), engine.name().to_string()]);
+        }
+    }
 }
 
 struct Running {
@@ -254,7 +273,16 @@ impl Supervisor {
 }
 
 pub fn run(url: Option<&str>, args: LaunchArgs) -> Result<()> {
-    let (file, text) = load(&args.which)?;
+    let (mut file, text) = load(&args.which)?;
+    let engine = match (args.engine, &file.launch.engine) {
+        (Some(e), _) => Some(e.engine()),
+        (None, Some(name)) => Some(bound_sim::Engine::from_name(name).map_err(anyhow::Error::msg)?),
+        (None, None) => None,
+    };
+    if let Some(e) = engine {
+        set_engine(&mut file, e);
+        eprintln!("launch: simulated processes in {e}");
+    }
     let dir = args
         .run_dir
         .clone()

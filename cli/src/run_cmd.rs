@@ -78,7 +78,7 @@ pub(crate) fn in_process(
     steps: u64,
     m: &mut Metrics,
     pb: &indicatif::ProgressBar,
-) -> Result<()> {
+) -> Result<bound_sim::SimStats> {
     let mut sc = sc.clone();
     let robot = bound_model::Robot::a1();
     let mut stack = Stack::from_config(cfg, &robot)?;
@@ -114,7 +114,7 @@ pub(crate) fn in_process(
     if let Some(log) = &mut log {
         log.flush()?;
     }
-    Ok(())
+    Ok(stack.sim.stats.clone())
 }
 
 pub(crate) fn progress(steps: u64) -> indicatif::ProgressBar {

@@ -231,19 +231,25 @@ extern "C" void bs_link_pose(bs_world *w, int link, double pos[3], double quat[4
     put4(t.getRotation(), quat);
 }
 
-extern "C" double bs_contacts(bs_world *w, double *force, int *points) {
+extern "C" double bs_contacts(bs_world *w, double *force, int *points, int *self_points) {
     const int n = w->body->getNumLinks() + 1;
     for (int i = 0; i < 3 * n; i++) force[i] = 0;
     for (int i = 0; i < n; i++) points[i] = 0;
     double deepest = 0;
+    *self_points = 0;
     const double dt = w->settings.dt_s;
     btDispatcher *d = w->world->getDispatcher();
     for (int m = 0; m < d->getNumManifolds(); m++) {
         btPersistentManifold *pm = d->getManifoldByIndexInternal(m);
         const btMultiBodyLinkCollider *a = btMultiBodyLinkCollider::upcast(pm->getBody0());
         const btMultiBodyLinkCollider *b = btMultiBodyLinkCollider::upcast(pm->getBody1());
-        // Only robot-ground pairs: exactly one side is ours.
-        if ((a && b) || (!a && !b)) continue;
+        // Robot-robot pairs are counted (legs meeting); forces are the ground's only.
+        if (a && b) {
+            for (int p = 0; p < pm->getNumContacts(); p++)
+                if (pm->getContactPoint(p).getDistance() <= 0) *self_points += 1;
+            continue;
+        }
+        if (!a && !b) continue;
         const btMultiBodyLinkCollider *ours = a ? a : b;
         const double sign = a ? 1.0 : -1.0;  // the normal points from body1 to body0
         const int slot = ours->m_link + 1;

@@ -77,9 +77,10 @@ void bs_get_joints(bs_world *w, double *q, double *dq);
 /* Link inertial-frame origin and orientation in world (link -1: base). */
 void bs_link_pose(bs_world *w, int link, double pos[3], double quat[4]);
 /* Per link (index link+1, base at 0): total contact force of the ground on the
- * link, world frame, and the number of contact points; returns the deepest
- * penetration in m (negative distance), 0 if none. */
-double bs_contacts(bs_world *w, double *force_world, int *points);
+ * link, world frame, and the number of contact points; the robot's contact
+ * points with itself in *self_points; returns the deepest ground penetration
+ * in m (negative distance), 0 if none. */
+double bs_contacts(bs_world *w, double *force_world, int *points, int *self_points);
 void bs_set_friction(bs_world *w, double friction);
 
 #ifdef __cplusplus

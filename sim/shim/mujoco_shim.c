@@ -90,10 +90,11 @@ void ms_geom_position(const ms_world *w, int geom, double pos[3]) {
 }
 
 double ms_contacts(const ms_world *w, int floor, const int *slot_of_geom, int n_slots, double *force_world,
-                   int *points, double *other_n) {
+                   int *points, double *other_n, int *self_points) {
     for (int i = 0; i < 3 * n_slots; i++) force_world[i] = 0;
     for (int i = 0; i < n_slots; i++) points[i] = 0;
     *other_n = 0;
+    *self_points = 0;
     double deepest = 0;
     for (int i = 0; i < w->d->ncon; i++) {
         const mjContact *c = &w->d->contact[i];
@@ -108,6 +109,8 @@ double ms_contacts(const ms_world *w, int floor, const int *slot_of_geom, int n_
             other = c->geom1;
             sign = -1.0;
         } else {
+            /* Two robot geoms: legs meeting. */
+            if (c->dist <= 0) *self_points += 1;
             continue;
         }
         mjtNum local[6], world[3];

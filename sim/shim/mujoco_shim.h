@@ -35,7 +35,7 @@ void ms_geom_position(const ms_world *w, int geom, double pos[3]);
  * and one point. Force on geoms without a slot adds to *other_n (its norm).
  * Returns the deepest penetration, m (0 if none). */
 double ms_contacts(const ms_world *w, int floor, const int *slot_of_geom, int n_slots, double *force_world,
-                   int *points, double *other_n);
+                   int *points, double *other_n, int *self_points);
 /* Sliding friction of every geom (torsional and rolling stay). */
 void ms_set_friction(ms_world *w, double mu);
 

@@ -66,6 +66,8 @@ pub struct Reading {
     pub non_foot_contact_n: f64,
     /// Deepest ground penetration of this step, m.
     pub max_penetration_m: f64,
+    /// Contact points of the robot with itself (legs meeting; 0 without self-collision).
+    pub self_contact_points: i32,
 }
 
 impl Default for Reading {
@@ -81,6 +83,7 @@ impl Default for Reading {
             p_foot_world_m: [Vector3::zeros(); 4],
             non_foot_contact_n: 0.0,
             max_penetration_m: 0.0,
+            self_contact_points: 0,
         }
     }
 }

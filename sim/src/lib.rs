@@ -49,6 +49,8 @@ pub struct SimStats {
     pub joint_stop_corrections: u64,
     /// Deepest ground penetration seen, m.
     pub max_penetration_m: f64,
+    /// Steps on which the robot touched itself (legs meeting; only with self-collision).
+    pub self_contact_steps: u64,
 }
 
 /// A simulated A1.
@@ -197,6 +199,7 @@ impl Sim {
             (now.v_trunk_world_mps - self.now.v_trunk_world_mps) / self.cfg.dt_s
         };
         self.stats.max_penetration_m = self.stats.max_penetration_m.max(now.max_penetration_m);
+        self.stats.self_contact_steps += u64::from(!at_rest && now.self_contact_points > 0);
         self.now = now;
         self.sensed = self.sense();
     }

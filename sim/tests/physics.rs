@@ -245,6 +245,7 @@ macro_rules! in_both_engines {
 }
 
 in_both_engines!(
+    self_collision_is_counted_only_when_legs_meet,
     a_drop_from_0_4_m_settles_without_explosion,
     standing_feet_carry_the_weight_and_the_base_holds_its_height,
     a_45_n_push_for_2_s_moves_a_standing_foot_less_than_2_cm,
@@ -271,4 +272,24 @@ fn both_engines_stand_the_robot_at_the_same_height_on_the_same_forces() {
         let f: Vec<f64> = stood.iter().map(|s| s.foot_force_world(leg).z).collect();
         assert!((f[0] - f[1]).abs() < 2.0, "{leg} carries {:.1} N in Bullet, {:.1} N in MuJoCo", f[0], f[1]);
     }
+}
+
+/// With leg-leg collision on (the paper's conditions), a robot standing touches nothing of
+/// itself, and legs driven into each other are counted.
+fn self_collision_is_counted_only_when_legs_meet(engine: Engine) {
+    let mut cfg = SimConfig::defaults();
+    cfg.engine = engine;
+    cfg.self_collision = true;
+    let mut sim = Sim::new(cfg, bound_model::Robot::a1()).unwrap();
+    run(&mut sim, &stand_cmd(), 2000);
+    assert_eq!(sim.stats.self_contact_steps, 0, "{engine}: standing, the legs do not touch");
+    let z = sim.trunk_pose().translation.z;
+    assert!((z - 0.336).abs() < 0.01, "{engine}: stands at {z} m with self-collision on");
+    // Both right legs' hips swung hard inward (abduction), under the trunk into the left legs.
+    let mut q = stand_q_all();
+    for leg in [Leg::FR, Leg::FL, Leg::RR, Leg::RL] {
+        q[leg.index() * 3] = if leg.is_right() { 0.8 } else { -0.8 };
+    }
+    run(&mut sim, &Sim::hold_command(&q, 200.0, 4.0), 1500);
+    assert!(sim.stats.self_contact_steps > 0, "{engine}: legs swung under the trunk meet");
 }

@@ -329,6 +329,23 @@ fn the_fake_launch_stands_the_robot_up_in_real_time() {
     assert!(driver["detail"].as_str().unwrap().starts_with("armed"), "{driver}");
 }
 
+/// `bound launch sim --engine mujoco`: the simulated source runs in MuJoCo, and the stack
+/// stands the robot up in real time there too.
+#[test]
+fn the_sim_launch_runs_in_mujoco_when_asked() {
+    require_private_netns();
+    let _machine = exclusive();
+    let url = "udpm://239.255.76.67:17658?ttl=0";
+    let dir = tempfile::tempdir().unwrap();
+    let lcm = bus(url);
+    let _launch = start(bound_on(url).args(["launch", "sim", "--engine", "mujoco", "--run-dir"]).arg(dir.path()));
+    let samples = drive(&lcm, 4.0, |_| user(UserCommand::MODE_STAND, 0.0));
+    let end_z: Vec<f64> = samples.iter().filter(|(t, _)| *t > 3.0).map(|(_, s)| s.p_world_m[2]).collect();
+    assert!(!end_z.is_empty() && end_z.iter().all(|&z| z > 0.25), "standing in MuJoCo: {end_z:?}");
+    let sim_log = std::fs::read_to_string(dir.path().join("sim.log")).unwrap();
+    assert!(sim_log.contains("sim: mujoco, real time"), "{sim_log}");
+}
+
 /// The A1_STATE sources heard within `for_s`.
 fn state_sources(lcm: &Lcm, for_s: f64) -> std::collections::BTreeSet<String> {
     let rx = lcm.subscribe::<A1State>(channels::A1_STATE, 65_536).unwrap();
@@ -428,6 +445,7 @@ fn bad_launch_files_get_clear_errors() {
         ("[launch]\nsource = \"sim\"\n[[process]]\nname = \"a\"\ncommand = [\"wbc\"]\n", "no process has source = 'sim'"),
         ("[launch]\n[[process]]\nname = \"a\"\ncommand = [\"wbc\"]\n[[process]]\nname = \"a\"\ncommand = [\"planner\"]\n", "two processes are named 'a'"),
         ("[launch]\n[[process]]\nname = \"a\"\ncommand = [\"wbc\"]\nrestrat = \"always\"\n", "restrat"),
+        ("[launch]\nengine = \"ode\"\n[[process]]\nname = \"a\"\ncommand = [\"wbc\"]\n", "unknown engine 'ode': use bullet or mujoco"),
     ];
     for (text, want) in cases {
         let out =

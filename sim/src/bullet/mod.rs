@@ -128,6 +128,7 @@ impl Physics for BulletPhysics {
             .map(|(_, f)| f.norm())
             .sum();
         r.max_penetration_m = contacts.max_penetration_m;
+        r.self_contact_points = contacts.self_points;
         r
     }
 

@@ -19,6 +19,8 @@ pub struct Contacts {
     pub points: Vec<i32>,
     /// Deepest penetration this step, m (0 if none).
     pub max_penetration_m: f64,
+    /// Contact points of the robot with itself (legs meeting).
+    pub self_points: i32,
 }
 
 pub struct World {
@@ -153,11 +155,15 @@ impl World {
 
     pub fn contacts(&mut self) -> Contacts {
         // SAFETY: buffers sized for n_links + 1 slots.
-        let pen = unsafe { bs_contacts(self.ptr, self.force_buf.as_mut_ptr(), self.points_buf.as_mut_ptr()) };
+        let mut self_points = 0;
+        let pen = unsafe {
+            bs_contacts(self.ptr, self.force_buf.as_mut_ptr(), self.points_buf.as_mut_ptr(), &mut self_points)
+        };
         Contacts {
             force_world_n: self.force_buf.chunks(3).map(|c| Vector3::new(c[0], c[1], c[2])).collect(),
             points: self.points_buf.clone(),
             max_penetration_m: pen,
+            self_points,
         }
     }
 

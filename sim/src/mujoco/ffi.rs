@@ -35,6 +35,7 @@ extern "C" {
         force_world: *mut f64,
         points: *mut c_int,
         other_n: *mut f64,
+        self_points: *mut c_int,
     ) -> f64;
     pub fn ms_set_friction(w: *mut ms_world, mu: f64);
 }

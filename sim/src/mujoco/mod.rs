@@ -170,7 +170,7 @@ impl Physics for MujocoPhysics {
             r.q_rad[i] = self.qpos[self.joint_qpos[i]];
             r.dq_radps[i] = self.qvel[self.joint_dof[i]];
         }
-        let (mut force, mut points, mut other) = ([0.0f64; 12], [0i32; 4], 0.0);
+        let (mut force, mut points, mut other, mut self_points) = ([0.0f64; 12], [0i32; 4], 0.0, 0);
         // SAFETY: slot_of_geom has ngeom entries; force 3 x 4, points 4.
         r.max_penetration_m = unsafe {
             ffi::ms_contacts(
@@ -181,8 +181,10 @@ impl Physics for MujocoPhysics {
                 force.as_mut_ptr(),
                 points.as_mut_ptr(),
                 &mut other,
+                &mut self_points,
             )
         };
+        r.self_contact_points = self_points;
         for leg in Leg::ALL {
             let i = leg.index();
             r.f_foot_world_n[i] = Vector3::new(force[3 * i], force[3 * i + 1], force[3 * i + 2]);
