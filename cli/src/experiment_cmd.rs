@@ -261,10 +261,12 @@ fn engines_md(both: &Value) -> String {
             if t.is_null() {
                 continue;
             }
+            let tracked = match t["top_speed_mps"].as_f64() {
+                Some(v) if v > 0.0 => format!("{} ({})", fmt(&t["top_speed_mps"], 2), fmt(&t["top_command_mps"], 2)),
+                _ => "none".to_string(),
+            };
             md += &format!(
-                "| {name} | {engine} | {} ({}) | {} | {} | {} | {} | {} | {} | {} |\n",
-                fmt(&t["top_speed_mps"], 2),
-                fmt(&t["top_command_mps"], 2),
+                "| {name} | {engine} | {tracked} | {} | {} | {} | {} | {} | {} | {} |\n",
                 fmt(&t["reached_mps"], 2),
                 fmt(&t["fell_at_s"], 1),
                 fmt(&t["pitch_amp_rad"], 3),

@@ -71,7 +71,17 @@ pub struct Sim {
     push: Option<(Vector3<f64>, u64)>,
     pending: VecDeque<A1Command>,
     rng: StdRng,
+    /// Constant sensor offsets, drawn once per simulation.
+    bias: SensorBias,
     pub stats: SimStats,
+}
+
+/// Calibration errors of the sensors: joint encoders, gyro and accelerometer axes.
+#[derive(Debug, Clone, Copy, Default)]
+struct SensorBias {
+    q_rad: [f64; NUM_JOINTS],
+    gyro_radps: [f64; 3],
+    accel_mps2: [f64; 3],
 }
 
 fn stand_pose_q() -> [f64; NUM_JOINTS] {
@@ -110,7 +120,14 @@ impl Sim {
             accel_world: Vector3::zeros(),
             push: None,
             pending: VecDeque::new(),
+            bias: SensorBias::default(),
             stats: SimStats::default(),
+        };
+        let (qb, gb, ab) = (sim.cfg.q_bias_rad, sim.cfg.gyro_bias_radps, sim.cfg.accel_bias_mps2);
+        sim.bias = SensorBias {
+            q_rad: std::array::from_fn(|_| sim.noise(qb)),
+            gyro_radps: std::array::from_fn(|_| sim.noise(gb)),
+            accel_mps2: std::array::from_fn(|_| sim.noise(ab)),
         };
         let pose = sim.cfg.start_pose;
         sim.reset(pose)?;
@@ -288,18 +305,19 @@ impl Sim {
         let (qn, dqn, gn, an) =
             (self.cfg.q_noise_rad, self.cfg.dq_noise_radps, self.cfg.gyro_noise_radps, self.cfg.accel_noise_mps2);
         for i in 0..NUM_JOINTS {
-            s.q[i] = (self.now.q_rad[i] + self.noise(qn)) as f32;
+            s.q[i] = (self.now.q_rad[i] + self.bias.q_rad[i] + self.noise(qn)) as f32;
             s.dq[i] = (self.now.dq_radps[i] + self.noise(dqn)) as f32;
             s.tau_est[i] = self.tau[i] as f32;
         }
         s.quat = [r.w as f32, r.i as f32, r.j as f32, r.k as f32];
         for k in 0..3 {
-            s.gyro[k] = (gyro[k] + self.noise(gn)) as f32;
-            s.accel[k] = (specific_force[k] + self.noise(an)) as f32;
+            s.gyro[k] = (gyro[k] + self.bias.gyro_radps[k] + self.noise(gn)) as f32;
+            s.accel[k] = (specific_force[k] + self.bias.accel_mps2[k] + self.noise(an)) as f32;
         }
         for leg in Leg::ALL {
             let f = self.foot_force_world(leg);
-            s.foot_force[leg.index()] = f.z.round().clamp(0.0, i16::MAX as f64) as i16;
+            let raw = self.cfg.foot_force_raw_offset + self.cfg.foot_force_raw_per_n * f.z;
+            s.foot_force[leg.index()] = raw.round().clamp(i16::MIN as f64, i16::MAX as f64) as i16;
         }
         s
     }

@@ -293,3 +293,38 @@ fn self_collision_is_counted_only_when_legs_meet(engine: Engine) {
     run(&mut sim, &Sim::hold_command(&q, 200.0, 4.0), 1500);
     assert!(sim.stats.self_contact_steps > 0, "{engine}: legs swung under the trunk meet");
 }
+
+/// Sensor biases are constant per simulation (seeded, kept across resets), and the foot
+/// force sensors report in the configured raw units.
+#[test]
+fn sensor_biases_hold_and_foot_forces_come_in_raw_units() {
+    let c = bound_config::Config::with_overrides(
+        "[sim]\ngyro_bias_radps = 0.02\nq_bias_rad = 0.01\nfoot_force_raw_per_n = 2.0\nfoot_force_raw_offset = 50.0\n",
+        "biased.toml",
+    )
+    .unwrap();
+    let make = || Sim::new(SimConfig::from_config(&c).unwrap(), bound_model::Robot::a1()).unwrap();
+    let (mut a, mut b) = (make(), make());
+    let cmd = stand_cmd();
+    run(&mut a, &cmd, 2000);
+    run(&mut b, &cmd, 2000);
+    let (sa, sb) = (a.step(&cmd), b.step(&cmd));
+    assert_eq!(sa.gyro, sb.gyro, "the same seed, the same biases");
+    assert!(sa.gyro.iter().any(|g| g.abs() > 1e-3), "a level robot at rest reads its gyro bias: {:?}", sa.gyro);
+    let q_err: Vec<f64> = (0..NUM_JOINTS).map(|i| f64::from(sa.q[i]) - a.joints().0[i]).collect();
+    assert!(q_err.iter().any(|e| e.abs() > 1e-4), "encoders read their offsets: {q_err:?}");
+    // Kept across a reset: the same offsets after it.
+    a.control(&SimControl { command: SimControl::RESET_STAND, ..Default::default() }).unwrap();
+    let after: Vec<f64> = (0..NUM_JOINTS).map(|i| f64::from(a.state().q[i]) - a.joints().0[i]).collect();
+    for (x, y) in q_err.iter().zip(&after) {
+        assert!((x - y).abs() < 1e-6, "offsets {q_err:?} then {after:?}");
+    }
+    for leg in Leg::ALL {
+        let expected = 50.0 + 2.0 * b.foot_force_world(leg).z;
+        assert!(
+            (f64::from(sb.foot_force[leg.index()]) - expected).abs() <= 0.5,
+            "{leg}: {} raw",
+            sb.foot_force[leg.index()]
+        );
+    }
+}

@@ -46,7 +46,8 @@ pub struct WbcConfig {
     pub measure_noise_foot_mps: f64,
     pub measure_noise_height_m: f64,
     pub slip_gate_mps: f64,
-    pub contact_force_n: f64,
+    /// Contact threshold per state source, in the source's raw foot-force units.
+    pub contact_force_raw: std::collections::BTreeMap<String, f64>,
     pub swap_damping_s: f64,
 }
 
@@ -56,6 +57,12 @@ impl WbcConfig {
         w.damping_kd = c.key("driver", "damping_kd")?;
         w.gravity_mps2 = c.key("sim", "gravity_mps2")?;
         w.tick_s = c.key("sim", "dt_s")?;
+        if w.contact_force_raw.values().any(|t| !t.is_finite()) {
+            return Err(bound_config::ConfigError::Section {
+                section: "wbc".into(),
+                message: "contact_force_raw thresholds must be finite".into(),
+            });
+        }
         if !(w.stand_up_s > 0.0 && w.plan_stale_ms > 0.0) {
             return Err(bound_config::ConfigError::Section {
                 section: "wbc".into(),

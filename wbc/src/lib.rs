@@ -56,6 +56,9 @@ pub struct WbcStats {
 /// of ms must not reset the estimator in the middle of a stride.)
 const NEW_SOURCE_GAP_S: f64 = 0.5;
 
+/// The simulator's `A1_STATE.source`.
+const SIM_SOURCE: &str = "sim";
+
 pub struct Wbc {
     cfg: WbcConfig,
     robot: Robot,
@@ -140,10 +143,18 @@ impl Wbc {
         c
     }
 
-    /// Contact per foot, from the foot force sensors. (Not gated by the plan:
-    /// the planner needs to see a swing foot that lands early.)
+    /// Contact per foot, from the foot force sensors, against the threshold of the
+    /// state's source (a source with none of its own: the sim's). (Not gated by the
+    /// plan: the planner needs to see a swing foot that lands early.)
     fn contacts(&self, s: &A1State) -> [f64; 4] {
-        std::array::from_fn(|i| if f64::from(s.foot_force[i]) >= self.cfg.contact_force_n { 1.0 } else { 0.0 })
+        let threshold = self
+            .cfg
+            .contact_force_raw
+            .get(&s.source)
+            .or_else(|| self.cfg.contact_force_raw.get(SIM_SOURCE))
+            .copied()
+            .unwrap_or(f64::INFINITY);
+        std::array::from_fn(|i| if f64::from(s.foot_force[i]) >= threshold { 1.0 } else { 0.0 })
     }
 
     /// One control step.

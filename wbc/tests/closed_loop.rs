@@ -375,3 +375,21 @@ fn a_new_source_is_told_by_time_on_any_tick() {
     wbc.step(&s, None, &user);
     assert_eq!(wbc.stats.source_changes, 1, "0.6 s is a new source");
 }
+
+/// Contact from force is judged in each state source's own raw units ([wbc] contact_force_raw).
+#[test]
+fn contact_thresholds_are_per_state_source() {
+    let cfg = bound_config::Config::with_overrides("[wbc]\ncontact_force_raw = { sim = 10.0, a1 = 400.0 }\n", "t.toml")
+        .unwrap();
+    let contacts = |source: &str, raw: i16| {
+        let mut wbc = Wbc::new(WbcConfig::from_config(&cfg).unwrap(), Robot::a1());
+        let mut s = Sim::a1_default().state();
+        s.source = source.into();
+        s.foot_force = [raw; 4];
+        wbc.step(&s, None, &cmd(UserCommand::MODE_STAND)).1.contact
+    };
+    assert_eq!(contacts("sim", 30), [1.0; 4], "30 N is a stance in the sim");
+    assert_eq!(contacts("a1", 30), [0.0; 4], "30 raw is no contact on the robot's scale");
+    assert_eq!(contacts("a1", 450), [1.0; 4]);
+    assert_eq!(contacts("elsewhere", 30), [1.0; 4], "a source without its own threshold uses the sim's");
+}
