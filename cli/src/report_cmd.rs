@@ -5,14 +5,9 @@
 //! the last strides, as PNG files. Times are the messages' own (simulated)
 //! time stamps, so a log recorded over LCM plots like one written in process.
 
-use anyhow::{bail, Context, Result};
-use bound_bus::log::LogReader;
-use bound_model::Robot;
-use bound_types::bound::{A1State, LegPlan, SimTruth, UserCommand};
-use bound_types::channels;
+use anyhow::{Context, Result};
+pub use bound_stack::evaluation::read_series;
 use clap::Args;
-use lcm_codec::Message;
-use nalgebra::{Quaternion, UnitQuaternion, Vector3};
 use plotters::prelude::*;
 use std::path::{Path, PathBuf};
 
@@ -29,85 +24,6 @@ pub struct ReportArgs {
     /// Where the PNG files go.
     #[arg(long, default_value = ".")]
     out: PathBuf,
-}
-
-/// The time series of a run.
-#[derive(Default)]
-pub struct Series {
-    pub t_cmd: Vec<(f64, f64)>,
-    pub speed: Vec<(f64, f64)>,
-    pub pitch: Vec<(f64, f64)>,
-    pub hip_front: Vec<(f64, f64)>,
-    pub hip_rear: Vec<(f64, f64)>,
-    pub hip_ref_front: Vec<(f64, f64)>,
-    pub hip_ref_rear: Vec<(f64, f64)>,
-    pub grf_front: Vec<(f64, f64)>,
-    pub grf_rear: Vec<(f64, f64)>,
-    /// Mechanical joint power Σ|τ·dq| from A1_STATE, W.
-    pub power: Vec<(f64, f64)>,
-    /// Trunk height (SIM_TRUTH), m.
-    pub height: Vec<(f64, f64)>,
-    /// The fastest joint's |dq| (A1_STATE), rad/s.
-    pub joint_speed: Vec<(f64, f64)>,
-}
-
-fn secs(utime: i64) -> f64 {
-    utime as f64 * 1e-6
-}
-
-/// Reads the series out of a log.
-pub fn read_series(log: &Path) -> Result<Series> {
-    let robot = Robot::a1();
-    let hips: Vec<Vector3<f64>> = bound_model::Leg::ALL.iter().map(|&l| robot.leg(l).hip_position()).collect();
-    let (front_hip, rear_hip) = ((hips[0] + hips[1]) / 2.0, (hips[2] + hips[3]) / 2.0);
-    let mut s = Series::default();
-    let reader = LogReader::open(log).with_context(|| format!("cannot open {}", log.display()))?;
-    for ev in reader {
-        let ev = ev?;
-        match ev.channel.as_str() {
-            channels::USER_COMMAND => {
-                if let Ok(c) = UserCommand::decode(&ev.data) {
-                    s.t_cmd.push((secs(c.utime), c.vx_mps.into()));
-                }
-            }
-            channels::A1_STATE => {
-                if let Ok(a) = A1State::decode(&ev.data) {
-                    let w: f32 = a.tau_est.iter().zip(&a.dq).map(|(t, d)| (t * d).abs()).sum();
-                    s.power.push((secs(a.utime), w.into()));
-                    let fastest = a.dq.iter().fold(0.0f32, |m, d| m.max(d.abs()));
-                    s.joint_speed.push((secs(a.utime), fastest.into()));
-                }
-            }
-            channels::SIM_TRUTH => {
-                let Ok(t) = SimTruth::decode(&ev.data) else { continue };
-                let x = secs(t.utime);
-                let rot = UnitQuaternion::from_quaternion(Quaternion::new(t.quat[0], t.quat[1], t.quat[2], t.quat[3]));
-                let p = Vector3::from(t.p_world_m);
-                s.speed.push((x, t.v_world_mps[0]));
-                s.height.push((x, t.p_world_m[2]));
-                s.pitch.push((x, rot.euler_angles().1));
-                s.hip_front.push((x, (p + rot * front_hip).z));
-                s.hip_rear.push((x, (p + rot * rear_hip).z));
-                s.grf_front.push((x, f64::from(t.f_foot_world_n[0][2] + t.f_foot_world_n[1][2])));
-                s.grf_rear.push((x, f64::from(t.f_foot_world_n[2][2] + t.f_foot_world_n[3][2])));
-            }
-            channels::LEG_PLAN => {
-                let Ok(p) = LegPlan::decode(&ev.data) else { continue };
-                let x = secs(p.utime);
-                if p.stance[0] && p.stance[1] {
-                    s.hip_ref_front.push((x, f64::from(p.p_hip_des_world_m[0][2] + p.p_hip_des_world_m[1][2]) / 2.0));
-                }
-                if p.stance[2] && p.stance[3] {
-                    s.hip_ref_rear.push((x, f64::from(p.p_hip_des_world_m[2][2] + p.p_hip_des_world_m[3][2]) / 2.0));
-                }
-            }
-            _ => {}
-        }
-    }
-    if s.speed.is_empty() {
-        bail!("{} has no SIM_TRUTH messages to plot", log.display());
-    }
-    Ok(s)
 }
 
 fn register_font() -> Result<()> {

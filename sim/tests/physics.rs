@@ -245,6 +245,7 @@ macro_rules! in_both_engines {
 }
 
 in_both_engines!(
+    set_friction_makes_the_feet_slide,
     self_collision_is_counted_only_when_legs_meet,
     a_drop_from_0_4_m_settles_without_explosion,
     standing_feet_carry_the_weight_and_the_base_holds_its_height,
@@ -327,4 +328,24 @@ fn sensor_biases_hold_and_foot_forces_come_in_raw_units() {
             sb.foot_force[leg.index()]
         );
     }
+}
+
+/// `SIM_CONTROL` SET_FRICTION takes effect: on ice (0.05) the same 45 N push that the
+/// default friction holds slides the robot away.
+fn set_friction_makes_the_feet_slide(engine: Engine) {
+    let mut sim = sim_in(engine);
+    let cmd = stand_cmd();
+    run(&mut sim, &cmd, 1000);
+    sim.control(&SimControl { command: SimControl::SET_FRICTION, friction: 0.05, ..Default::default() }).unwrap();
+    let start = sim.foot_position_world(Leg::FR);
+    let push = SimControl {
+        command: SimControl::PUSH,
+        push_force_world_n: [45.0, 0.0, 0.0],
+        push_duration_s: 1.0,
+        ..Default::default()
+    };
+    sim.control(&push).unwrap();
+    run(&mut sim, &cmd, 1000);
+    let slid = (sim.foot_position_world(Leg::FR) - start).x;
+    assert!(slid > 0.05, "{engine}: on ice a 45 N push slides a foot {slid} m");
 }

@@ -8,6 +8,7 @@
 //! from a [`Scenario`]. [`Metrics`] is what a run measured, with the one
 //! definition of a fall.
 
+pub mod evaluation;
 mod metrics;
 mod record;
 mod scenario;

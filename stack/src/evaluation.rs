@@ -1,0 +1,378 @@
+//! What a run measured, read from its log: the time series of a run
+//! ([`Series`]) and the paper's figures of merit ([`Figures`]: the top tracked
+//! speed, pitch, hip tracking, peak forces, joint speeds, the cost of
+//! transport, the speed each stance adds). `bound experiment`, `bound report`
+//! and the tests read runs through here.
+
+use bound_bus::log::LogReader;
+use bound_model::Robot;
+use bound_types::bound::{A1State, LegPlan, SimTruth, UserCommand};
+use bound_types::channels;
+use lcm_codec::Message;
+use nalgebra::{Quaternion, UnitQuaternion, Vector3};
+use std::path::Path;
+
+#[derive(Debug, thiserror::Error)]
+pub enum EvaluationError {
+    #[error("cannot read {path}: {cause}")]
+    Log { path: String, cause: std::io::Error },
+    #[error("{path} has no SIM_TRUTH messages to plot")]
+    NoTruth { path: String },
+}
+
+/// A speed is tracked when the stride-averaged speed is within this fraction of the command.
+pub const TRACKING_TOLERANCE: f64 = 0.1;
+/// ... for at least this long, s.
+pub const TRACKED_FOR_S: f64 = 2.0;
+/// Commands below this are not "tracking" (standing still tracks 0 trivially), m/s.
+pub const MIN_TRACKED_MPS: f64 = 0.1;
+/// Window for peak forces, pitch and hip figures at a speed, s.
+pub const FIGURE_WINDOW_S: f64 = 1.0;
+/// Peak forces are also given over this trailing mean, s: a touchdown in Bullet can put a
+/// one-step impulse of a few kN into the 1 ms samples, which decides a raw peak.
+pub const FORCE_SMOOTHING_S: f64 = 0.01;
+/// A leg pair is in stance while its vertical ground force is above this, N.
+pub const STANCE_FORCE_N: f64 = 10.0;
+/// Contact shorter than this is a touchdown bounce (measured 5-16 ms), not a stance, s. A
+/// scheduled stance is 104 ms, but at 3-4 m/s the front feet touch for only 45-52 ms.
+pub const MIN_STANCE_S: f64 = 0.03;
+/// Gaps in contact up to this long belong to the stance around them, s: at 4 m/s the feet
+/// bounce off for 4-10 ms within a stance; a pair's swing lasts 156 ms.
+pub const MAX_CONTACT_GAP_S: f64 = 0.015;
+
+/// The time series of a run.
+#[derive(Default)]
+pub struct Series {
+    pub t_cmd: Vec<(f64, f64)>,
+    pub speed: Vec<(f64, f64)>,
+    pub pitch: Vec<(f64, f64)>,
+    pub hip_front: Vec<(f64, f64)>,
+    pub hip_rear: Vec<(f64, f64)>,
+    pub hip_ref_front: Vec<(f64, f64)>,
+    pub hip_ref_rear: Vec<(f64, f64)>,
+    pub grf_front: Vec<(f64, f64)>,
+    pub grf_rear: Vec<(f64, f64)>,
+    /// Mechanical joint power Σ|τ·dq| from A1_STATE, W.
+    pub power: Vec<(f64, f64)>,
+    /// Trunk height (SIM_TRUTH), m.
+    pub height: Vec<(f64, f64)>,
+    /// The fastest joint's |dq| (A1_STATE), rad/s.
+    pub joint_speed: Vec<(f64, f64)>,
+}
+
+fn secs(utime: i64) -> f64 {
+    utime as f64 * 1e-6
+}
+
+/// Reads the series out of a log.
+pub fn read_series(log: &Path) -> Result<Series, EvaluationError> {
+    let robot = Robot::a1();
+    let hips: Vec<Vector3<f64>> = bound_model::Leg::ALL.iter().map(|&l| robot.leg(l).hip_position()).collect();
+    let (front_hip, rear_hip) = ((hips[0] + hips[1]) / 2.0, (hips[2] + hips[3]) / 2.0);
+    let mut s = Series::default();
+    let path = log.display().to_string();
+    let reader = LogReader::open(log).map_err(|cause| EvaluationError::Log { path: path.clone(), cause })?;
+    for ev in reader {
+        let ev = ev.map_err(|cause| EvaluationError::Log {
+            path: path.clone(),
+            cause: std::io::Error::other(cause.to_string()),
+        })?;
+        match ev.channel.as_str() {
+            channels::USER_COMMAND => {
+                if let Ok(c) = UserCommand::decode(&ev.data) {
+                    s.t_cmd.push((secs(c.utime), c.vx_mps.into()));
+                }
+            }
+            channels::A1_STATE => {
+                if let Ok(a) = A1State::decode(&ev.data) {
+                    let w: f32 = a.tau_est.iter().zip(&a.dq).map(|(t, d)| (t * d).abs()).sum();
+                    s.power.push((secs(a.utime), w.into()));
+                    let fastest = a.dq.iter().fold(0.0f32, |m, d| m.max(d.abs()));
+                    s.joint_speed.push((secs(a.utime), fastest.into()));
+                }
+            }
+            channels::SIM_TRUTH => {
+                let Ok(t) = SimTruth::decode(&ev.data) else { continue };
+                let x = secs(t.utime);
+                let rot = UnitQuaternion::from_quaternion(Quaternion::new(t.quat[0], t.quat[1], t.quat[2], t.quat[3]));
+                let p = Vector3::from(t.p_world_m);
+                s.speed.push((x, t.v_world_mps[0]));
+                s.height.push((x, t.p_world_m[2]));
+                s.pitch.push((x, rot.euler_angles().1));
+                s.hip_front.push((x, (p + rot * front_hip).z));
+                s.hip_rear.push((x, (p + rot * rear_hip).z));
+                s.grf_front.push((x, f64::from(t.f_foot_world_n[0][2] + t.f_foot_world_n[1][2])));
+                s.grf_rear.push((x, f64::from(t.f_foot_world_n[2][2] + t.f_foot_world_n[3][2])));
+            }
+            channels::LEG_PLAN => {
+                let Ok(p) = LegPlan::decode(&ev.data) else { continue };
+                let x = secs(p.utime);
+                if p.stance[0] && p.stance[1] {
+                    s.hip_ref_front.push((x, f64::from(p.p_hip_des_world_m[0][2] + p.p_hip_des_world_m[1][2]) / 2.0));
+                }
+                if p.stance[2] && p.stance[3] {
+                    s.hip_ref_rear.push((x, f64::from(p.p_hip_des_world_m[2][2] + p.p_hip_des_world_m[3][2]) / 2.0));
+                }
+            }
+            _ => {}
+        }
+    }
+    if s.speed.is_empty() {
+        return Err(EvaluationError::NoTruth { path });
+    }
+    Ok(s)
+}
+
+/// The `q` quantile of `x` (0 for none), nearest rank.
+pub fn quantile(mut x: Vec<f64>, q: f64) -> f64 {
+    if x.is_empty() {
+        return 0.0;
+    }
+    x.sort_by(f64::total_cmp);
+    x[((q * x.len() as f64).ceil() as usize).clamp(1, x.len()) - 1]
+}
+
+/// The figures of one run.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Figures {
+    pub top_speed_mps: f64,
+    /// The 2 s window of the top speed, s (start, end).
+    pub top_window_s: (f64, f64),
+    pub fell_at_s: Option<f64>,
+    pub pitch_amp_rad: f64,
+    pub pitch_mean_rad: f64,
+    pub hip_rmse_front_m: f64,
+    pub hip_rmse_rear_m: f64,
+    pub peak_fz_front_n: f64,
+    pub peak_fz_rear_n: f64,
+    /// The same over the FORCE_SMOOTHING_S trailing mean, N.
+    pub peak_fz_front_smoothed_n: f64,
+    pub peak_fz_rear_smoothed_n: f64,
+    /// The command at the end of the top speed's window, m/s.
+    pub top_command_mps: f64,
+    /// The fastest joint in the top speed's window, rad/s (the A1's limit: 21).
+    pub max_joint_speed_radps: f64,
+    /// 99.9th percentile of the fastest joint's |dq| over the window, rad/s.
+    pub joint_speed_p999_radps: f64,
+    pub cot: f64,
+    /// The highest stride-averaged speed, m/s.
+    pub reached_mps: f64,
+    /// Mean change of forward speed over a front / rear stance in the window, m/s (the paper
+    /// explains CoM driving's stall by a robot that speeds up in front stance and slows down
+    /// in rear stance).
+    pub stance_dv_mps: [Option<f64>; 2],
+    /// Forward speed averaged over the stride before each sample, m/s.
+    pub stride_speed: Vec<(f64, f64)>,
+}
+
+/// `y` averaged over the `window_s` before each sample (samples in time order).
+pub fn trailing_mean(series: &[(f64, f64)], window_s: f64) -> Vec<(f64, f64)> {
+    let (mut sum, mut start) = (0.0, 0);
+    let mut out = Vec::with_capacity(series.len());
+    for (i, &(t, y)) in series.iter().enumerate() {
+        sum += y;
+        while series[start].0 < t - window_s {
+            sum -= series[start].1;
+            start += 1;
+        }
+        out.push((t, sum / (i + 1 - start) as f64));
+    }
+    out
+}
+
+/// The value of a step-wise series at `t` (the last sample at or before it).
+pub fn at(series: &[(f64, f64)], t: f64) -> Option<f64> {
+    let i = series.partition_point(|p| p.0 <= t);
+    (i > 0).then(|| series[i - 1].1)
+}
+
+pub fn in_window(series: &[(f64, f64)], w: (f64, f64)) -> impl Iterator<Item = f64> + '_ {
+    series.iter().filter(move |p| p.0 >= w.0 && p.0 <= w.1).map(|p| p.1)
+}
+
+pub fn mean(it: impl Iterator<Item = f64>) -> f64 {
+    let (s, n) = it.fold((0.0, 0usize), |(s, n), y| (s + y, n + 1));
+    if n == 0 {
+        f64::NAN
+    } else {
+        s / n as f64
+    }
+}
+
+/// The highest speed held within the tolerance of the command for the whole
+/// of a `TRACKED_FOR_S` window: the window's mean stride-averaged speed, and
+/// the window. `speed` is stride-averaged; `command` step-wise.
+pub fn top_tracked(speed: &[(f64, f64)], command: &[(f64, f64)]) -> (f64, (f64, f64)) {
+    let mut best = (0.0, (0.0, 0.0));
+    let mut run_start: Option<usize> = None;
+    for (i, &(t, v)) in speed.iter().enumerate() {
+        let c = at(command, t).unwrap_or(0.0);
+        let ok = c >= MIN_TRACKED_MPS && (v - c).abs() <= TRACKING_TOLERANCE * c;
+        if !ok {
+            run_start = None;
+            continue;
+        }
+        let start = *run_start.get_or_insert(i);
+        // The window ending here, if the tracking run is long enough.
+        if t - speed[start].0 >= TRACKED_FOR_S {
+            let w = (t - TRACKED_FOR_S, t);
+            let m = mean(in_window(speed, w));
+            if m > best.0 {
+                best = (m, w);
+            }
+        }
+    }
+    best
+}
+
+/// The figures of a run from its series.
+pub fn figures(s: &Series, fell_at: Option<f64>, stand_s: f64, period_s: f64, gravity_mps2: f64) -> Figures {
+    let speed = trailing_mean(&s.speed, period_s);
+    let (top, window) = top_tracked(&speed, &s.t_cmd);
+    // Without a tracked window, the figures are taken over the last strides before the end.
+    let end = s.speed.last().map_or(0.0, |p| p.0);
+    let w = if top > 0.0 { window } else { ((end - TRACKED_FOR_S).max(stand_s), end) };
+    let last = (w.1 - FIGURE_WINDOW_S, w.1);
+    let pitch: Vec<f64> = in_window(&s.pitch, w).collect();
+    let (lo, hi) = pitch.iter().fold((f64::MAX, f64::MIN), |(a, b), &p| (a.min(p), b.max(p)));
+    let rmse = |actual: &[(f64, f64)], reference: &[(f64, f64)]| {
+        let e = reference
+            .iter()
+            .filter(|p| p.0 >= w.0 && p.0 <= w.1)
+            .filter_map(|&(t, r)| at(actual, t).map(|a| (a - r).powi(2)));
+        mean(e).sqrt()
+    };
+    let mass_kg = bound_model::Robot::a1().total_mass_kg();
+    let v = mean(in_window(&s.speed, w));
+    Figures {
+        top_speed_mps: top,
+        top_window_s: w,
+        fell_at_s: fell_at,
+        pitch_amp_rad: (hi - lo) / 2.0,
+        pitch_mean_rad: mean(pitch.iter().copied()),
+        hip_rmse_front_m: rmse(&s.hip_front, &s.hip_ref_front),
+        hip_rmse_rear_m: rmse(&s.hip_rear, &s.hip_ref_rear),
+        peak_fz_front_n: in_window(&s.grf_front, last).fold(0.0, f64::max),
+        peak_fz_rear_n: in_window(&s.grf_rear, last).fold(0.0, f64::max),
+        peak_fz_front_smoothed_n: in_window(&trailing_mean(&s.grf_front, FORCE_SMOOTHING_S), last).fold(0.0, f64::max),
+        peak_fz_rear_smoothed_n: in_window(&trailing_mean(&s.grf_rear, FORCE_SMOOTHING_S), last).fold(0.0, f64::max),
+        top_command_mps: if top > 0.0 { at(&s.t_cmd, w.1).unwrap_or(0.0) } else { 0.0 },
+        max_joint_speed_radps: in_window(&s.joint_speed, w).fold(0.0, f64::max),
+        joint_speed_p999_radps: quantile(in_window(&s.joint_speed, w).collect(), 0.999),
+        // Not defined for a robot that is not moving forward.
+        cot: if v >= MIN_TRACKED_MPS { mean(in_window(&s.power, w)) / (mass_kg * gravity_mps2 * v) } else { f64::NAN },
+        reached_mps: speed.iter().map(|p| p.1).fold(0.0, f64::max),
+        stance_dv_mps: stance_dv(s, w),
+        stride_speed: speed,
+    }
+}
+
+/// Forward speed gained over each stance of a pair that starts in `w`, s: (start, gain), in
+/// time order. A stance is vertical force above STANCE_FORCE_N for MIN_STANCE_S or more,
+/// counting gaps of up to MAX_CONTACT_GAP_S as contact.
+pub fn stance_speed_gains(speed: &[(f64, f64)], fz: &[(f64, f64)], w: (f64, f64)) -> Vec<(f64, f64)> {
+    let mut gains = Vec::new();
+    let mut push = |t0: f64, t1: f64| {
+        if t1 - t0 >= MIN_STANCE_S && t0 >= w.0 && t0 <= w.1 {
+            if let (Some(v0), Some(v1)) = (at(speed, t0), at(speed, t1)) {
+                gains.push((t0, v1 - v0));
+            }
+        }
+    };
+    // (first, last) sample in contact of the stance being read.
+    let mut stance: Option<(f64, f64)> = None;
+    for &(t, f) in fz {
+        let on = f > STANCE_FORCE_N;
+        stance = match stance {
+            Some((t0, t_last)) if !on && t - t_last > MAX_CONTACT_GAP_S => {
+                push(t0, t_last);
+                None
+            }
+            Some((t0, _)) if on => Some((t0, t)),
+            None if on => Some((t, t)),
+            other => other,
+        };
+    }
+    if let Some((t0, t_last)) = stance {
+        push(t0, t_last);
+    }
+    gains
+}
+
+/// Mean forward speed gained over a front and over a rear stance starting in `w`, m/s.
+pub fn stance_dv(s: &Series, w: (f64, f64)) -> [Option<f64>; 2] {
+    [&s.grf_front, &s.grf_rear].map(|fz| {
+        let g = stance_speed_gains(&s.speed, fz, w);
+        (!g.is_empty()).then(|| mean(g.iter().map(|p| p.1)))
+    })
+}
+
+/// The window of `FIGURE_WINDOW_S` around the first time the stride-averaged speed reaches `v`.
+pub fn window_at_speed(s: &Series, f: &Figures, v: f64) -> Option<(f64, f64)> {
+    let t = f.stride_speed.iter().find(|p| p.1 >= v && at(&s.t_cmd, p.0).is_some_and(|c| c >= MIN_TRACKED_MPS))?.0;
+    Some((t - FIGURE_WINDOW_S / 2.0, t + FIGURE_WINDOW_S / 2.0))
+}
+
+/// The highest vertical force of either leg pair in the window `w`: raw, and over the
+/// FORCE_SMOOTHING_S trailing mean.
+pub fn peak_in(s: &Series, w: (f64, f64)) -> (f64, f64) {
+    let raw = in_window(&s.grf_front, w).chain(in_window(&s.grf_rear, w)).fold(0.0, f64::max);
+    let (front, rear) = (trailing_mean(&s.grf_front, FORCE_SMOOTHING_S), trailing_mean(&s.grf_rear, FORCE_SMOOTHING_S));
+    let smoothed = in_window(&front, w).chain(in_window(&rear, w)).fold(0.0, f64::max);
+    (raw, smoothed)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn top_tracked_speed_is_the_best_2_s_window_within_10_percent() {
+        // Command ramps 0 -> 4 m/s at 0.25 m/s² from t = 0; the robot follows to 3 m/s, then stalls at 3.
+        let command: Vec<(f64, f64)> =
+            (0..2000).map(|k| (k as f64 * 0.01, (k as f64 * 0.01 * 0.25).min(4.0))).collect();
+        let speed: Vec<(f64, f64)> = command.iter().map(|&(t, c)| (t, c.min(3.0))).collect();
+        let (top, w) = top_tracked(&speed, &command);
+        // Tracking ends when 3.0 is 10 % below the command (3.33 m/s at t = 13.3 s).
+        assert!((w.1 - 13.33).abs() < 0.02, "{w:?}");
+        assert!(top > 2.7 && top <= 3.0, "{top}");
+        // A robot that never gets within 10 %: no tracked speed.
+        let slow: Vec<(f64, f64)> = command.iter().map(|&(t, c)| (t, 0.5 * c)).collect();
+        assert_eq!(top_tracked(&slow, &command).0, 0.0);
+    }
+
+    #[test]
+    fn stance_speed_gains_count_each_stance_once_and_skip_bounces() {
+        // 1 ms samples over 1 s: stances of 0.1 s at 0.1, 0.4 and 0.7 s, the last with its feet
+        // off for 8 ms in the middle, and a 20 ms bounce at 0.9 s; the robot gains 0.5 m/s per
+        // second while in stance and loses 0.2 m/s per second while not.
+        let ms = |k: i32| f64::from(k) * 1e-3;
+        let in_stance = |t: f64| {
+            ([0.1, 0.4, 0.7].iter().any(|s| t >= *s && t < s + 0.1) && !(0.75..0.758).contains(&t))
+                || (0.9..0.92).contains(&t)
+        };
+        let fz: Vec<(f64, f64)> = (0..1000).map(|k| (ms(k), if in_stance(ms(k)) { 200.0 } else { 0.0 })).collect();
+        let mut v = 1.0;
+        let speed: Vec<(f64, f64)> = (0..1000)
+            .map(|k| {
+                v += if in_stance(ms(k)) { 0.5e-3 } else { -0.2e-3 };
+                (ms(k), v)
+            })
+            .collect();
+        let g = stance_speed_gains(&speed, &fz, (0.0, 1.0));
+        assert_eq!(g.len(), 3, "{g:?}");
+        for ((t0, dv), expected) in g.iter().zip([0.05, 0.05, 0.05 - 8.0 * 0.7e-3]) {
+            assert!((dv - expected).abs() < 1e-3, "stance at {t0}: {dv}, expected {expected}");
+        }
+        // Only stances that start in the window count.
+        assert_eq!(stance_speed_gains(&speed, &fz, (0.3, 0.6)).len(), 1);
+    }
+
+    #[test]
+    fn trailing_mean_averages_the_window_before_each_sample() {
+        let s: Vec<(f64, f64)> = (0..10).map(|k| (k as f64, k as f64)).collect();
+        let m = trailing_mean(&s, 2.0);
+        assert_eq!(m[0].1, 0.0);
+        assert_eq!(m[5].1, 4.0); // mean of 3, 4, 5
+    }
+}
