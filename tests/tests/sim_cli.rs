@@ -137,3 +137,33 @@ fn counter(status: &serde_json::Value, name: &str) -> Option<i64> {
     let i = names.iter().position(|n| n == name)?;
     status["counter_values"][i].as_i64()
 }
+
+/// The lockstep wait of the planner (as of wbc and the driver) is `[sim] lockstep_timeout_s`,
+/// not a second built into the command: with 0.05 s, three plans without user commands take
+/// three short waits (with the old built-in second they took over 3 s).
+#[test]
+fn the_planners_lockstep_wait_is_the_configured_one() {
+    use bound_types::bound::StateEstimate;
+    require_private_netns();
+    let url = "udpm://239.255.76.67:17712?ttl=0";
+    let dir = tempfile::tempdir().unwrap();
+    let cfg = config_file(&dir, "[sim]\nlockstep_timeout_s = 0.05\n");
+    let mut planner = bound_on(url)
+        .args(["planner", "--lockstep", "--plans", "3", "--config"])
+        .arg(&cfg)
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    let lcm = bound_bus::Lcm::new(&url.parse().unwrap()).unwrap();
+    std::thread::sleep(std::time::Duration::from_millis(500));
+    let started = std::time::Instant::now();
+    for tick in 0..6 {
+        let e = StateEstimate { utime: tick * 1000, tick, quat: [1.0, 0.0, 0.0, 0.0], ..Default::default() };
+        lcm.publish(bound_types::channels::STATE_ESTIMATE, &e).unwrap();
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+    let status = planner.wait().unwrap();
+    let took = started.elapsed();
+    assert!(status.success());
+    assert!(took < std::time::Duration::from_secs(2), "three plans took {took:?}");
+}
