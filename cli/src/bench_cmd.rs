@@ -35,6 +35,9 @@ pub enum BenchCommand {
         /// Skip the pybullet comparison.
         #[arg(long)]
         no_pybullet: bool,
+        /// Only this engine (default: Bullet and MuJoCo, side by side).
+        #[arg(long, value_enum)]
+        engine: Option<crate::EngineArg>,
     },
 }
 
@@ -98,28 +101,40 @@ fn time_engine(engine: bound_sim::Engine, steps: usize) -> Result<Value> {
     )
 }
 
-fn bench_sim(steps: usize, json_file: Option<PathBuf>, no_pybullet: bool) -> Result<()> {
+fn bench_sim(engines: &[bound_sim::Engine], steps: usize, json_file: Option<PathBuf>, no_pybullet: bool) -> Result<()> {
     let mut out = json!({"steps": steps});
-    for engine in bound_sim::Engine::ALL {
+    for &engine in engines {
         out[engine.name()] = time_engine(engine, steps)?;
     }
-    let p50 = |e: &str| out[e]["step_us_p50"].as_f64().unwrap_or(f64::NAN);
-    let (bullet, mujoco) = (p50("bullet"), p50("mujoco"));
-    out["ratio_p50_mujoco_vs_bullet"] = json!(mujoco / bullet);
-    println!("mujoco/bullet per step (p50) = {:.2}", mujoco / bullet);
+    let p50_of = |out: &Value, e: &str| out[e]["step_us_p50"].as_f64().unwrap_or(f64::NAN);
+    let (bullet, mujoco) = (p50_of(&out, "bullet"), p50_of(&out, "mujoco"));
+    if engines.len() > 1 {
+        out["ratio_p50_mujoco_vs_bullet"] = json!(mujoco / bullet);
+        println!("mujoco/bullet per step (p50) = {:.2}", mujoco / bullet);
+    }
     if !no_pybullet {
         eprintln!("running the same work in pybullet...");
         match pybullet(steps) {
             Ok(pb) => {
                 let their = pb["loop_us_p50"].as_f64().unwrap_or(f64::NAN);
+                let ratios: Vec<String> = engines
+                    .iter()
+                    .map(|e| format!("bound {e}/pybullet = {:.2}", p50_of(&out, e.name()) / their))
+                    .collect();
                 println!(
-                    "pybullet {}: p50 {:.1} us per loop (stepSimulation alone {:.1} us), p99 {:.1} us; bound bullet/pybullet = {:.2}, bound mujoco/pybullet = {:.2}",
-                    pb["pybullet_version"], their, pb["step_us_p50"].as_f64().unwrap_or(f64::NAN), pb["loop_us_p99"].as_f64().unwrap_or(f64::NAN),
-                    bullet / their, mujoco / their
+                    "pybullet {}: p50 {:.1} us per loop (stepSimulation alone {:.1} us), p99 {:.1} us; {}",
+                    pb["pybullet_version"],
+                    their,
+                    pb["step_us_p50"].as_f64().unwrap_or(f64::NAN),
+                    pb["loop_us_p99"].as_f64().unwrap_or(f64::NAN),
+                    ratios.join(", ")
                 );
                 out["pybullet"] = pb;
-                out["ratio_p50_bullet_vs_pybullet"] = json!(bullet / their);
-                out["ratio_p50_mujoco_vs_pybullet"] = json!(mujoco / their);
+                for (name, ours) in [("bullet", bullet), ("mujoco", mujoco)] {
+                    if ours.is_finite() {
+                        out[format!("ratio_p50_{name}_vs_pybullet")] = json!(ours / their);
+                    }
+                }
             }
             Err(why) => {
                 println!("pybullet comparison skipped: {why}");
@@ -188,6 +203,12 @@ fn bench_qp(instances: usize, json_file: Option<PathBuf>) -> Result<()> {
 pub fn run(cmd: BenchCommand) -> Result<()> {
     match cmd {
         BenchCommand::Qp { instances, json } => bench_qp(instances.max(10), json),
-        BenchCommand::Sim { steps, json, no_pybullet } => bench_sim(steps.max(100), json, no_pybullet),
+        BenchCommand::Sim { steps, json, no_pybullet, engine } => {
+            let engines = match engine {
+                Some(e) => vec![e.engine()],
+                None => bound_sim::Engine::ALL.to_vec(),
+            };
+            bench_sim(&engines, steps.max(100), json, no_pybullet)
+        }
     }
 }
