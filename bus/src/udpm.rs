@@ -61,6 +61,10 @@ pub struct BusStats {
     pub malformed_datagrams: u64,
     /// Fragmented messages never completed.
     pub incomplete_messages: u64,
+    /// Fragmented messages refused for claiming more than the URL's `max_message_bytes`.
+    pub oversized_messages: u64,
+    /// Fragmented messages skipped because nobody here subscribes to their channel.
+    pub unwanted_messages: u64,
 }
 
 enum Delivery {
@@ -104,8 +108,8 @@ struct Receiver_ {
 }
 
 impl Receiver_ {
-    fn new(socket: UdpSocket) -> Self {
-        Receiver_ { socket, buf: vec![0u8; DATAGRAM_MAX], reassembler: Reassembler::default() }
+    fn new(socket: UdpSocket, max_message_bytes: usize) -> Self {
+        Receiver_ { socket, buf: vec![0u8; DATAGRAM_MAX], reassembler: Reassembler::with_limit(max_message_bytes) }
     }
 
     /// Reads and dispatches one datagram, waiting up to the socket's read timeout;
@@ -125,14 +129,19 @@ impl Receiver_ {
         let recv_utime = now_utime();
         match wire::parse(&self.buf[..n]) {
             Ok(Datagram::Short { channel, payload, .. }) => dispatch(shared, channel, recv_utime, payload),
-            Ok(Datagram::Fragment(f)) => match self.reassembler.push(from, &f, Instant::now()) {
-                Ok(Some((channel, payload))) => dispatch(shared, &channel, recv_utime, &payload),
-                Ok(None) => {}
-                Err(_) => shared.stats.lock().expect("stats lock").malformed_datagrams += 1,
-            },
+            Ok(Datagram::Fragment(f)) => {
+                match self.reassembler.push(from, &f, Instant::now(), &|c| wanted(shared, c)) {
+                    Ok(Some((channel, payload))) => dispatch(shared, &channel, recv_utime, &payload),
+                    Ok(None) => {}
+                    Err(_) => shared.stats.lock().expect("stats lock").malformed_datagrams += 1,
+                }
+            }
             Err(_) => shared.stats.lock().expect("stats lock").malformed_datagrams += 1,
         }
-        shared.stats.lock().expect("stats lock").incomplete_messages = self.reassembler.dropped;
+        let mut stats = shared.stats.lock().expect("stats lock");
+        stats.incomplete_messages = self.reassembler.dropped;
+        stats.oversized_messages = self.reassembler.oversized;
+        stats.unwanted_messages = self.reassembler.unwanted;
         true
     }
 }
@@ -192,13 +201,14 @@ impl Lcm {
         send.set_multicast_loop_v4(true).map_err(|e| socket_err(url, e))?;
         let shared =
             Arc::new(Shared { subs: Mutex::new(Vec::new()), stats: Mutex::default(), stop: AtomicBool::new(false) });
+        let limit = url.max_message_bytes.unwrap_or(wire::DEFAULT_MESSAGE_LIMIT);
         let (thread, poller) = if polled {
-            (None, Some(Mutex::new(Receiver_::new(recv))))
+            (None, Some(Mutex::new(Receiver_::new(recv, limit))))
         } else {
             let thread_shared = Arc::clone(&shared);
             let thread = std::thread::Builder::new()
                 .name("lcm-recv".into())
-                .spawn(move || receive_loop(Receiver_::new(recv), &thread_shared))
+                .spawn(move || receive_loop(Receiver_::new(recv, limit), &thread_shared))
                 .map_err(|e| socket_err(url, e))?;
             (Some(thread), None)
         };
@@ -367,6 +377,11 @@ fn receive_loop(mut receiver: Receiver_, shared: &Shared) {
     while !shared.stop.load(Ordering::Relaxed) {
         receiver.once(shared);
     }
+}
+
+/// Whether any subscription here matches `channel`.
+fn wanted(shared: &Shared, channel: &str) -> bool {
+    shared.subs.lock().expect("subs lock").iter().any(|s| s.pattern.is_match(channel))
 }
 
 fn dispatch(shared: &Shared, channel: &str, recv_utime: i64, payload: &[u8]) {

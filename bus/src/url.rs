@@ -9,7 +9,8 @@ pub const DEFAULT_URL: &str = "udpm://239.255.76.67:7667?ttl=0";
 /// The environment variable LCM reads for its URL.
 pub const URL_ENV: &str = "LCM_DEFAULT_URL";
 
-/// A parsed `udpm://GROUP:PORT?ttl=N&recv_buf_size=B` URL.
+/// A parsed `udpm://GROUP:PORT?ttl=N&recv_buf_size=B&max_message_bytes=M` URL
+/// (`max_message_bytes` is bound's own: the largest fragmented message it reassembles).
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct LcmUrl {
     pub group: Ipv4Addr,
@@ -18,6 +19,8 @@ pub struct LcmUrl {
     pub ttl: u32,
     /// Kernel receive buffer to ask for, bytes (capped by `net.core.rmem_max`).
     pub recv_buf_size: Option<usize>,
+    /// Largest fragmented message to reassemble, bytes (default 1 MiB).
+    pub max_message_bytes: Option<usize>,
 }
 
 impl LcmUrl {
@@ -33,6 +36,9 @@ impl std::fmt::Display for LcmUrl {
         write!(f, "udpm://{}:{}?ttl={}", self.group, self.port, self.ttl)?;
         if let Some(b) = self.recv_buf_size {
             write!(f, "&recv_buf_size={b}")?;
+        }
+        if let Some(m) = self.max_message_bytes {
+            write!(f, "&max_message_bytes={m}")?;
         }
         Ok(())
     }
@@ -59,7 +65,7 @@ impl FromStr for LcmUrl {
         if !group.is_multicast() {
             return Err(bad("group must be a multicast address (224.0.0.0/4)"));
         }
-        let mut parsed = LcmUrl { group, port, ttl: 0, recv_buf_size: None };
+        let mut parsed = LcmUrl { group, port, ttl: 0, recv_buf_size: None, max_message_bytes: None };
         for pair in query.split('&').filter(|p| !p.is_empty()) {
             let (k, v) = pair.split_once('=').ok_or_else(|| bad("options are key=value"))?;
             match k {
@@ -67,7 +73,18 @@ impl FromStr for LcmUrl {
                 "recv_buf_size" => {
                     parsed.recv_buf_size = Some(v.parse().map_err(|_| bad("recv_buf_size must be a byte count"))?)
                 }
-                other => return Err(bad(&format!("unknown option '{other}' (known: ttl, recv_buf_size)"))),
+                "max_message_bytes" => {
+                    let m: usize = v.parse().map_err(|_| bad("max_message_bytes must be a byte count"))?;
+                    if m == 0 || m > crate::wire::MESSAGE_MAX {
+                        return Err(bad(&format!("max_message_bytes must be 1..{}", crate::wire::MESSAGE_MAX)));
+                    }
+                    parsed.max_message_bytes = Some(m);
+                }
+                other => {
+                    return Err(bad(&format!(
+                        "unknown option '{other}' (known: ttl, recv_buf_size, max_message_bytes)"
+                    )))
+                }
             }
         }
         Ok(parsed)

@@ -158,74 +158,161 @@ pub fn frame(channel: &str, seq: u32, payload: &[u8]) -> Vec<Vec<u8>> {
     out
 }
 
+/// Largest message reassembled by default, bytes (bound's messages are a few KiB; a
+/// forged fragment may claim up to 64 MiB and must not make a process reserve it).
+pub const DEFAULT_MESSAGE_LIMIT: usize = 1 << 20;
+/// What a held piece costs beside its bytes (its map entry), for the memory budget.
+const PIECE_OVERHEAD: usize = 64;
+
 struct Partial {
     channel: Option<String>,
-    data: Vec<u8>,
-    seen: Vec<bool>,
-    missing: usize,
+    /// Pieces received so far, by fragment number: their offset and bytes.
+    pieces: HashMap<u16, (u32, Vec<u8>)>,
+    count: u16,
     msg_size: u32,
     started: Instant,
+    /// Bytes held for this message.
+    bytes: usize,
+    /// Fragment 0 named a channel nobody here subscribes to: the rest is ignored.
+    unwanted: bool,
 }
 
 /// Reassembles fragmented messages, keyed by sender and sequence number.
-/// Bounded in memory: few partials at once, each expiring quickly.
-#[derive(Default)]
+///
+/// Bounded in memory: messages above the size limit are refused at their first
+/// fragment, a partial holds only the bytes that arrived (never the size a
+/// header claims), all partials together hold at most twice the limit (the
+/// oldest goes first), at most 16 at once, each for at most 1 s; a message on
+/// a channel nobody wants is dropped when its fragment 0 names the channel.
 pub struct Reassembler {
     partials: HashMap<(SocketAddr, u32), Partial>,
+    limit: usize,
+    buffered: usize,
     /// Partial messages dropped (expired, evicted or inconsistent).
     pub dropped: u64,
+    /// Messages refused for claiming more than the limit.
+    pub oversized: u64,
+    /// Messages skipped for their channel (nobody subscribes to it).
+    pub unwanted: u64,
+}
+
+impl Default for Reassembler {
+    fn default() -> Self {
+        Reassembler::with_limit(DEFAULT_MESSAGE_LIMIT)
+    }
 }
 
 impl Reassembler {
+    /// Reassembles messages of up to `limit` bytes.
+    pub fn with_limit(limit: usize) -> Reassembler {
+        Reassembler { partials: HashMap::new(), limit, buffered: 0, dropped: 0, oversized: 0, unwanted: 0 }
+    }
+
+    /// Bytes held in partial messages now.
+    pub fn buffered_bytes(&self) -> usize {
+        self.buffered
+    }
+
+    fn remove(&mut self, key: &(SocketAddr, u32)) -> Option<Partial> {
+        let p = self.partials.remove(key)?;
+        self.buffered -= p.bytes;
+        Some(p)
+    }
+
+    /// Drops the oldest partial; false when there is none.
+    fn evict_oldest(&mut self) -> bool {
+        let Some(oldest) = self.partials.iter().min_by_key(|(_, p)| p.started).map(|(k, _)| *k) else {
+            return false;
+        };
+        self.remove(&oldest);
+        self.dropped += 1;
+        true
+    }
+
     /// Adds a fragment; returns `(channel, payload)` when a message completes.
+    /// `wanted` says whether anyone here subscribes to a channel.
     pub fn push(
         &mut self,
         from: SocketAddr,
         f: &Fragment<'_>,
         now: Instant,
+        wanted: &dyn Fn(&str) -> bool,
     ) -> Result<Option<(String, Vec<u8>)>, WireError> {
         self.expire(now);
+        if f.msg_size as usize > self.limit {
+            self.oversized += u64::from(f.index == 0);
+            return Err(WireError::Fragment("message larger than this process reassembles"));
+        }
         let key = (from, f.seq);
         if !self.partials.contains_key(&key) && self.partials.len() >= MAX_PARTIALS {
-            if let Some(oldest) = self.partials.iter().min_by_key(|(_, p)| p.started).map(|(k, _)| *k) {
-                self.partials.remove(&oldest);
-                self.dropped += 1;
-            }
+            self.evict_oldest();
         }
         let p = self.partials.entry(key).or_insert_with(|| Partial {
             channel: None,
-            data: vec![0; f.msg_size as usize],
-            seen: vec![false; f.count as usize],
-            missing: f.count as usize,
+            pieces: HashMap::new(),
+            count: f.count,
             msg_size: f.msg_size,
             started: now,
+            bytes: 0,
+            unwanted: false,
         });
-        if p.msg_size != f.msg_size || p.seen.len() != f.count as usize {
-            self.partials.remove(&key);
+        if p.msg_size != f.msg_size || p.count != f.count {
+            self.remove(&key);
             self.dropped += 1;
             return Err(WireError::Fragment("fragments of one message disagree on its size"));
         }
-        let i = f.index as usize;
-        if !p.seen[i] {
-            p.seen[i] = true;
-            p.missing -= 1;
-            let start = f.offset as usize;
-            p.data[start..start + f.data.len()].copy_from_slice(f.data);
-            if let Some(c) = f.channel {
-                p.channel = Some(c.to_string());
+        if let Some(c) = f.channel {
+            if !wanted(c) {
+                let bytes = std::mem::take(&mut p.bytes);
+                p.pieces.clear();
+                p.unwanted = true;
+                self.buffered -= bytes;
+                self.unwanted += 1;
+                return Ok(None);
             }
+            p.channel = Some(c.to_string());
         }
-        if p.missing > 0 {
+        if p.unwanted || p.pieces.contains_key(&f.index) {
             return Ok(None);
         }
-        let p = self.partials.remove(&key).expect("present");
-        Ok(p.channel.map(|c| (c, p.data)))
+        let size = f.data.len() + PIECE_OVERHEAD;
+        p.pieces.insert(f.index, (f.offset, f.data.to_vec()));
+        p.bytes += size;
+        self.buffered += size;
+        while self.buffered > 2 * self.limit && self.partials.len() > 1 {
+            // Over budget: the oldest others go first (this one is the newest data).
+            let Some(oldest) =
+                self.partials.iter().filter(|(k, _)| **k != key).min_by_key(|(_, p)| p.started).map(|(k, _)| *k)
+            else {
+                break;
+            };
+            self.remove(&oldest);
+            self.dropped += 1;
+        }
+        let p = self.partials.get(&key).expect("present");
+        if p.pieces.len() < usize::from(p.count) {
+            return Ok(None);
+        }
+        let p = self.remove(&key).expect("present");
+        let mut data = vec![0; p.msg_size as usize];
+        for (offset, bytes) in p.pieces.values() {
+            let start = *offset as usize;
+            data[start..start + bytes.len()].copy_from_slice(bytes);
+        }
+        Ok(p.channel.map(|c| (c, data)))
     }
 
     fn expire(&mut self, now: Instant) {
-        let before = self.partials.len();
-        self.partials.retain(|_, p| now.duration_since(p.started) < PARTIAL_TIMEOUT);
-        self.dropped += (before - self.partials.len()) as u64;
+        let old: Vec<_> = self
+            .partials
+            .iter()
+            .filter(|(_, p)| now.duration_since(p.started) >= PARTIAL_TIMEOUT)
+            .map(|(k, _)| *k)
+            .collect();
+        for k in old {
+            self.remove(&k);
+            self.dropped += 1;
+        }
     }
 }
 
@@ -245,7 +332,7 @@ mod tests {
             match parse(d).unwrap() {
                 Datagram::Short { channel, payload, .. } => out = Some((channel.to_string(), payload.to_vec())),
                 Datagram::Fragment(f) => {
-                    if let Some(m) = r.push(addr(), &f, Instant::now()).unwrap() {
+                    if let Some(m) = r.push(addr(), &f, Instant::now(), &|_| true).unwrap() {
                         out = Some(m);
                     }
                 }
@@ -281,6 +368,55 @@ mod tests {
         assert!(matches!(parse(&bad), Err(WireError::Fragment(_))));
     }
 
+    /// A fragment 0 of `count` claiming `claimed` bytes, carrying `data`, with sequence `seq`.
+    fn claim(seq: u32, channel: &str, claimed: u32, count: u16, data: &[u8]) -> Vec<u8> {
+        let mut d = Vec::new();
+        d.extend(MAGIC_LONG.to_be_bytes());
+        d.extend(seq.to_be_bytes());
+        d.extend(claimed.to_be_bytes());
+        d.extend(0u32.to_be_bytes());
+        d.extend(0u16.to_be_bytes());
+        d.extend(count.to_be_bytes());
+        d.extend(channel.as_bytes());
+        d.push(0);
+        d.extend(data);
+        d
+    }
+
+    #[test]
+    fn the_reassembler_holds_only_what_arrived_within_its_budget() {
+        let mut r = Reassembler::with_limit(1 << 20);
+        let chunk = vec![1u8; 60_000];
+        let push = |r: &mut Reassembler, d: &[u8], wanted: &dyn Fn(&str) -> bool| match parse(d) {
+            Ok(Datagram::Fragment(f)) => r.push(addr(), &f, Instant::now(), wanted),
+            other => panic!("{other:?}"),
+        };
+        // Claims above the limit are refused at once and hold nothing.
+        for seq in 0..64 {
+            assert!(push(&mut r, &claim(seq, "X", 60 << 20, 1000, &chunk), &|_| true).is_err());
+        }
+        assert_eq!((r.oversized, r.buffered_bytes()), (64, 0));
+        // Claims within it hold only their bytes, and at most twice the limit in all.
+        for seq in 100..164 {
+            assert_eq!(push(&mut r, &claim(seq, "X", 1 << 20, 17, &chunk), &|_| true), Ok(None));
+            assert!(r.buffered_bytes() <= 2 << 20, "{} bytes held", r.buffered_bytes());
+        }
+        assert!(r.dropped >= 48, "older partials evicted: {}", r.dropped);
+        // A channel nobody wants: nothing held.
+        let held = r.buffered_bytes();
+        assert_eq!(push(&mut r, &claim(500, "NOBODY", 1 << 20, 17, &chunk), &|c| c == "X"), Ok(None));
+        assert_eq!((r.unwanted, r.buffered_bytes() <= held), (1, true));
+        // And a real message still comes through.
+        let payload: Vec<u8> = (0..200_000u32).map(|i| (i % 251) as u8).collect();
+        let mut out = None;
+        for d in frame("X", 9, &payload) {
+            if let Ok(Some(m)) = push(&mut r, &d, &|_| true) {
+                out = Some(m);
+            }
+        }
+        assert_eq!(out, Some(("X".to_string(), payload)));
+    }
+
     proptest! {
         #[test]
         fn parse_never_panics(bytes in proptest::collection::vec(any::<u8>(), 0..200)) {
@@ -303,7 +439,7 @@ mod tests {
                 if idx == 0 { d.extend(b"C\0"); }
                 d.extend(&data);
                 if let Ok(Datagram::Fragment(f)) = parse(&d) {
-                    let _ = r.push(addr(), &f, Instant::now());
+                    let _ = r.push(addr(), &f, Instant::now(), &|c| c == "C");
                 }
             }
         }

@@ -141,3 +141,68 @@ fn a_polled_connection_receives_in_the_callers_thread() {
     assert_eq!(other.try_recv().unwrap().data, b"y");
     assert!(polled.recv_timeout(&cmds, Duration::from_millis(30)).is_none(), "a timeout, not a hang");
 }
+
+/// This process's `key` memory figure from /proc/self/status (VmRSS, VmSize), KiB.
+fn mem_kib(key: &str) -> u64 {
+    let status = std::fs::read_to_string("/proc/self/status").unwrap();
+    let line = status.lines().find(|l| l.starts_with(key)).unwrap();
+    line.split_whitespace().nth(1).unwrap().parse().unwrap()
+}
+
+/// An `LC03` fragment 0 claiming a message of `claimed` bytes in `count` fragments.
+fn forged_fragment(seq: u32, channel: &str, claimed: u32, count: u16, data: &[u8]) -> Vec<u8> {
+    let mut d = Vec::new();
+    d.extend(b"LC03");
+    d.extend(seq.to_be_bytes());
+    d.extend(claimed.to_be_bytes());
+    d.extend(0u32.to_be_bytes());
+    d.extend(0u16.to_be_bytes());
+    d.extend(count.to_be_bytes());
+    d.extend(channel.as_bytes());
+    d.push(0);
+    d.extend(data);
+    d
+}
+
+/// Forged fragments cannot make a listener reserve what they claim: 64 claiming 60 MiB each
+/// (which made a listening wbc reserve 960 MiB) are refused and counted, 64 claiming 1 MiB on
+/// a subscribed channel hold no more than the budget, fragments on a channel nobody here
+/// subscribes to are skipped, and a real large message still arrives.
+#[test]
+fn forged_fragments_do_not_grow_memory() {
+    let (lcm, url) = bus(17610);
+    let rx = lcm.subscribe_raw("BIG", 2).unwrap();
+    let sender = UdpSocket::bind("0.0.0.0:0").unwrap();
+    let (rss_before, size_before) = (mem_kib("VmRSS:"), mem_kib("VmSize:"));
+    let chunk = vec![7u8; 60_000];
+    for seq in 0..64u32 {
+        sender.send_to(&forged_fragment(seq, "BIG", 60 << 20, 1000, &chunk), (url.group, url.port)).unwrap();
+        sender.send_to(&forged_fragment(1000 + seq, "BIG", 1 << 20, 17, &chunk), (url.group, url.port)).unwrap();
+        sender.send_to(&forged_fragment(2000 + seq, "OTHER", 1 << 20, 17, &chunk), (url.group, url.port)).unwrap();
+        // Paced, so the kernel's receive buffer loses none of them.
+        std::thread::sleep(Duration::from_millis(3));
+    }
+    assert!(
+        eventually(|| {
+            let s = lcm.stats();
+            s.oversized_messages == 64 && s.unwanted_messages == 64
+        }),
+        "{:?}",
+        lcm.stats()
+    );
+    let grown_kib = mem_kib("VmRSS:").saturating_sub(rss_before);
+    assert!(grown_kib < 8 * 1024, "forged fragments grew this process by {grown_kib} KiB resident");
+    // Reserved, not only resident: claims used to be allocated whole (untouched pages are not resident).
+    let reserved_kib = mem_kib("VmSize:").saturating_sub(size_before);
+    assert!(reserved_kib < 64 * 1024, "forged fragments reserved {reserved_kib} KiB");
+    let payload: Vec<u8> = (0..300_000u32).map(|i| (i * 7 % 256) as u8).collect();
+    lcm.publish_raw("BIG", &payload).unwrap();
+    assert_eq!(rx.recv_timeout(WAIT).unwrap().data, payload);
+    // A URL with a smaller limit refuses what the default takes.
+    let small: LcmUrl = format!("udpm://239.255.76.67:17611?ttl=0&max_message_bytes=100000").parse().unwrap();
+    let (a, b) = (Lcm::new(&small).unwrap(), Lcm::new(&small).unwrap());
+    let rb = b.subscribe_raw("BIG", 2).unwrap();
+    a.publish_raw("BIG", &payload).unwrap();
+    assert!(rb.recv_timeout(Duration::from_millis(500)).is_err());
+    assert!(eventually(|| b.stats().oversized_messages == 1), "{:?}", b.stats());
+}

@@ -49,6 +49,9 @@ pub struct PlannerConfig {
     #[serde(skip)]
     pub gravity_mps2: f64,
     pub max_speed_mps: f64,
+    pub max_lateral_speed_mps: f64,
+    pub max_yaw_rate_radps: f64,
+    pub body_height_range_m: [f64; 2],
     pub period_s: f64,
     pub duty: f64,
     pub offsets: [f64; 4],

@@ -11,6 +11,7 @@
 //! URDF through `bound-model`. [`process`] runs it on LCM.
 
 pub mod clock;
+pub mod command_gate;
 pub mod config;
 pub mod gait;
 mod planner;
@@ -21,6 +22,7 @@ pub mod swing;
 pub mod templates;
 
 pub use clock::{FrozenClock, Stopwatch, WallClock};
+pub use command_gate::{CommandGate, CommandLimits, Rejection};
 pub use config::PlannerConfig;
 pub use planner::{BodyModel, Planner, PlannerStats};
 pub use schedule::PlanSchedule;

@@ -57,6 +57,8 @@ pub struct PlannerStats {
     pub bad_estimates: u64,
     /// Times the estimates jumped (a new state source, a restart) and the gait started over.
     pub resets: u64,
+    /// USER_COMMANDs rejected (non-finite, unknown, out of range); the last valid one stayed.
+    pub rejected_commands: u64,
 }
 
 /// Estimates further apart than this (or going back in time) come from a new
@@ -85,6 +87,8 @@ pub struct Planner {
     pub stats: PlannerStats,
     /// Times the QP (the caller's clock; see [`crate::clock`]).
     clock: Box<dyn crate::Stopwatch>,
+    /// The operator's command, checked (see [`crate::command_gate`]).
+    gate: crate::CommandGate,
 }
 
 /// An estimate the planner can use: every value finite and a unit quaternion
@@ -161,6 +165,7 @@ struct BodyTarget {
 
 impl Planner {
     pub fn new(cfg: PlannerConfig, robot: &Robot) -> Planner {
+        let gate = crate::CommandGate::new(crate::CommandLimits::from_config(&cfg));
         Planner {
             model: BodyModel::from_robot(robot, &cfg),
             gait: Gait::bounding(&cfg),
@@ -179,6 +184,7 @@ impl Planner {
             solver: QpSolver::default(),
             stats: PlannerStats::default(),
             clock: Box::new(crate::WallClock::default()),
+            gate,
         }
     }
 
@@ -238,6 +244,8 @@ impl Planner {
     /// One plan.
     pub fn step(&mut self, est: &StateEstimate, cmd: &UserCommand) -> LegPlan {
         self.stats.plans += 1;
+        let cmd = &self.gate.pass(cmd).clone();
+        self.stats.rejected_commands = self.gate.rejected;
         let mut plan =
             LegPlan { utime: est.utime, tick: est.tick, qp_status: LegPlan::QP_NOT_RUN, ..Default::default() };
         if !finite(est) {

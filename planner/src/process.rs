@@ -85,6 +85,7 @@ pub fn run(
                 ("qp_infeasible", s.qp_infeasible as i64),
                 ("qp_failed", s.qp_failed as i64),
                 ("bad_estimates", s.bad_estimates as i64),
+                ("rejected_commands", s.rejected_commands as i64),
                 (
                     "estimate_decode_errors",
                     lcm.stats().channels.get(channels::STATE_ESTIMATE).map_or(0, |c| c.decode_errors as i64),

@@ -17,6 +17,9 @@ pub struct WbcConfig {
     /// The control tick, s: `[sim] dt_s`.
     #[serde(skip)]
     pub tick_s: f64,
+    /// The ranges a USER_COMMAND must fall in: `[planner]`'s.
+    #[serde(skip)]
+    pub command_limits: bound_planner::CommandLimits,
     pub stand_up_s: f64,
     pub stand_kp: f64,
     pub stand_kd: f64,
@@ -57,6 +60,7 @@ impl WbcConfig {
         w.damping_kd = c.key("driver", "damping_kd")?;
         w.gravity_mps2 = c.key("sim", "gravity_mps2")?;
         w.tick_s = c.key("sim", "dt_s")?;
+        w.command_limits = bound_planner::CommandLimits::from_config(&bound_planner::PlannerConfig::from_config(c)?);
         if w.contact_force_raw.values().any(|t| !t.is_finite()) {
             return Err(bound_config::ConfigError::Section {
                 section: "wbc".into(),

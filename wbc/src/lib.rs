@@ -48,6 +48,8 @@ pub struct WbcStats {
     pub source_changes: u64,
     /// States missing between two consecutive ones (lost on the bus).
     pub missed_states: u64,
+    /// USER_COMMANDs rejected (non-finite, unknown, out of range); the last valid one stayed.
+    pub rejected_commands: u64,
 }
 
 /// A tick this much later than the previous one (or not after it) is a new
@@ -71,6 +73,8 @@ pub struct Wbc {
     /// After a new source or a tick jump: damping until this utime (of the new source).
     damp_until_utime: Option<i64>,
     stance_ticks: [u32; 4],
+    /// The operator's command, checked (bound_planner::command_gate).
+    gate: bound_planner::CommandGate,
     pub stats: WbcStats,
 }
 
@@ -99,6 +103,7 @@ impl Wbc {
         let effort_nm = std::array::from_fn(|i| robot.leg_effort_nm(Leg::ALL[i / 3])[i % 3]);
         Wbc {
             estimator: Estimator::new(cfg.clone()),
+            gate: bound_planner::CommandGate::new(cfg.command_limits),
             cfg,
             robot,
             mode: Mode::Damping,
@@ -160,6 +165,8 @@ impl Wbc {
     /// One control step.
     pub fn step(&mut self, s: &A1State, plan: Option<&LegPlan>, cmd: &UserCommand) -> (A1Command, StateEstimate) {
         self.stats.steps += 1;
+        let cmd = &self.gate.pass(cmd).clone();
+        self.stats.rejected_commands = self.gate.rejected;
         // A few lost states are not a new source; going back or far ahead is.
         let max_gap = (NEW_SOURCE_GAP_S / self.cfg.tick_s).round() as i64;
         let jumped = self.last_tick.is_some_and(|t| s.tick <= t || s.tick > t + max_gap);

@@ -125,6 +125,7 @@ pub fn run(
                 ("stale_plans", st.stale_plans as i64),
                 ("source_changes", st.source_changes as i64),
                 ("missed_states", st.missed_states as i64),
+                ("rejected_commands", st.rejected_commands as i64),
                 ("max_state_gap_us", std::mem::take(&mut max_gap_us)),
             ];
             let status = ProcessStatus::heartbeat(

@@ -393,3 +393,45 @@ fn contact_thresholds_are_per_state_source() {
     assert_eq!(contacts("a1", 450), [1.0; 4]);
     assert_eq!(contacts("elsewhere", 30), [1.0; 4], "a source without its own threshold uses the sim's");
 }
+
+/// The operator's bad commands never reach the motors: standing, then USER_COMMANDs with
+/// vx = NaN, mode 99 and vx = 1e9 (each of which dropped the trunk to 0.06-0.12 m before),
+/// then a stand command: the robot stays standing on finite commands throughout, and both
+/// wbc and the planner count what they rejected.
+#[test]
+fn bad_operator_commands_never_reach_the_motors() {
+    let mut st = Stack::a1_in(Engine::Bullet);
+    let stand = cmd(UserCommand::MODE_STAND);
+    run(&mut st, &stand, 2000);
+    let bad = [
+        UserCommand { mode: UserCommand::MODE_BOUND, vx_mps: f32::NAN, ..stand.clone() },
+        UserCommand { mode: 99, ..stand.clone() },
+        UserCommand { mode: UserCommand::MODE_BOUND, vx_mps: 1e9, ..stand.clone() },
+    ];
+    let mut lowest = f64::INFINITY;
+    for b in &bad {
+        run_with(
+            &mut st,
+            1000,
+            |_| b.clone(),
+            |_, t| {
+                let c = &t.command;
+                assert!(c
+                    .q_des
+                    .iter()
+                    .chain(&c.dq_des)
+                    .chain(&c.kp)
+                    .chain(&c.kd)
+                    .chain(&c.tau_ff)
+                    .all(|x| x.is_finite()));
+                lowest = lowest.min(t.truth.p_world_m[2]);
+            },
+        );
+    }
+    run(&mut st, &stand, 1000);
+    let z = st.sim.truth().p_world_m[2];
+    assert!(lowest > 0.3 && z > 0.3, "the trunk stayed up: lowest {lowest:.3} m, at the end {z:.3} m");
+    assert_eq!(st.wbc.mode(), &Mode::Standing);
+    assert_eq!(st.wbc.stats.rejected_commands, 3000);
+    assert_eq!(st.planner.stats.rejected_commands, 1500, "the planner sees every second tick");
+}
