@@ -2,6 +2,7 @@
 
 use anyhow::{bail, Context, Result};
 use bound_bus::Lcm;
+use bound_drivers::arm_auth::{ArmKey, KeyError};
 use bound_drivers::driver::{self, Driver, Endpoints};
 use bound_drivers::fake::{self, FakeRobot};
 use bound_drivers::DriverConfig;
@@ -57,7 +58,15 @@ pub fn run_driver(url: Option<&str>, args: DriverArgs) -> Result<()> {
     })?;
     let lcm = Lcm::from_env(url)?;
     let stop = crate::stop_flag()?;
-    let d = Driver::new(cfg.clone(), &args.setup.robot()?, args.armed);
+    let key = match ArmKey::load(&cfg.arm_key_path()) {
+        Ok(k) => Some(k),
+        Err(KeyError::Missing { path }) => {
+            eprintln!("a1-driver: no arm key at {path}: ARM requests will be refused (`bound arm --init` creates one)");
+            None
+        }
+        Err(e) => return Err(e.into()),
+    };
+    let d = Driver::new(cfg.clone(), &args.setup.robot()?, args.armed).with_arm_key(key);
     eprintln!(
         "a1-driver: robot {} from {}, {} Hz, {}; bus {} (Ctrl-C to stop)",
         ends.robot,
@@ -128,15 +137,29 @@ pub fn run_fake(url: Option<&str>, args: FakeArgs) -> Result<()> {
 
 #[derive(Args, Debug)]
 pub struct ArmArgs {
-    /// Disarm instead: the driver sends damping at most.
+    /// Disarm instead: the driver sends damping at most (needs no key).
     #[arg(long)]
     disarm: bool,
+    /// Create the arm key ([driver] arm_key_file, readable by you only) and exit; copy it to
+    /// the driver's computer, then restart the driver.
+    #[arg(long)]
+    init: bool,
+    /// With --init: replace an existing key.
+    #[arg(long, requires = "init")]
+    force: bool,
+    #[command(flatten)]
+    setup: crate::Setup,
     /// Do not ask for confirmation.
     #[arg(long)]
     yes: bool,
     /// How long to wait for the driver to confirm, s.
     #[arg(long, default_value_t = 3.0, value_parser = crate::arg_checks::positive, allow_negative_numbers = true)]
     timeout: f64,
+}
+
+/// A named counter of a heartbeat (0 if absent).
+fn counter(s: &ProcessStatus, name: &str) -> i64 {
+    s.counter_names.iter().position(|n| n == name).map_or(0, |i| s.counter_values[i])
 }
 
 fn confirm() -> Result<()> {
@@ -154,6 +177,19 @@ fn confirm() -> Result<()> {
 }
 
 pub fn run_arm(url: Option<&str>, args: ArmArgs) -> Result<()> {
+    let cfg = DriverConfig::from_config(&args.setup.config()?)?;
+    let key_path = cfg.arm_key_path();
+    if args.init {
+        ArmKey::create(&key_path, args.force)?;
+        println!("created the arm key {} (mode 600); the driver reads it at start", key_path.display());
+        return Ok(());
+    }
+    // Arming needs the key; disarming signs when it can but needs nothing.
+    let key = match (ArmKey::load(&key_path), args.disarm) {
+        (Ok(k), _) => Some(k),
+        (Err(_), true) => None,
+        (Err(e), false) => return Err(e.into()),
+    };
     if !args.disarm && !args.yes {
         confirm()?;
     }
@@ -164,8 +200,14 @@ pub fn run_arm(url: Option<&str>, args: ArmArgs) -> Result<()> {
         utime: bound_bus::now_utime(),
         command: if args.disarm { DriverControl::DISARM } else { DriverControl::ARM },
         origin: who,
+        ..Default::default()
+    };
+    let request = match &key {
+        Some(k) => k.sign(request),
+        None => request,
     };
     let want_armed = !args.disarm;
+    let mut first_refused: Option<i64> = None;
     let end = Instant::now() + Duration::from_secs_f64(args.timeout);
     let mut last_send = Instant::now() - Duration::from_secs(1);
     while Instant::now() < end {
@@ -174,11 +216,23 @@ pub fn run_arm(url: Option<&str>, args: ArmArgs) -> Result<()> {
             last_send = Instant::now();
         }
         let Some(s) = lcm.recv_timeout(&status, Duration::from_millis(100)) else { continue };
+        if s.msg.name != driver::NAME {
+            continue;
+        }
+        let refused = counter(&s.msg, "refused_arms");
+        let refused_before = *first_refused.get_or_insert(refused);
         // The heartbeat says "armed" or "disarmed ..." first.
-        if s.msg.name == driver::NAME && s.msg.utime > request.utime && s.msg.detail.starts_with("armed") == want_armed
-        {
+        if s.msg.utime > request.utime && s.msg.detail.starts_with("armed") == want_armed {
             println!("{} (pid {}): {}", s.msg.name, s.msg.pid, s.msg.detail);
             return Ok(());
+        }
+        if want_armed && refused > refused_before {
+            bail!(
+                "a1-driver (pid {}) refused the ARM: it has no arm key or another one than {} ({}); copy yours to its computer and restart it",
+                s.msg.pid,
+                key_path.display(),
+                s.msg.detail
+            );
         }
     }
     bail!(

@@ -14,6 +14,7 @@ pub struct DriverConfig {
     pub position_margin_rad: f64,
     pub power_factor: u32,
     pub power_trip_count: u32,
+    pub arm_key_file: String,
 }
 
 fn invalid(message: String) -> bound_config::ConfigError {
@@ -40,6 +41,14 @@ impl DriverConfig {
     pub fn defaults() -> DriverConfig {
         DriverConfig::from_config(&bound_config::Config::defaults())
             .expect("the bundled [driver] section is valid (tested)")
+    }
+
+    /// The arm key's path, `~/` meaning `$HOME/`.
+    pub fn arm_key_path(&self) -> std::path::PathBuf {
+        match (self.arm_key_file.strip_prefix("~/"), std::env::var_os("HOME")) {
+            (Some(rest), Some(home)) => std::path::Path::new(&home).join(rest),
+            _ => std::path::PathBuf::from(&self.arm_key_file),
+        }
     }
 
     /// PowerProtect's limit, W.

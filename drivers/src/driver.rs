@@ -40,6 +40,8 @@ pub struct DriverCounters {
     pub lockstep_timeouts: u64,
 }
 
+pub use crate::arm_auth::{ArmGate, ArmKey, Verdict};
+
 /// The driver's core.
 pub struct Driver {
     pub safety: Safety,
@@ -51,6 +53,8 @@ pub struct Driver {
     /// States carry the robot's clock (LowState tick, µs) instead of the driver's.
     pub robot_clock: bool,
     pub counters: DriverCounters,
+    /// Who may arm it over the bus.
+    arm: ArmGate,
 }
 
 impl Driver {
@@ -67,6 +71,7 @@ impl Driver {
             last_output: Output::NoCommand,
             robot_clock: false,
             counters: DriverCounters::default(),
+            arm: ArmGate::new(None),
         }
     }
 
@@ -81,13 +86,34 @@ impl Driver {
         self.latest = None;
     }
 
-    /// A `DRIVER_CONTROL` request.
-    pub fn on_control(&mut self, c: &DriverControl) {
+    /// This driver taking ARM requests signed with `key` (none: nothing arms it over the bus).
+    pub fn with_arm_key(mut self, key: Option<ArmKey>) -> Driver {
+        self.arm = ArmGate::new(key);
+        self
+    }
+
+    /// A `DRIVER_CONTROL` request received when the wall clock read `now_utime`: DISARM
+    /// always, ARM only signed and fresh ([`crate::arm_auth`]).
+    pub fn on_control(&mut self, c: &DriverControl, now_utime: i64) -> Option<Verdict> {
         match c.command {
-            DriverControl::ARM => self.safety.arm(),
-            DriverControl::DISARM => self.safety.disarm(),
-            _ => {}
+            DriverControl::ARM => {
+                let verdict = self.arm.check(c, now_utime);
+                if verdict == Verdict::Arm {
+                    self.safety.arm();
+                }
+                Some(verdict)
+            }
+            DriverControl::DISARM => {
+                self.safety.disarm();
+                None
+            }
+            _ => None,
         }
+    }
+
+    /// ARM requests refused (unsigned, wrong key, no key here) and replayed (old or stale).
+    pub fn arm_refusals(&self) -> (u64, u64) {
+        (self.arm.refused, self.arm.replayed)
     }
 
     /// A datagram from the robot at `now_us`: the state to publish, or why it was dropped.
@@ -140,7 +166,8 @@ impl Driver {
         let arming = match (self.safety.armed(), self.safety.trip()) {
             (true, _) => "armed".to_string(),
             (false, Some(t)) => format!("disarmed after {t}"),
-            (false, None) => "disarmed (bound arm to arm)".to_string(),
+            (false, None) if self.arm.has_key() => "disarmed (bound arm to arm)".to_string(),
+            (false, None) => "disarmed (no arm key: `bound arm --init`, then restart the driver)".to_string(),
         };
         format!("{arming}; output {:?}", self.last_output)
     }
@@ -162,6 +189,8 @@ impl Driver {
             ("clamped_positions", s.clamped_positions as i64),
             ("bad_commands", s.bad_commands as i64),
             ("trips", s.trips as i64),
+            ("refused_arms", self.arm.refused as i64),
+            ("replayed_arms", self.arm.replayed as i64),
         ];
         let state =
             if silent || self.safety.trip().is_some() { ProcessStatus::DEGRADED } else { ProcessStatus::RUNNING };
@@ -311,7 +340,11 @@ pub fn run(
     while !stop.load(Ordering::Relaxed) {
         lcm.pump();
         for c in controls.try_iter() {
-            driver.on_control(&c.msg);
+            match driver.on_control(&c.msg, bound_bus::now_utime()) {
+                Some(Verdict::Refuse(why)) => eprintln!("a1-driver: ARM from '{}' refused: {why:?}", c.msg.origin),
+                Some(Verdict::Arm) => eprintln!("a1-driver: armed by '{}'", c.msg.origin),
+                _ => {}
+            }
         }
         if let Some(c) = commands.try_iter().last() {
             driver.on_command(c.msg, if lockstep { robot_us } else { now_us() });

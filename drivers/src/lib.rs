@@ -3,6 +3,7 @@
 //! - [`protocol`]: the low-level UDP datagrams, every offset named once.
 //! - [`safety`]: the layer between the bus and the robot (arming, limits,
 //!   the SDK's protections ending in damping, the command watchdog).
+pub mod arm_auth;
 pub mod config;
 pub mod protocol;
 pub mod safety;

@@ -91,15 +91,29 @@ fn watchdog_reaches_damping_within_one_cycle_after_20_ms_of_silence() {
     }
 }
 
+/// Only a signed, fresh ARM arms the driver; an unauthenticated one (which armed it before)
+/// and a replayed one are refused and counted; DISARM needs nothing.
 #[test]
-fn arming_over_the_bus_request() {
-    let mut d = driver(false);
+fn arming_over_the_bus_needs_the_operators_key() {
+    use bound_drivers::arm_auth::{ArmKey, Verdict, KEY_LEN};
+    let key = ArmKey::from_bytes([3; KEY_LEN]);
+    let now = 1_800_000_000_000_000;
+    let arm = |utime| DriverControl { utime, command: DriverControl::ARM, origin: "op".into(), ..Default::default() };
+    let mut d = driver(false).with_arm_key(Some(key.clone()));
     assert!(!d.safety.armed());
-    d.on_control(&DriverControl { command: DriverControl::ARM, ..Default::default() });
+    assert!(matches!(d.on_control(&arm(now), now), Some(Verdict::Refuse(_))), "unsigned");
+    assert!(!d.safety.armed(), "an unauthenticated ARM does not arm");
+    assert_eq!(d.on_control(&key.sign(arm(now)), now), Some(Verdict::Arm));
     assert!(d.safety.armed());
     assert!(d.detail().starts_with("armed"));
-    d.on_control(&DriverControl { command: DriverControl::DISARM, ..Default::default() });
+    d.on_control(&DriverControl { command: DriverControl::DISARM, ..Default::default() }, now);
+    assert!(!d.safety.armed(), "an unsigned DISARM still disarms");
+    assert!(matches!(d.on_control(&key.sign(arm(now - 1)), now), Some(Verdict::Refuse(_))), "replayed");
     assert!(!d.safety.armed());
+    assert_eq!(d.arm_refusals(), (1, 1));
+    let mut keyless = driver(false);
+    assert!(matches!(keyless.on_control(&key.sign(arm(now)), now), Some(Verdict::Refuse(_))));
+    assert!(keyless.detail().contains("no arm key"), "{}", keyless.detail());
 }
 
 /// wbc, the driver and the fake robot at 1 kHz, datagrams passed directly;

@@ -121,14 +121,40 @@ fn the_driver_drops_bad_datagrams_and_publishes_good_ones_over_real_sockets() {
     assert!(d.detail.contains("disarmed"), "{}", d.detail);
 }
 
+/// Arming needs the operator's key and a confirmation; an unsigned ARM from another peer on
+/// the bus (which armed the driver before) is refused and counted; then the watchdog.
 #[test]
-fn arming_needs_a_confirmation_and_the_watchdog_damps_after_20_ms() {
+fn arming_needs_the_key_and_a_confirmation_and_the_watchdog_damps_after_20_ms() {
     require_private_netns();
     let _machine = exclusive();
     let url = "udpm://239.255.76.67:17652?ttl=0";
     let robot = robot_socket();
     let lcm = bus(url);
-    let _driver = start_driver(url, &robot, &[]);
+    let keys = tempfile::tempdir().unwrap();
+    let cfg = keys.path().join("arm.toml");
+    std::fs::write(&cfg, format!("[driver]\narm_key_file = \"{}\"\n", keys.path().join("arm.key").display())).unwrap();
+    let cfg_s = cfg.display().to_string();
+    let no_key = output_within(bound_on(url).args(["arm", "--yes", "--config", &cfg_s]), Duration::from_secs(20));
+    assert!(!no_key.status.success() && String::from_utf8_lossy(&no_key.stderr).contains("bound arm --init"));
+    run_ok(bound_on(url).args(["arm", "--init", "--config", &cfg_s]));
+    let _driver = start_driver(url, &robot, &["--config", &cfg_s]);
+    let status = lcm.subscribe::<ProcessStatus>(channels::BOUND_STATUS, 64).unwrap();
+    // Anyone on the LAN: an unsigned ARM.
+    let forged = bound_types::bound::DriverControl {
+        utime: bound_bus::now_utime(),
+        command: bound_types::bound::DriverControl::ARM,
+        origin: "mallory".into(),
+        ..Default::default()
+    };
+    for _ in 0..3 {
+        lcm.publish(channels::DRIVER_CONTROL, &forged).unwrap();
+        std::thread::sleep(Duration::from_millis(100));
+    }
+    let hb = heartbeats(&lcm, &status, 1.2);
+    let d = &hb["a1-driver"];
+    assert!(d.detail.contains("disarmed"), "an unsigned ARM does not arm: {}", d.detail);
+    // The first may come before the driver listens; those heard are refused and counted.
+    assert!(counter(d, "refused_arms") >= 1, "{d:?}");
     let mut buf = [0u8; 2048];
     let (_, driver_addr) = robot.recv_from(&mut buf).unwrap();
     // A robot that answers every command, standing still at the stand pose.
@@ -153,10 +179,10 @@ fn arming_needs_a_confirmation_and_the_watchdog_damps_after_20_ms() {
         })
     };
     let _ = driver_addr;
-    let out = output_within(bound_on(url).arg("arm"), Duration::from_secs(20));
+    let out = output_within(bound_on(url).args(["arm", "--config", &cfg_s]), Duration::from_secs(20));
     assert!(!out.status.success(), "no terminal, no --yes: refused");
     assert!(String::from_utf8_lossy(&out.stderr).contains("--yes"), "{}", String::from_utf8_lossy(&out.stderr));
-    let armed = run_ok(bound_on(url).args(["arm", "--yes"]));
+    let armed = run_ok(bound_on(url).args(["arm", "--yes", "--config", &cfg_s]));
     assert!(String::from_utf8_lossy(&armed.stdout).contains("armed"), "{}", String::from_utf8_lossy(&armed.stdout));
     // Servo commands for 300 ms at 1 kHz, then silence.
     let servo = |tick| A1Command {
