@@ -25,7 +25,18 @@ fn valid_messages() -> Vec<Vec<u8>> {
         }
         .encode()
         .unwrap(),
+        DriverControl { origin: "bound arm by op".into(), auth: [7; 32], ..Default::default() }.encode().unwrap(),
+        LaunchControl { source: "driver".into(), ..Default::default() }.encode().unwrap(),
     ]
+}
+
+#[test]
+fn every_type_has_a_valid_message_to_mutate() {
+    let fingerprints: std::collections::BTreeSet<[u8; 8]> =
+        valid_messages().iter().map(|m| m[..8].try_into().unwrap()).collect();
+    for t in TYPES {
+        assert!(fingerprints.contains(&t.fingerprint.to_be_bytes()), "{} has no valid message in the fuzz set", t.name);
+    }
 }
 
 proptest! {
@@ -42,7 +53,7 @@ proptest! {
     }
 
     #[test]
-    fn mutated_valid_messages(which in 0..8usize, flips in proptest::collection::vec((any::<usize>(), any::<u8>()), 1..8), cut in any::<usize>()) {
+    fn mutated_valid_messages(which in 0..10usize, flips in proptest::collection::vec((any::<usize>(), any::<u8>()), 1..8), cut in any::<usize>()) {
         let mut bytes = valid_messages()[which].clone();
         for (at, v) in flips {
             let i = 8 + at % (bytes.len() - 8);
