@@ -199,7 +199,7 @@ fn forged_fragments_do_not_grow_memory() {
     lcm.publish_raw("BIG", &payload).unwrap();
     assert_eq!(rx.recv_timeout(WAIT).unwrap().data, payload);
     // A URL with a smaller limit refuses what the default takes.
-    let small: LcmUrl = format!("udpm://239.255.76.67:17611?ttl=0&max_message_bytes=100000").parse().unwrap();
+    let small: LcmUrl = "udpm://239.255.76.67:17611?ttl=0&max_message_bytes=100000".parse().unwrap();
     let (a, b) = (Lcm::new(&small).unwrap(), Lcm::new(&small).unwrap());
     let rb = b.subscribe_raw("BIG", 2).unwrap();
     a.publish_raw("BIG", &payload).unwrap();

@@ -67,14 +67,15 @@ pub fn write(robot: &Robot, cfg: &SimConfig) -> Result<String, String> {
 
 fn contact_attrs(mj: &MujocoConfig, friction: f64, bits: (u32, u32)) -> String {
     format!(
-        "contype=\"{}\" conaffinity=\"{}\" condim=\"{}\" friction=\"{} {} {}\" solref=\"{}\" solimp=\"{}\"",
+        "contype=\"{}\" conaffinity=\"{}\" condim=\"{}\" friction=\"{} {} {}\" solref=\"{} {}\" solimp=\"{}\"",
         bits.0,
         bits.1,
         mj.condim,
         friction,
         mj.torsional_friction,
         mj.rolling_friction,
-        format!("{} {}", mj.solref[0], mj.solref[1]),
+        mj.solref[0],
+        mj.solref[1],
         three(mj.solimp)
     )
 }
