@@ -41,6 +41,16 @@ pub(crate) fn non_negative(text: &str) -> Result<f64, String> {
     }
 }
 
+/// A probability, 0 to 1.
+pub(crate) fn probability(text: &str) -> Result<f64, String> {
+    let v = number(text)?;
+    if (0.0..=1.0).contains(&v) {
+        Ok(v)
+    } else {
+        Err(format!("{text} is not a probability (0 to 1)"))
+    }
+}
+
 /// A count of one or more (instances, steps).
 pub(crate) fn count(text: &str) -> Result<usize, String> {
     match text.trim().parse::<usize>() {

@@ -150,7 +150,7 @@ fn run_template(
     let log = dir.join(format!("{name}.lcm"));
     pb.set_length(steps);
     pb.set_prefix(name);
-    let stats = run_cmd::in_process(Some(&log), cfg, &sc, steps, &mut m, &pb)?;
+    let (stats, _) = run_cmd::in_process(Some(&log), cfg, &sc, steps, &mut m, &pb, None)?;
     Ok(TemplateRun { name, log, fell_at: m.fell_at, leg_contact_steps: stats.self_contact_steps })
 }
 

@@ -56,6 +56,13 @@ pub struct RunArgs {
     /// Physics engine (default: [sim] engine, bullet).
     #[arg(long, value_enum)]
     pub engine: Option<crate::EngineArg>,
+    /// In process: lose each message between the processes (state, command, estimate, plan,
+    /// user command) with this probability, seeded (bound_stack::Loss says what a loss means).
+    #[arg(long, value_parser = crate::arg_checks::probability, value_name = "P")]
+    pub loss: Option<f64>,
+    /// The seed of --loss.
+    #[arg(long, default_value_t = 1)]
+    pub loss_seed: u64,
     /// With --over-lcm: where each process's output goes (default runs/run-<time>).
     #[arg(long, value_name = "DIR")]
     pub run_dir: Option<PathBuf>,
@@ -78,10 +85,14 @@ pub(crate) fn in_process(
     steps: u64,
     m: &mut Metrics,
     pb: &indicatif::ProgressBar,
-) -> Result<bound_sim::SimStats> {
+    loss: Option<bound_stack::Loss>,
+) -> Result<(bound_sim::SimStats, bound_stack::Lost)> {
     let mut sc = sc.clone();
     let robot = bound_model::Robot::a1();
     let mut stack = Stack::from_config(cfg, &robot)?;
+    if let Some(l) = loss {
+        stack = stack.with_loss(l);
+    }
     let mut log = match log_path {
         Some(p) => Some(LogWriter::create(p).with_context(|| format!("cannot create {}", p.display()))?),
         None => None,
@@ -114,7 +125,7 @@ pub(crate) fn in_process(
     if let Some(log) = &mut log {
         log.flush()?;
     }
-    Ok(stack.sim.stats.clone())
+    Ok((stack.sim.stats.clone(), stack.lost))
 }
 
 pub(crate) fn progress(steps: u64) -> indicatif::ProgressBar {
@@ -272,12 +283,17 @@ pub fn run(args: RunArgs) -> Result<()> {
     let steps = ((args.stand + args.duration) / dt).round() as u64;
     let mut m = Metrics::from(args.stand + args.duration / 2.0);
     let started = Instant::now();
+    if args.loss.is_some() && (args.over_lcm || args.via_driver) {
+        bail!("--loss runs in process only: over LCM the messages are lost (or not) by the network");
+    }
+    let loss = args.loss.map(|p| bound_stack::Loss::every_channel(p, args.loss_seed));
+    let mut lost = None;
     let (run_dir, stepping_s) = if args.over_lcm || args.via_driver {
         let (dir, stepping) = over_lcm(&args, &sc, steps, &mut m)?;
         (Some(dir), stepping)
     } else {
         let pb = progress(steps);
-        in_process(args.log.as_deref(), &cfg, &sc, steps, &mut m, &pb)?;
+        lost = Some(in_process(args.log.as_deref(), &cfg, &sc, steps, &mut m, &pb, loss)?.1);
         (None, None)
     };
     let wall = started.elapsed().as_secs_f64();
@@ -287,6 +303,8 @@ pub fn run(args: RunArgs) -> Result<()> {
     let out = json!({
         "template": args.template,
         "engine": bound_sim::SimConfig::from_config(&cfg)?.engine.name(),
+        "loss": args.loss,
+        "lost": lost.map(|l| json!({"states": l.states, "commands": l.commands, "estimates": l.estimates, "plans": l.plans, "user_commands": l.user_commands})),
         "cmd_speed_mps": args.speed,
         "ramp_mps2": args.ramp,
         "mean_speed_mps": m.mean_speed_mps(),

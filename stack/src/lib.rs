@@ -9,11 +9,13 @@
 //! definition of a fall.
 
 pub mod evaluation;
+mod loss;
 mod metrics;
 mod record;
 mod scenario;
 mod stack;
 
+pub use loss::{Loss, Lost};
 pub use metrics::{Fall, Metrics, FALLEN_HEIGHT_M, FALLEN_TILT_RAD};
 pub use record::record_tick;
 pub use scenario::{FlightRamp, Scenario};

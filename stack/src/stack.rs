@@ -1,5 +1,6 @@
 //! The loop: state in, command and estimate out, a plan when scheduled, one physics step.
 
+use crate::loss::{Coin, Loss, Lost};
 use bound_model::Robot;
 use bound_planner::{PlanSchedule, Planner, PlannerConfig};
 use bound_sim::{Sim, SimConfig};
@@ -37,6 +38,14 @@ pub struct Stack {
     schedule: PlanSchedule,
     state: A1State,
     plan: Option<LegPlan>,
+    /// Messages lost between the processes (none by default).
+    loss: Option<(Loss, Coin)>,
+    pub lost: Lost,
+    /// What each side last heard, for when a message is lost.
+    last_command: A1Command,
+    last_estimate: StateEstimate,
+    user_at_wbc: UserCommand,
+    user_at_planner: UserCommand,
 }
 
 impl Stack {
@@ -58,7 +67,32 @@ impl Stack {
 
     pub fn new(sim: Sim, wbc: Wbc, planner: Planner, schedule: PlanSchedule) -> Stack {
         let state = sim.state();
-        Stack { sim, wbc, planner, schedule, state, plan: None }
+        let damping = UserCommand { mode: UserCommand::MODE_DAMPING, ..Default::default() };
+        Stack {
+            sim,
+            wbc,
+            planner,
+            schedule,
+            state,
+            plan: None,
+            loss: None,
+            lost: Lost::default(),
+            last_command: A1Command::default(),
+            last_estimate: StateEstimate::default(),
+            user_at_wbc: damping.clone(),
+            user_at_planner: damping,
+        }
+    }
+
+    /// This stack losing messages between its processes as `loss` says (see [`crate::Loss`]).
+    pub fn with_loss(mut self, loss: Loss) -> Stack {
+        self.loss = Some((loss, Coin::new(loss.seed)));
+        self
+    }
+
+    /// Whether the hop of probability `p_of(loss)` loses its message this tick.
+    fn lose(&mut self, p_of: impl Fn(&Loss) -> f64) -> bool {
+        self.loss.as_mut().is_some_and(|(l, coin)| coin.lost(p_of(l)))
     }
 
     /// The state the next tick answers.
@@ -73,6 +107,53 @@ impl Stack {
 
     /// One tick under the operator's `user` command.
     pub fn step(&mut self, user: &UserCommand) -> Tick {
+        if self.loss.is_none() {
+            return self.step_lossless(user);
+        }
+        let state = std::mem::take(&mut self.state);
+        if !self.lose(|l| l.user) {
+            self.user_at_wbc = user.clone();
+        } else {
+            self.lost.user_commands += 1;
+        }
+        if !self.lose(|l| l.user) {
+            self.user_at_planner = user.clone();
+        } else {
+            self.lost.user_commands += 1;
+        }
+        let mut plan = None;
+        if self.lose(|l| l.state) {
+            // wbc never hears this state: it answers nothing, the robot keeps the last command.
+            self.lost.states += 1;
+        } else {
+            let (command, estimate) = self.wbc.step(&state, self.plan.as_ref(), &self.user_at_wbc.clone());
+            if self.lose(|l| l.command) {
+                self.lost.commands += 1;
+            } else {
+                self.last_command = command;
+            }
+            if self.schedule.plans_at(estimate.tick) {
+                if self.lose(|l| l.estimate) {
+                    self.lost.estimates += 1;
+                } else {
+                    let p = self.planner.step(&estimate, &self.user_at_planner.clone());
+                    if self.lose(|l| l.plan) {
+                        self.lost.plans += 1;
+                    } else {
+                        self.plan = Some(p.clone());
+                    }
+                    plan = Some(p);
+                }
+            }
+            self.last_estimate = estimate;
+        }
+        let truth = self.sim.truth();
+        let command = self.last_command.clone();
+        self.state = self.sim.step(&command);
+        Tick { user: user.clone(), state, command, estimate: self.last_estimate.clone(), plan, truth }
+    }
+
+    fn step_lossless(&mut self, user: &UserCommand) -> Tick {
         let state = std::mem::take(&mut self.state);
         let (command, estimate) = self.wbc.step(&state, self.plan.as_ref(), user);
         let plan = self.schedule.plans_at(estimate.tick).then(|| self.planner.step(&estimate, user));

@@ -170,6 +170,8 @@ fn bad_command_line_values_are_refused_before_anything_runs() {
         (&["run", "--ramp", "0"], "'--ramp <RAMP>': 0 must be above 0"),
         (&["run", "--stand", "fast"], "'--stand <STAND>': 'fast' is not a number"),
         (&["run", "--template", "trot"], "invalid value 'trot' for '--template <TEMPLATE>'"),
+        (&["run", "--loss", "1.5"], "1.5 is not a probability (0 to 1)"),
+        (&["run", "--loss", "0.1", "--over-lcm"], "error: --loss runs in process only"),
         (&["demo", "--speed", "50", "--out", &out_arg], "--speed 50: bound's top command is 6.0 m/s"),
         (&["demo", "--duration", "nan", "--out", &out_arg], "nan is not a finite number"),
         (&["experiment", "paper", "--top", "7", "--out", &out_arg], "--top 7: bound's top command is 6.0 m/s"),
