@@ -140,22 +140,45 @@ pub fn frame(channel: &str, seq: u32, payload: &[u8]) -> Vec<Vec<u8>> {
     for index in 0..count {
         let room = if index == 0 { first_room } else { FRAGMENT_DATA_MAX };
         let end = (offset + room).min(payload.len());
-        let mut d = Vec::with_capacity(LONG_HEADER + room + ch.len() + 1);
-        d.extend(MAGIC_LONG.to_be_bytes());
-        d.extend(seq.to_be_bytes());
-        d.extend((payload.len() as u32).to_be_bytes());
-        d.extend((offset as u32).to_be_bytes());
-        d.extend((index as u16).to_be_bytes());
-        d.extend((count as u16).to_be_bytes());
-        if index == 0 {
-            d.extend(ch);
-            d.push(0);
-        }
-        d.extend(&payload[offset..end]);
-        out.push(d);
+        let channel = (index == 0).then_some(channel);
+        out.push(fragment(
+            seq,
+            payload.len() as u32,
+            offset as u32,
+            index as u16,
+            count as u16,
+            channel,
+            &payload[offset..end],
+        ));
         offset = end;
     }
     out
+}
+
+/// One `LC03` datagram as the header says, whatever it claims (the channel goes with fragment 0).
+pub fn fragment(
+    seq: u32,
+    msg_size: u32,
+    offset: u32,
+    index: u16,
+    count: u16,
+    channel: Option<&str>,
+    data: &[u8],
+) -> Vec<u8> {
+    let ch = channel.map_or(&[][..], str::as_bytes);
+    let mut d = Vec::with_capacity(LONG_HEADER + ch.len() + 1 + data.len());
+    d.extend(MAGIC_LONG.to_be_bytes());
+    d.extend(seq.to_be_bytes());
+    d.extend(msg_size.to_be_bytes());
+    d.extend(offset.to_be_bytes());
+    d.extend(index.to_be_bytes());
+    d.extend(count.to_be_bytes());
+    if channel.is_some() {
+        d.extend(ch);
+        d.push(0);
+    }
+    d.extend(data);
+    d
 }
 
 /// Largest message reassembled by default, bytes (bound's messages are a few KiB; a
@@ -370,17 +393,7 @@ mod tests {
 
     /// A fragment 0 of `count` claiming `claimed` bytes, carrying `data`, with sequence `seq`.
     fn claim(seq: u32, channel: &str, claimed: u32, count: u16, data: &[u8]) -> Vec<u8> {
-        let mut d = Vec::new();
-        d.extend(MAGIC_LONG.to_be_bytes());
-        d.extend(seq.to_be_bytes());
-        d.extend(claimed.to_be_bytes());
-        d.extend(0u32.to_be_bytes());
-        d.extend(0u16.to_be_bytes());
-        d.extend(count.to_be_bytes());
-        d.extend(channel.as_bytes());
-        d.push(0);
-        d.extend(data);
-        d
+        fragment(seq, claimed, 0, 0, count, Some(channel), data)
     }
 
     #[test]
@@ -429,15 +442,7 @@ mod tests {
         ) {
             let mut r = Reassembler::default();
             for (seq, size, off, idx, count, data) in frags {
-                let mut d = Vec::new();
-                d.extend(MAGIC_LONG.to_be_bytes());
-                d.extend((seq % 3).to_be_bytes());
-                d.extend(size.to_be_bytes());
-                d.extend(off.to_be_bytes());
-                d.extend(idx.to_be_bytes());
-                d.extend(count.to_be_bytes());
-                if idx == 0 { d.extend(b"C\0"); }
-                d.extend(&data);
+                let d = fragment(seq % 3, size, off, idx, count, (idx == 0).then_some("C"), &data);
                 if let Ok(Datagram::Fragment(f)) = parse(&d) {
                     let _ = r.push(addr(), &f, Instant::now(), &|c| c == "C");
                 }

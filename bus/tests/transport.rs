@@ -151,17 +151,7 @@ fn mem_kib(key: &str) -> u64 {
 
 /// An `LC03` fragment 0 claiming a message of `claimed` bytes in `count` fragments.
 fn forged_fragment(seq: u32, channel: &str, claimed: u32, count: u16, data: &[u8]) -> Vec<u8> {
-    let mut d = Vec::new();
-    d.extend(b"LC03");
-    d.extend(seq.to_be_bytes());
-    d.extend(claimed.to_be_bytes());
-    d.extend(0u32.to_be_bytes());
-    d.extend(0u16.to_be_bytes());
-    d.extend(count.to_be_bytes());
-    d.extend(channel.as_bytes());
-    d.push(0);
-    d.extend(data);
-    d
+    bound_bus::wire::fragment(seq, claimed, 0, 0, count, Some(channel), data)
 }
 
 /// Forged fragments cannot make a listener reserve what they claim: 64 claiming 60 MiB each

@@ -169,7 +169,7 @@ pub(crate) fn with_engine(
     engine: Option<bound_sim::Engine>,
 ) -> Result<bound_config::Config> {
     Ok(match engine {
-        Some(e) => cfg.overlaid(&format!("[sim]\nengine = \"{}\"\n", e.name()), "--engine")?,
+        Some(e) => e.in_config(cfg, "--engine")?,
         None => cfg,
     })
 }

@@ -7,22 +7,10 @@
 //! before `k`. The in-process stack, the `planner` process and the `wbc`
 //! process in lockstep all take the schedule from here.
 
-use serde::Deserialize;
-
 /// The plan schedule (see the module docs).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct PlanSchedule {
     every_ticks: i64,
-}
-
-#[derive(Deserialize)]
-struct Rate {
-    rate_hz: f64,
-}
-
-#[derive(Deserialize)]
-struct Tick {
-    dt_s: f64,
 }
 
 impl PlanSchedule {
@@ -34,9 +22,7 @@ impl PlanSchedule {
 
     /// From `[planner] rate_hz` and `[sim] dt_s`.
     pub fn from_config(c: &bound_config::Config) -> Result<PlanSchedule, bound_config::ConfigError> {
-        let rate: Rate = c.section("planner")?;
-        let tick: Tick = c.section("sim")?;
-        Ok(PlanSchedule::new(rate.rate_hz, tick.dt_s))
+        Ok(PlanSchedule::new(c.key("planner", "rate_hz")?, c.key("sim", "dt_s")?))
     }
 
     /// The defaults: 500 Hz plans on a 1 kHz tick.

@@ -39,6 +39,17 @@ impl Engine {
     }
 }
 
+impl Engine {
+    /// `cfg` with `[sim] engine` set to this engine (`source_name` labels errors).
+    pub fn in_config(
+        self,
+        cfg: bound_config::Config,
+        source_name: &str,
+    ) -> Result<bound_config::Config, bound_config::ConfigError> {
+        cfg.overlaid(&format!("[sim]\nengine = \"{}\"\n", self.name()), source_name)
+    }
+}
+
 impl std::fmt::Display for Engine {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         f.write_str(self.name())

@@ -19,6 +19,17 @@ fn sim_in(engine: Engine) -> Sim {
     Sim::new(cfg, bound_model::Robot::a1()).expect("the bundled A1 simulates")
 }
 
+/// A `SIM_CONTROL` push on the trunk: `force_world_n` for `seconds`.
+fn push(sim: &mut Sim, force_world_n: [f32; 3], seconds: f32) {
+    let c = SimControl {
+        command: SimControl::PUSH,
+        push_force_world_n: force_world_n,
+        push_duration_s: seconds,
+        ..Default::default()
+    };
+    sim.control(&c).unwrap();
+}
+
 fn run(sim: &mut Sim, cmd: &A1Command, steps: usize) {
     for _ in 0..steps {
         sim.step(cmd);
@@ -83,13 +94,7 @@ fn a_45_n_push_for_2_s_moves_a_standing_foot_less_than_2_cm(engine: Engine) {
     let cmd = stand_cmd();
     run(&mut sim, &cmd, 1000);
     let start: Vec<Vector3<f64>> = Leg::ALL.iter().map(|&l| sim.foot_position_world(l)).collect();
-    let push = SimControl {
-        command: SimControl::PUSH,
-        push_force_world_n: [45.0, 0.0, 0.0],
-        push_duration_s: 2.0,
-        ..Default::default()
-    };
-    sim.control(&push).unwrap();
+    push(&mut sim, [45.0, 0.0, 0.0], 2.0);
     let mut worst = 0.0f64;
     let mut friction_x = 0.0;
     for k in 0..3000 {
@@ -169,13 +174,7 @@ fn the_same_commands_give_bit_identical_states(engine: Engine) {
             let mut cmd = stand_cmd();
             cmd.tau_ff[(k / 100) % NUM_JOINTS] = ((k % 37) as f32 - 18.0) * 0.5;
             if k == 500 {
-                let push = SimControl {
-                    command: SimControl::PUSH,
-                    push_force_world_n: [30.0, -10.0, 0.0],
-                    push_duration_s: 0.5,
-                    ..Default::default()
-                };
-                sim.control(&push).unwrap();
+                push(&mut sim, [30.0, -10.0, 0.0], 0.5);
             }
             out.extend(sim.step(&cmd).encode().unwrap());
             out.extend(sim.truth().encode().unwrap());
@@ -338,13 +337,7 @@ fn set_friction_makes_the_feet_slide(engine: Engine) {
     run(&mut sim, &cmd, 1000);
     sim.control(&SimControl { command: SimControl::SET_FRICTION, friction: 0.05, ..Default::default() }).unwrap();
     let start = sim.foot_position_world(Leg::FR);
-    let push = SimControl {
-        command: SimControl::PUSH,
-        push_force_world_n: [45.0, 0.0, 0.0],
-        push_duration_s: 1.0,
-        ..Default::default()
-    };
-    sim.control(&push).unwrap();
+    push(&mut sim, [45.0, 0.0, 0.0], 1.0);
     run(&mut sim, &cmd, 1000);
     let slid = (sim.foot_position_world(Leg::FR) - start).x;
     assert!(slid > 0.05, "{engine}: on ice a 45 N push slides a foot {slid} m");

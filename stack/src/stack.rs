@@ -59,9 +59,7 @@ impl Stack {
 
     /// The defaults on the bundled A1, in `engine`.
     pub fn a1_in(engine: bound_sim::Engine) -> Stack {
-        let cfg = bound_config::Config::defaults()
-            .overlaid(&format!("[sim]\nengine = \"{}\"\n", engine.name()), "a1_in")
-            .expect("the engine key exists");
+        let cfg = engine.in_config(bound_config::Config::defaults(), "a1_in").expect("the engine key exists");
         Stack::from_config(&cfg, &Robot::a1()).expect("the bundled configuration runs")
     }
 
@@ -105,11 +103,9 @@ impl Stack {
         self.plan.as_ref()
     }
 
-    /// One tick under the operator's `user` command.
+    /// One tick under the operator's `user` command (without a [`Loss`], nothing is lost
+    /// and every process hears everything of this tick).
     pub fn step(&mut self, user: &UserCommand) -> Tick {
-        if self.loss.is_none() {
-            return self.step_lossless(user);
-        }
         let state = std::mem::take(&mut self.state);
         if !self.lose(|l| l.user) {
             self.user_at_wbc = user.clone();
@@ -126,7 +122,7 @@ impl Stack {
             // wbc never hears this state: it answers nothing, the robot keeps the last command.
             self.lost.states += 1;
         } else {
-            let (command, estimate) = self.wbc.step(&state, self.plan.as_ref(), &self.user_at_wbc.clone());
+            let (command, estimate) = self.wbc.step(&state, self.plan.as_ref(), &self.user_at_wbc);
             if self.lose(|l| l.command) {
                 self.lost.commands += 1;
             } else {
@@ -136,7 +132,7 @@ impl Stack {
                 if self.lose(|l| l.estimate) {
                     self.lost.estimates += 1;
                 } else {
-                    let p = self.planner.step(&estimate, &self.user_at_planner.clone());
+                    let p = self.planner.step(&estimate, &self.user_at_planner);
                     if self.lose(|l| l.plan) {
                         self.lost.plans += 1;
                     } else {
@@ -151,18 +147,6 @@ impl Stack {
         let command = self.last_command.clone();
         self.state = self.sim.step(&command);
         Tick { user: user.clone(), state, command, estimate: self.last_estimate.clone(), plan, truth }
-    }
-
-    fn step_lossless(&mut self, user: &UserCommand) -> Tick {
-        let state = std::mem::take(&mut self.state);
-        let (command, estimate) = self.wbc.step(&state, self.plan.as_ref(), user);
-        let plan = self.schedule.plans_at(estimate.tick).then(|| self.planner.step(&estimate, user));
-        if let Some(p) = &plan {
-            self.plan = Some(p.clone());
-        }
-        let truth = self.sim.truth();
-        self.state = self.sim.step(&command);
-        Tick { user: user.clone(), state, command, estimate, plan, truth }
     }
 
     /// Starts again from the sim's state now (after a reset of the sim), keeping

@@ -10,8 +10,7 @@ use bound_wbc::{Wbc, WbcConfig};
 use lcm_codec::Message;
 
 fn stack(engine: Engine, clock: Option<FrozenClock>) -> Stack {
-    let cfg =
-        bound_config::Config::defaults().overlaid(&format!("[sim]\nengine = \"{}\"\n", engine.name()), "test").unwrap();
+    let cfg = engine.in_config(bound_config::Config::defaults(), "test").unwrap();
     let robot = bound_model::Robot::a1();
     let mut planner = Planner::new(PlannerConfig::from_config(&cfg).unwrap(), &robot);
     if let Some(c) = clock {

@@ -37,8 +37,6 @@ pub fn version() -> String {
 /// MuJoCo holding the robot, in the stack's joint order.
 pub struct MujocoPhysics {
     world: World,
-    nq: usize,
-    nv: usize,
     /// qpos and dof address of each of the 12 joints.
     joint_qpos: [usize; NUM_JOINTS],
     joint_dof: [usize; NUM_JOINTS],
@@ -97,8 +95,6 @@ impl MujocoPhysics {
         let (nq, nv) = (nq as usize, nv as usize);
         Ok(MujocoPhysics {
             world,
-            nq,
-            nv,
             joint_qpos,
             joint_dof,
             trunk_body,
@@ -201,12 +197,5 @@ impl Physics for MujocoPhysics {
     fn set_friction(&mut self, mu: f64) {
         // SAFETY: a valid world.
         unsafe { ffi::ms_set_friction(self.world.0, mu) };
-    }
-}
-
-impl MujocoPhysics {
-    /// Generalised coordinates and velocities (for tests).
-    pub fn sizes(&self) -> (usize, usize) {
-        (self.nq, self.nv)
     }
 }
