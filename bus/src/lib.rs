@@ -13,9 +13,11 @@
 //! - [`wire`]: the LC02/LC03 datagram framing and fragment reassembly.
 //! - [`log`]: the LCM log file format of `lcm-logger` and `lcm-logplayer`.
 //! - [`stamped`]: the message in force at a time, for lockstep loops.
+//! - [`faults`]: seeded transport faults (loss, duplicates, delay, reordering).
 //! - [`isolation`]: private network namespaces, so multicast never leaves
 //!   a test or demo.
 
+pub mod faults;
 pub mod isolation;
 pub mod log;
 pub mod stamped;
@@ -23,7 +25,7 @@ mod udpm;
 mod url;
 pub mod wire;
 
-pub use udpm::{BusStats, ChannelStats, Lcm, RawMessage, Received};
+pub use udpm::{BusStats, ChannelStats, Lcm, RawMessage, Received, Waited};
 pub use url::{LcmUrl, DEFAULT_URL, URL_ENV};
 
 use thiserror::Error;
@@ -51,6 +53,8 @@ pub enum BusError {
     BadPattern { pattern: String, cause: regex::Error },
     #[error(transparent)]
     Encode(#[from] lcm_codec::EncodeError),
+    #[error("{0}; set $BOUND_FAULTS to a valid spec or unset it")]
+    Faults(crate::faults::FaultSpecError),
 }
 
 /// Microseconds since the Unix epoch, LCM's `utime`.

@@ -9,7 +9,14 @@
 use crate::{Lcm, Received};
 use crossbeam_channel::Receiver;
 use std::collections::VecDeque;
-use std::time::{Duration, Instant};
+use std::time::Duration;
+
+/// Whether a message of `tick` repeats one already taken, the newest of which
+/// had `last`: at that tick or up to `window` ticks before it (a duplicated or
+/// overtaken datagram). Further back is a source that restarted its ticks.
+pub fn is_repeat(last: Option<i64>, tick: i64, window: i64) -> bool {
+    last.is_some_and(|t| tick <= t && t - tick <= window)
+}
 
 /// Messages kept to find the one in force at a time.
 const KEPT: usize = 64;
@@ -17,12 +24,14 @@ const KEPT: usize = 64;
 pub struct Stamped<T> {
     recent: VecDeque<T>,
     stamp: fn(&T) -> i64,
+    /// The latest stamp of a message announced lost (see [`crate::faults`]).
+    lost_up_to: i64,
 }
 
 impl<T: Clone> Stamped<T> {
     /// `stamp` reads a message's time (e.g. its `utime`).
     pub fn new(stamp: fn(&T) -> i64) -> Self {
-        Stamped { recent: VecDeque::new(), stamp }
+        Stamped { recent: VecDeque::new(), stamp, lost_up_to: i64::MIN }
     }
 
     /// Takes in what has arrived on `rx`, without waiting.
@@ -37,29 +46,49 @@ impl<T: Clone> Stamped<T> {
     }
 
     /// Waits up to `timeout` until a message stamped at or after `at` has
-    /// arrived, then gives the newest one stamped at or before `at`. The flag
+    /// arrived (or, with `lost` from [`Lcm::subscribe_lost`], was announced
+    /// lost), then gives the newest one stamped at or before `at`. The flag
     /// is true when the wait timed out (the answer is then the best known).
-    pub fn at(&mut self, lcm: &Lcm, rx: &Receiver<Received<T>>, at: i64, timeout: Duration) -> (Option<T>, bool) {
-        self.take(rx);
-        let end = Instant::now() + timeout;
-        let mut timed_out = false;
-        while !self.recent.iter().any(|m| (self.stamp)(m) >= at) {
-            match end.checked_duration_since(Instant::now()).and_then(|left| lcm.recv_timeout(rx, left)) {
-                Some(r) => self.recent.push_back(r.msg),
-                None => {
-                    timed_out = true;
-                    break;
+    pub fn at(
+        &mut self,
+        lcm: &Lcm,
+        rx: &Receiver<Received<T>>,
+        lost: Option<&Receiver<Received<T>>>,
+        at: i64,
+        timeout: Duration,
+    ) -> (Option<T>, bool) {
+        let stamp = self.stamp;
+        let arrived = lcm.wait_until(
+            || {
+                self.recent.extend(rx.try_iter().map(|r| r.msg));
+                if let Some(l) = lost {
+                    self.lost_up_to = l.try_iter().map(|r| stamp(&r.msg)).fold(self.lost_up_to, i64::max);
                 }
-            }
-        }
-        let found = self.recent.iter().filter(|m| (self.stamp)(m) <= at).max_by_key(|m| (self.stamp)(m)).cloned();
+                self.lost_up_to >= at || self.recent.iter().any(|m| stamp(m) >= at)
+            },
+            timeout,
+        );
+        let found = self.recent.iter().filter(|m| stamp(m) <= at).max_by_key(|m| stamp(m)).cloned();
         self.trim();
-        (found, timed_out)
+        (found, !arrived)
     }
 
     fn trim(&mut self) {
         while self.recent.len() > KEPT {
             self.recent.pop_front();
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn repeats_are_recent_ticks_not_restarts() {
+        use super::is_repeat;
+        assert!(!is_repeat(None, 5, 20), "the first message is new");
+        assert!(is_repeat(Some(100), 100, 20), "a duplicate");
+        assert!(is_repeat(Some(100), 85, 20), "an overtaken one");
+        assert!(!is_repeat(Some(100), 101, 20), "the next one");
+        assert!(!is_repeat(Some(100), 0, 20), "a restart from 0");
     }
 }

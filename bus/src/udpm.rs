@@ -1,5 +1,6 @@
 //! The `udpm` provider: LCM over UDP multicast, with typed subscriptions.
 
+use crate::faults::{self, FaultCounts, FaultSpec, Fate, Injector};
 use crate::wire::{self, Datagram, Reassembler};
 use crate::{now_utime, BusError, LcmUrl};
 use crossbeam_channel::{Receiver, Sender, TrySendError};
@@ -98,6 +99,62 @@ pub struct Lcm {
     thread: Option<JoinHandle<()>>,
     /// Polled mode: the socket is read by the caller's thread (see [`Lcm::new_polled`]).
     poller: Option<Mutex<Receiver_>>,
+    /// Injected transport faults (`$BOUND_FAULTS`, [`Lcm::set_faults`]).
+    faults: Option<Mutex<Injector>>,
+    /// Messages sent late by a fault, to the thread that sends them.
+    delay_line: Option<Sender<Late>>,
+}
+
+/// What [`Lcm::recv_until_or_lost`] found.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Waited<T> {
+    /// The message wanted.
+    Got(T),
+    /// The notice that the message wanted was lost on the way (see [`crate::faults`]).
+    Lost(T),
+    TimedOut,
+}
+
+/// A message's datagrams, due at `at`.
+struct Late {
+    at: Instant,
+    order: u64,
+    datagrams: Vec<Vec<u8>>,
+}
+
+impl PartialEq for Late {
+    fn eq(&self, o: &Self) -> bool {
+        (self.at, self.order) == (o.at, o.order)
+    }
+}
+impl Eq for Late {}
+impl PartialOrd for Late {
+    fn partial_cmp(&self, o: &Self) -> Option<std::cmp::Ordering> {
+        Some(self.cmp(o))
+    }
+}
+impl Ord for Late {
+    fn cmp(&self, o: &Self) -> std::cmp::Ordering {
+        (o.at, o.order).cmp(&(self.at, self.order)) // the earliest first out of a max-heap
+    }
+}
+
+/// Sends late messages when they are due; ends when the [`Lcm`] is gone and none is left.
+fn delay_line(socket: UdpSocket, dest: SocketAddrV4, rx: Receiver<Late>) {
+    let mut due = std::collections::BinaryHeap::<Late>::new();
+    loop {
+        let wait = due.peek().map_or(RECV_POLL, |l| l.at.saturating_duration_since(Instant::now()));
+        match rx.recv_timeout(wait) {
+            Ok(l) => due.push(l),
+            Err(crossbeam_channel::RecvTimeoutError::Disconnected) if due.is_empty() => return,
+            Err(_) => {}
+        }
+        while due.peek().is_some_and(|l| l.at <= Instant::now()) {
+            for d in due.pop().expect("peeked").datagrams {
+                let _ = socket.send_to(&d, dest);
+            }
+        }
+    }
 }
 
 /// The receiving side, owned by a thread or by a polled [`Lcm`].
@@ -199,6 +256,7 @@ impl Lcm {
         let send = UdpSocket::bind((Ipv4Addr::UNSPECIFIED, 0)).map_err(|e| socket_err(url, e))?;
         send.set_multicast_ttl_v4(url.ttl).map_err(|e| socket_err(url, e))?;
         send.set_multicast_loop_v4(true).map_err(|e| socket_err(url, e))?;
+        let spec = FaultSpec::from_env().map_err(BusError::Faults)?;
         let shared =
             Arc::new(Shared { subs: Mutex::new(Vec::new()), stats: Mutex::default(), stop: AtomicBool::new(false) });
         let limit = url.max_message_bytes.unwrap_or(wire::DEFAULT_MESSAGE_LIMIT);
@@ -212,7 +270,7 @@ impl Lcm {
                 .map_err(|e| socket_err(url, e))?;
             (Some(thread), None)
         };
-        Ok(Lcm {
+        let mut lcm = Lcm {
             url: url.clone(),
             send,
             dest: SocketAddrV4::new(url.group, url.port),
@@ -220,7 +278,82 @@ impl Lcm {
             shared,
             thread,
             poller,
-        })
+            faults: None,
+            delay_line: None,
+        };
+        if let Some(spec) = spec {
+            let text = std::env::var(faults::FAULTS_ENV).unwrap_or_default();
+            eprintln!("bound: injecting transport faults into what this process publishes: {text}");
+            lcm.set_faults(spec)?;
+        }
+        Ok(lcm)
+    }
+
+    /// Injects `spec`'s faults into every message this connection publishes
+    /// from now on (see [`crate::faults`]).
+    pub fn set_faults(&mut self, spec: FaultSpec) -> Result<(), BusError> {
+        if spec.delays() && self.delay_line.is_none() {
+            let socket = self.send.try_clone().map_err(|e| socket_err(&self.url, e))?;
+            let (tx, rx) = crossbeam_channel::unbounded();
+            let dest = self.dest;
+            std::thread::Builder::new()
+                .name("lcm-delay".into())
+                .spawn(move || delay_line(socket, dest, rx))
+                .map_err(|e| socket_err(&self.url, e))?;
+            self.delay_line = Some(tx);
+        }
+        self.faults = Some(Mutex::new(Injector::new(spec)));
+        Ok(())
+    }
+
+    /// What the injected faults did so far, per channel (empty without faults).
+    pub fn fault_counts(&self) -> BTreeMap<String, FaultCounts> {
+        self.faults.as_ref().map(|f| f.lock().expect("faults lock").counts.clone()).unwrap_or_default()
+    }
+
+    /// Waits up to `timeout` until `ready` says it has what it wants, reading the
+    /// socket meanwhile in polled mode; whether it did.
+    pub fn wait_until(&self, mut ready: impl FnMut() -> bool, timeout: Duration) -> bool {
+        let end = Instant::now() + timeout;
+        loop {
+            if ready() {
+                return true;
+            }
+            let Some(left) = end.checked_duration_since(Instant::now()) else { return false };
+            match &self.poller {
+                Some(poller) => {
+                    let mut p = poller.lock().expect("poller lock");
+                    let _ = p.socket.set_read_timeout(Some(left.max(Duration::from_micros(1)).min(RECV_POLL)));
+                    p.once(&self.shared);
+                }
+                None => std::thread::sleep(left.min(Duration::from_micros(200))),
+            }
+        }
+    }
+
+    /// The first message of `rx` that `want` accepts, or the notice (on `lost`,
+    /// from [`Lcm::subscribe_lost`]) that such a message was lost, within `timeout`.
+    /// Messages before it are dropped, as in [`Lcm::recv_until`].
+    pub fn recv_until_or_lost<T>(
+        &self,
+        rx: &Receiver<Received<T>>,
+        lost: &Receiver<Received<T>>,
+        timeout: Duration,
+        want: impl Fn(&T) -> bool,
+    ) -> Waited<Received<T>> {
+        let mut found = Waited::TimedOut;
+        self.wait_until(
+            || {
+                if let Some(m) = rx.try_iter().find(|m| want(&m.msg)) {
+                    found = Waited::Got(m);
+                } else if let Some(l) = lost.try_iter().find(|m| want(&m.msg)) {
+                    found = Waited::Lost(l);
+                }
+                !matches!(found, Waited::TimedOut)
+            },
+            timeout,
+        );
+        found
     }
 
     /// The next message of `rx` within `timeout`; in polled mode this reads the
@@ -284,7 +417,7 @@ impl Lcm {
         self.publish_raw(channel, &msg.encode()?)
     }
 
-    /// Publishes already-encoded bytes.
+    /// Publishes already-encoded bytes (through the injected faults, if any).
     pub fn publish_raw(&self, channel: &str, data: &[u8]) -> Result<(), BusError> {
         if !wire::valid_channel(channel) {
             return Err(BusError::BadChannel(channel.to_string()));
@@ -292,6 +425,36 @@ impl Lcm {
         if data.len() > wire::MESSAGE_MAX {
             return Err(BusError::TooLarge { channel: channel.into(), len: data.len(), max: wire::MESSAGE_MAX });
         }
+        let fate = self.faults.as_ref().map_or(Fate::Send, |f| f.lock().expect("faults lock").fate(channel));
+        match fate {
+            Fate::Send => self.send_now(channel, data),
+            Fate::Duplicate => {
+                self.send_now(channel, data)?;
+                self.send_now(channel, data)
+            }
+            Fate::Drop => self.publish_lost_raw(channel, data),
+            Fate::Delay(late) => {
+                let seq = self.seq.fetch_add(1, Ordering::Relaxed);
+                let datagrams = wire::frame(channel, seq, data);
+                let line = self.delay_line.as_ref().expect("a spec with delays starts the delay line");
+                let _ = line.send(Late { at: Instant::now() + late, order: u64::from(seq), datagrams });
+                Ok(())
+            }
+        }
+    }
+
+    /// Announces that `msg`, meant for `channel`, is lost (on `<channel>_LOST`):
+    /// what a lockstep process sends for an output it does not make because its
+    /// input was lost, so the next process goes on as it would in real time.
+    pub fn publish_lost<T: Message>(&self, channel: &str, msg: &T) -> Result<(), BusError> {
+        self.publish_lost_raw(channel, &msg.encode()?)
+    }
+
+    fn publish_lost_raw(&self, channel: &str, data: &[u8]) -> Result<(), BusError> {
+        self.send_now(&faults::lost_channel(channel), data)
+    }
+
+    fn send_now(&self, channel: &str, data: &[u8]) -> Result<(), BusError> {
         let seq = self.seq.fetch_add(1, Ordering::Relaxed);
         for d in wire::frame(channel, seq, data) {
             self.send.send_to(&d, self.dest).map_err(|cause| match cause.raw_os_error() {
@@ -321,6 +484,15 @@ impl Lcm {
             }),
         )?;
         Ok(rx)
+    }
+
+    /// The loss notices of `channel` (see [`crate::faults`]), decoded as `T`.
+    pub fn subscribe_lost<T: Message + Send + 'static>(
+        &self,
+        channel: &str,
+        capacity: usize,
+    ) -> Result<Receiver<Received<T>>, BusError> {
+        self.subscribe(&regex::escape(&faults::lost_channel(channel)), capacity)
     }
 
     /// Subscribes to channels matching `pattern`, undecoded.

@@ -41,15 +41,6 @@ pub(crate) fn non_negative(text: &str) -> Result<f64, String> {
     }
 }
 
-/// A probability, 0 to 1.
-pub(crate) fn probability(text: &str) -> Result<f64, String> {
-    let v = number(text)?;
-    if (0.0..=1.0).contains(&v) {
-        Ok(v)
-    } else {
-        Err(format!("{text} is not a probability (0 to 1)"))
-    }
-}
 
 /// A count of one or more (instances, steps).
 pub(crate) fn count(text: &str) -> Result<usize, String> {
@@ -68,6 +59,11 @@ pub(crate) fn speed_command(cfg: &bound_config::Config, flag: &str, v_mps: f64) 
         bail!("{flag} {v_mps}: {e}");
     }
     Ok(())
+}
+
+/// A transport fault spec (`bound_bus::faults`), kept as typed once it parses.
+pub(crate) fn fault_spec(s: &str) -> Result<String, String> {
+    s.parse::<bound_bus::faults::FaultSpec>().map(|_| s.to_string()).map_err(|e| e.to_string())
 }
 
 #[cfg(test)]
@@ -104,3 +100,4 @@ mod tests {
         assert!(e.contains("from 0 to 6.0 m/s"), "{e}");
     }
 }
+

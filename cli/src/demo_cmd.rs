@@ -48,8 +48,6 @@ pub fn run(args: DemoArgs) -> Result<()> {
         over_lcm: true,
         via_driver: false,
         engine: args.engine,
-        loss: None,
-        loss_seed: 1,
         run_dir: Some(dir.clone()),
     };
     run_cmd::run(run)?;

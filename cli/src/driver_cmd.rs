@@ -157,11 +157,6 @@ pub struct ArmArgs {
     timeout: f64,
 }
 
-/// A named counter of a heartbeat (0 if absent).
-fn counter(s: &ProcessStatus, name: &str) -> i64 {
-    s.counter_names.iter().position(|n| n == name).map_or(0, |i| s.counter_values[i])
-}
-
 fn confirm() -> Result<()> {
     if !std::io::stdin().is_terminal() {
         bail!("refusing to arm without a confirmation: run `bound arm` in a terminal, or pass --yes");
@@ -219,7 +214,7 @@ pub fn run_arm(url: Option<&str>, args: ArmArgs) -> Result<()> {
         if s.msg.name != driver::NAME {
             continue;
         }
-        let refused = counter(&s.msg, "refused_arms");
+        let refused = s.msg.counter("refused_arms").unwrap_or(0);
         let refused_before = *first_refused.get_or_insert(refused);
         // The heartbeat says "armed" or "disarmed ..." first.
         if s.msg.utime > request.utime && s.msg.detail.starts_with("armed") == want_armed {

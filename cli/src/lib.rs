@@ -38,6 +38,12 @@ struct Cli {
     /// (only processes started inside it are heard).
     #[arg(long, global = true)]
     isolated: bool,
+    /// Inject seeded transport faults into every message this process and the
+    /// processes it starts publish, e.g. `drop=0.05,seed=7` or
+    /// `LEG_PLAN:drop=0.2,delay_ms=3;*:dup=0.01` (keys: drop, dup, reorder,
+    /// delay_ms, jitter_ms, reorder_ms, seed). Sets $BOUND_FAULTS.
+    #[arg(long, global = true, value_name = "SPEC", value_parser = arg_checks::fault_spec)]
+    faults: Option<String>,
     #[command(subcommand)]
     command: Command,
 }
@@ -106,6 +112,10 @@ pub fn main() {
     let isolate = cli.isolated || matches!(cli.command, Command::Demo(_));
     if isolate && std::env::var_os(isolation::ISOLATED_ENV).is_none() {
         std::process::exit(rerun_isolated());
+    }
+    if let Some(spec) = &cli.faults {
+        // Read by every bus connection made from here on, here and in the children.
+        std::env::set_var(bound_bus::faults::FAULTS_ENV, spec);
     }
     if let Err(e) = run(cli) {
         eprintln!("error: {e:#}");

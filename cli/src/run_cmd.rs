@@ -10,6 +10,7 @@
 
 use crate::supervise::{spawn, terminate};
 use anyhow::{bail, Context, Result};
+use bound_bus::Waited;
 use bound_bus::log::LogWriter;
 use bound_stack::Stack;
 pub(crate) use bound_stack::{FlightRamp, Metrics, Scenario};
@@ -56,13 +57,6 @@ pub struct RunArgs {
     /// Physics engine (default: [sim] engine, bullet).
     #[arg(long, value_enum)]
     pub engine: Option<crate::EngineArg>,
-    /// In process: lose each message between the processes (state, command, estimate, plan,
-    /// user command) with this probability, seeded (bound_stack::Loss says what a loss means).
-    #[arg(long, value_parser = crate::arg_checks::probability, value_name = "P")]
-    pub loss: Option<f64>,
-    /// The seed of --loss.
-    #[arg(long, default_value_t = 1)]
-    pub loss_seed: u64,
     /// With --over-lcm: where each process's output goes (default runs/run-<time>).
     #[arg(long, value_name = "DIR")]
     pub run_dir: Option<PathBuf>,
@@ -86,7 +80,7 @@ pub(crate) fn in_process(
     m: &mut Metrics,
     pb: &indicatif::ProgressBar,
     loss: Option<bound_stack::Loss>,
-) -> Result<(bound_sim::SimStats, bound_stack::Lost)> {
+) -> Result<(bound_sim::SimStats, std::collections::BTreeMap<String, u64>)> {
     let mut sc = sc.clone();
     let robot = bound_model::Robot::a1();
     let mut stack = Stack::from_config(cfg, &robot)?;
@@ -125,7 +119,7 @@ pub(crate) fn in_process(
     if let Some(log) = &mut log {
         log.flush()?;
     }
-    Ok((stack.sim.stats.clone(), stack.lost))
+    Ok((stack.sim.stats.clone(), stack.lost()))
 }
 
 pub(crate) fn progress(steps: u64) -> indicatif::ProgressBar {
@@ -139,9 +133,19 @@ fn free_udp_port() -> Result<u16> {
     Ok(std::net::UdpSocket::bind("127.0.0.1:0")?.local_addr()?.port())
 }
 
-/// The processes on the bus, supervised from here; the run folder and the wall time from
-/// the first state to the last, s.
-fn over_lcm(args: &RunArgs, sc: &Scenario, steps: u64, m: &mut Metrics) -> Result<(PathBuf, Option<f64>)> {
+/// What a run over LCM saw besides the metrics.
+struct OverLcm {
+    dir: PathBuf,
+    /// Wall time from the first state to the last, s.
+    stepping_s: Option<f64>,
+    /// Loss notices seen per channel (injected faults, `--faults`).
+    lost: std::collections::BTreeMap<String, u64>,
+    /// Lockstep timeouts in each process's last heartbeat, summed.
+    lockstep_timeouts: i64,
+}
+
+/// The processes on the bus, supervised from here.
+fn over_lcm(args: &RunArgs, sc: &Scenario, steps: u64, m: &mut Metrics) -> Result<OverLcm> {
     use bound_types::bound::A1State;
     let dir = args
         .run_dir
@@ -150,6 +154,9 @@ fn over_lcm(args: &RunArgs, sc: &Scenario, steps: u64, m: &mut Metrics) -> Resul
     std::fs::create_dir_all(&dir).with_context(|| format!("cannot create {}", dir.display()))?;
     let lcm = bound_bus::Lcm::from_env_polled(None)?;
     let states = lcm.subscribe::<A1State>(channels::A1_STATE, 65_536)?;
+    let lost_states = lcm.subscribe_lost::<A1State>(channels::A1_STATE, 65_536)?;
+    let notices = lcm.subscribe_raw(&format!(".*{}", bound_bus::faults::LOST_SUFFIX), 262_144)?;
+    let statuses = lcm.subscribe::<bound_types::bound::ProcessStatus>(channels::BOUND_STATUS, 4096)?;
     let truths = lcm.subscribe::<SimTruth>(channels::SIM_TRUTH, 65_536)?;
     let estimates = lcm.subscribe::<StateEstimate>(channels::STATE_ESTIMATE, 65_536)?;
     let raw = match args.log {
@@ -231,7 +238,10 @@ fn over_lcm(args: &RunArgs, sc: &Scenario, steps: u64, m: &mut Metrics) -> Resul
             failure = Some("stopped by Ctrl-C".to_string());
             break;
         }
-        if let Some(s) = lcm.recv_timeout(&states, std::time::Duration::from_millis(20)) {
+        // A state lost on the way (injected faults) still moves the operator's clock on.
+        if let Waited::Got(s) | Waited::Lost(s) =
+            lcm.recv_until_or_lost(&states, &lost_states, std::time::Duration::from_millis(20), |_| true)
+        {
             lcm.publish(channels::USER_COMMAND, &sc.user(s.msg.tick + 1))?;
             let now = Instant::now();
             stepping.get_or_insert(now);
@@ -268,7 +278,17 @@ fn over_lcm(args: &RunArgs, sc: &Scenario, steps: u64, m: &mut Metrics) -> Resul
         (Some(a), Some(b)) => Some((b - a).as_secs_f64()),
         _ => None,
     };
-    Ok((dir, stepping_s))
+    let mut lost = std::collections::BTreeMap::new();
+    for n in notices.try_iter() {
+        let channel = n.channel.trim_end_matches(bound_bus::faults::LOST_SUFFIX).to_string();
+        *lost.entry(channel).or_insert(0) += 1;
+    }
+    let mut last_status = std::collections::BTreeMap::new();
+    for st in statuses.try_iter() {
+        last_status.insert(st.msg.name.clone(), st.msg);
+    }
+    let lockstep_timeouts = last_status.values().map(|st| st.counter("lockstep_timeouts").unwrap_or(0)).sum();
+    Ok(OverLcm { dir, stepping_s, lost, lockstep_timeouts })
 }
 
 pub fn run(args: RunArgs) -> Result<()> {
@@ -283,14 +303,21 @@ pub fn run(args: RunArgs) -> Result<()> {
     let steps = ((args.stand + args.duration) / dt).round() as u64;
     let mut m = Metrics::from(args.stand + args.duration / 2.0);
     let started = Instant::now();
-    if args.loss.is_some() && (args.over_lcm || args.via_driver) {
-        bail!("--loss runs in process only: over LCM the messages are lost (or not) by the network");
-    }
-    let loss = args.loss.map(|p| bound_stack::Loss::every_channel(p, args.loss_seed));
+    // --faults (global): over LCM each process's publisher injects them; in process the loop
+    // loses the same messages (drop only).
+    let faults = bound_bus::faults::FaultSpec::from_env()?;
+    let over = args.over_lcm || args.via_driver;
+    let loss = match (&faults, over) {
+        (Some(spec), false) => Some(bound_stack::Loss::new(spec.clone())?),
+        _ => None,
+    };
     let mut lost = None;
+    let mut bus = None;
     let (run_dir, stepping_s) = if args.over_lcm || args.via_driver {
-        let (dir, stepping) = over_lcm(&args, &sc, steps, &mut m)?;
-        (Some(dir), stepping)
+        let o = over_lcm(&args, &sc, steps, &mut m)?;
+        let r = (Some(o.dir.clone()), o.stepping_s);
+        bus = Some(o);
+        r
     } else {
         let pb = progress(steps);
         lost = Some(in_process(args.log.as_deref(), &cfg, &sc, steps, &mut m, &pb, loss)?.1);
@@ -303,8 +330,10 @@ pub fn run(args: RunArgs) -> Result<()> {
     let out = json!({
         "template": args.template,
         "engine": bound_sim::SimConfig::from_config(&cfg)?.engine.name(),
-        "loss": args.loss,
-        "lost": lost.map(|l| json!({"states": l.states, "commands": l.commands, "estimates": l.estimates, "plans": l.plans, "user_commands": l.user_commands})),
+        "faults": std::env::var(bound_bus::faults::FAULTS_ENV).ok(),
+        "lost": lost,
+        "lost_on_bus": bus.as_ref().map(|b| &b.lost),
+        "lockstep_timeouts": bus.as_ref().map(|b| b.lockstep_timeouts),
         "cmd_speed_mps": args.speed,
         "ramp_mps2": args.ramp,
         "mean_speed_mps": m.mean_speed_mps(),

@@ -10,7 +10,7 @@
 use crate::config::DriverConfig;
 use crate::protocol::{FrameError, LowCmd, LowState, MOTORS};
 use crate::safety::{Output, Safety};
-use bound_bus::{BusError, Lcm};
+use bound_bus::{BusError, Lcm, Waited};
 use bound_model::Robot;
 use bound_types::bound::{A1Command, A1State, DriverControl, ProcessStatus};
 use bound_types::{channels, HeartbeatClock};
@@ -34,6 +34,8 @@ pub struct DriverCounters {
     pub lost_replies: u64,
     /// Cycles whose newest A1_COMMAND answered a state older than the newest one published.
     pub late_commands: u64,
+    /// Lockstep: commands announced lost on the bus (the last one stayed in force).
+    pub lost_commands: u64,
     pub overruns: u64,
     pub bus_commands: u64,
     /// Lockstep: states whose answer did not come within the timeout (damped).
@@ -182,6 +184,7 @@ impl Driver {
             ("bad_length", c.bad_length as i64),
             ("lost_replies", c.lost_replies as i64),
             ("late_commands", c.late_commands as i64),
+            ("lost_commands", c.lost_commands as i64),
             ("bus_commands", c.bus_commands as i64),
             ("lockstep_timeouts", c.lockstep_timeouts as i64),
             ("watchdog_cycles", s.watchdog_cycles as i64),
@@ -239,18 +242,22 @@ fn report_change(driver: &Driver, before: Output, now_us: i64) {
 }
 
 /// Lockstep: waits for the `A1_COMMAND` answering `tick`; false on a timeout.
-fn wait_for_answer(
-    driver: &mut Driver,
-    lcm: &Lcm,
-    commands: &crossbeam_channel::Receiver<bound_bus::Received<A1Command>>,
-    tick: i64,
-    robot_us: i64,
-    timeout: Duration,
-) -> bool {
-    let Some(c) = lcm.recv_until(commands, timeout, |c| c.msg.tick == tick) else { return false };
-    driver.on_command(c.msg, robot_us);
+/// A command announced lost (`A1_COMMAND_LOST`) leaves the last one in
+/// force, as in real time.
+fn wait_for_answer(driver: &mut Driver, lcm: &Lcm, commands: &Commands, tick: i64, robot_us: i64, timeout: Duration) -> bool {
+    match lcm.recv_until_or_lost(&commands.0, &commands.1, timeout, |c| c.tick == tick) {
+        Waited::Got(c) => driver.on_command(c.msg, robot_us),
+        Waited::Lost(_) => driver.counters.lost_commands += 1,
+        Waited::TimedOut => return false,
+    }
     true
 }
+
+/// The `A1_COMMAND` subscription and its loss notices.
+type Commands = (
+    crossbeam_channel::Receiver<bound_bus::Received<A1Command>>,
+    crossbeam_channel::Receiver<bound_bus::Received<A1Command>>,
+);
 
 /// Takes the robot's replies until `until` (or the first valid one when
 /// `first_only`), publishing each valid state; returns the last one's tick
@@ -323,7 +330,10 @@ pub fn run(
     pacing: Pacing,
     stop: &AtomicBool,
 ) -> Result<DriverCounters, BusError> {
-    let commands = lcm.subscribe::<A1Command>(channels::A1_COMMAND, 64)?;
+    let commands: Commands = (
+        lcm.subscribe::<A1Command>(channels::A1_COMMAND, 64)?,
+        lcm.subscribe_lost::<A1Command>(channels::A1_COMMAND, 64)?,
+    );
     let controls = lcm.subscribe::<DriverControl>(channels::DRIVER_CONTROL, 16)?;
     let period = Duration::from_secs_f64(1.0 / cfg.rate_hz);
     let clock = Instant::now();
@@ -346,7 +356,7 @@ pub fn run(
                 _ => {}
             }
         }
-        if let Some(c) = commands.try_iter().last() {
+        if let Some(c) = commands.0.try_iter().last() {
             driver.on_command(c.msg, if lockstep { robot_us } else { now_us() });
         }
         let before = driver.last_output();

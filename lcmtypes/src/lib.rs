@@ -127,6 +127,11 @@ impl bound::ProcessStatus {
             counter_values: counters.iter().map(|(_, v)| *v).collect(),
         }
     }
+
+    /// The value of the counter named `name`, if the heartbeat has it.
+    pub fn counter(&self, name: &str) -> Option<i64> {
+        self.counter_names.iter().position(|n| n == name).and_then(|i| self.counter_values.get(i).copied())
+    }
 }
 
 /// The schema parsed at run time, for schema-driven tools (spy, log info),

@@ -61,6 +61,10 @@ pub struct PlannerStats {
     pub rejected_commands: u64,
 }
 
+/// An estimate this little older than the last one planned from (or of its
+/// time) is a duplicate or a late datagram, µs; further back is a restart.
+const REPEAT_WINDOW_US: i64 = 20_000;
+
 /// Estimates further apart than this (or going back in time) come from a new
 /// state source: the planner starts over, µs. (wbc uses the same 0.5 s: a
 /// machine stalling for tens of ms is not a new source.)
@@ -239,6 +243,14 @@ impl Planner {
             min_fz_n: c.min_normal_force_n,
             max_fz_n: c.max_normal_force_n,
         }
+    }
+
+    /// Whether `est` repeats an estimate already planned from: of its time or
+    /// up to [`REPEAT_WINDOW_US`] before it (a duplicated or overtaken
+    /// datagram). Such an estimate must not be planned from again: to
+    /// [`Planner::step`] time that goes back is a restart.
+    pub fn is_repeat(&self, est: &StateEstimate) -> bool {
+        bound_bus::stamped::is_repeat(self.last_utime, est.utime, REPEAT_WINDOW_US)
     }
 
     /// One plan.

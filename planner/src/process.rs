@@ -5,17 +5,22 @@
 //! 1 kHz tick) and publishes `LEG_PLAN`, using the latest
 //! `USER_COMMAND` (damping until one arrives). Because it follows ticks, not
 //! the wall clock, the same estimates give the same plans, in real time or
-//! in lockstep. A heartbeat goes to `BOUND_STATUS` twice a second.
+//! in lockstep. In lockstep an estimate announced lost (`STATE_ESTIMATE_LOST`,
+//! [`bound_bus::faults`]) gives no plan, as in real time, and the planner
+//! announces that plan lost so wbc goes on with the last one at once. A
+//! heartbeat goes to `BOUND_STATUS` twice a second.
 
 use crate::{PlanSchedule, Planner};
 use bound_bus::stamped::Stamped;
-use bound_bus::{BusError, Lcm};
-use bound_types::bound::{ProcessStatus, StateEstimate, UserCommand};
+use bound_bus::{BusError, Lcm, Waited};
+use bound_types::bound::{LegPlan, ProcessStatus, StateEstimate, UserCommand};
 use bound_types::{channels, HeartbeatClock};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Duration;
 
 const QUEUE: usize = 256;
+/// How long the loop waits for an estimate before it looks at its stop flag again.
+const POLL: Duration = Duration::from_millis(50);
 
 /// What a run did.
 #[derive(Debug, Clone, Default, PartialEq)]
@@ -25,6 +30,10 @@ pub struct RunReport {
     pub qp_infeasible: u64,
     pub qp_failed: u64,
     pub lockstep_timeouts: u64,
+    /// Lockstep: estimates announced lost on the way (no plan from them, as in real time).
+    pub lost_estimates: u64,
+    /// Estimates not planned from because one of that time (or newer) already was.
+    pub repeated_estimates: u64,
 }
 
 /// Plans on the bus until `stop` is set (or `max_plans` are sent). In
@@ -41,6 +50,8 @@ pub fn run(
 ) -> Result<RunReport, BusError> {
     let estimates = lcm.subscribe::<StateEstimate>(channels::STATE_ESTIMATE, QUEUE)?;
     let commands = lcm.subscribe::<UserCommand>(channels::USER_COMMAND, 16)?;
+    let lost_estimates = lcm.subscribe_lost::<StateEstimate>(channels::STATE_ESTIMATE, QUEUE)?;
+    let lost_commands = lcm.subscribe_lost::<UserCommand>(channels::USER_COMMAND, 16)?;
     let mut cmd = UserCommand { mode: UserCommand::MODE_DAMPING, ..Default::default() };
     let mut report = RunReport::default();
     let mut recent = Stamped::new(|c: &UserCommand| c.utime);
@@ -53,14 +64,37 @@ pub fn run(
                 cmd = c.clone();
             }
         }
-        if let Some(e) = lcm.recv_timeout(&estimates, Duration::from_millis(50)) {
+        let e = match lockstep {
+            Some(_) => match lcm.recv_until_or_lost(&estimates, &lost_estimates, POLL, |_| true) {
+                Waited::Got(e) => Some(e),
+                Waited::Lost(e) => {
+                    // In real time there would be no plan from it: say so, so wbc goes on with the last.
+                    report.lost_estimates += 1;
+                    if schedule.plans_at(e.msg.tick) && planner.is_repeat(&e.msg) {
+                // A duplicate, or one overtaken by a newer estimate: planned from already.
+                report.repeated_estimates += 1;
+            } else if schedule.plans_at(e.msg.tick) {
+                        let none = LegPlan { utime: e.msg.utime, tick: e.msg.tick, ..Default::default() };
+                        lcm.publish_lost(channels::LEG_PLAN, &none)?;
+                    }
+                    None
+                }
+                Waited::TimedOut => None,
+            },
+            None => lcm.recv_timeout(&estimates, POLL),
+        };
+        if let Some(e) = e {
             report.estimates += 1;
-            if schedule.plans_at(e.msg.tick) {
+            if schedule.plans_at(e.msg.tick) && planner.is_repeat(&e.msg) {
+                // A duplicate, or one overtaken by a newer estimate: planned from already.
+                report.repeated_estimates += 1;
+            } else if schedule.plans_at(e.msg.tick) {
                 // A command sent just before this estimate must apply to it; in lockstep,
                 // exactly the one of this estimate's time (a newer one may have arrived).
                 match lockstep {
                     Some(timeout) => {
-                        let (found, timed_out) = recent.at(lcm, &commands, e.msg.utime, timeout);
+                        let (found, timed_out) =
+                            recent.at(lcm, &commands, Some(&lost_commands), e.msg.utime, timeout);
                         report.lockstep_timeouts += u64::from(timed_out);
                         if let Some(c) = found {
                             cmd = c;
@@ -86,6 +120,8 @@ pub fn run(
                 ("qp_failed", s.qp_failed as i64),
                 ("bad_estimates", s.bad_estimates as i64),
                 ("rejected_commands", s.rejected_commands as i64),
+                ("lost_estimates", report.lost_estimates as i64),
+                ("repeated_estimates", report.repeated_estimates as i64),
                 (
                     "estimate_decode_errors",
                     lcm.stats().channels.get(channels::STATE_ESTIMATE).map_or(0, |c| c.decode_errors as i64),

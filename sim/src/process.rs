@@ -6,11 +6,12 @@
 //! an overrun (counted, and the clock re-anchored). Lockstep: after
 //! publishing the state of tick k the sim waits for the command answering
 //! tick k (its `tick` field), up to `lockstep_timeout_s`; on a timeout it
-//! goes on with the last command and counts it. A heartbeat goes to
+//! goes on with the last command and counts it; a command announced lost
+//! (`A1_COMMAND_LOST`, [`bound_bus::faults`]) the same, at once. A heartbeat goes to
 //! `BOUND_STATUS` twice a second.
 
 use crate::Sim;
-use bound_bus::{BusError, Lcm};
+use bound_bus::{BusError, Lcm, Waited};
 use bound_types::bound::{A1Command, ProcessStatus, SimControl};
 use bound_types::{channels, HeartbeatClock};
 use crossbeam_channel::Receiver;
@@ -35,6 +36,8 @@ pub struct RunReport {
     /// Real time: wall time lost to overruns (the clock re-anchors after each), s.
     pub overrun_lost_s: f64,
     pub lockstep_timeouts: u64,
+    /// Lockstep: commands announced lost on the way (the last one stayed in force).
+    pub lost_commands: u64,
     pub commands: u64,
     pub wall_s: f64,
 }
@@ -51,6 +54,7 @@ struct Loop<'a> {
     sim: Sim,
     lcm: &'a Lcm,
     commands: Receiver<bound_bus::Received<A1Command>>,
+    lost_commands: Receiver<bound_bus::Received<A1Command>>,
     controls: Receiver<bound_bus::Received<SimControl>>,
     last: A1Command,
     paused: bool,
@@ -97,12 +101,14 @@ impl Loop<'_> {
             }
             Clock::Lockstep => {
                 let want = self.sim.tick();
-                match self.lcm.recv_until(&self.commands, timeout, |r| r.msg.tick == want) {
-                    Some(r) => {
+                // A lost command means what it does in real time: the last one stays.
+                match self.lcm.recv_until_or_lost(&self.commands, &self.lost_commands, timeout, |c| c.tick == want) {
+                    Waited::Got(r) => {
                         self.report.commands += 1;
                         self.last = r.msg;
                     }
-                    None => self.report.lockstep_timeouts += 1,
+                    Waited::Lost(_) => self.report.lost_commands += 1,
+                    Waited::TimedOut => self.report.lockstep_timeouts += 1,
                 }
             }
         }
@@ -116,6 +122,7 @@ impl Loop<'_> {
             ("steps", self.report.steps as i64),
             ("commands", self.report.commands as i64),
             ("lockstep_timeouts", self.report.lockstep_timeouts as i64),
+            ("lost_commands", self.report.lost_commands as i64),
             // Real time: wall time lost to overruns so far, ms (the loop keeps 1 kHz apart from it).
             ("overrun_lost_ms", (self.report.overrun_lost_s * 1e3).round() as i64),
             ("bad_commands", stats.bad_commands as i64),
@@ -142,6 +149,7 @@ pub fn run(sim: Sim, lcm: &Lcm, options: &RunOptions, stop: &AtomicBool) -> Resu
     let timeout = Duration::from_secs_f64(sim.config().lockstep_timeout_s);
     let mut l = Loop {
         commands: lcm.subscribe::<A1Command>(channels::A1_COMMAND, COMMAND_QUEUE)?,
+        lost_commands: lcm.subscribe_lost::<A1Command>(channels::A1_COMMAND, COMMAND_QUEUE)?,
         controls: lcm.subscribe::<SimControl>(channels::SIM_CONTROL, 64)?,
         sim,
         lcm,

@@ -15,7 +15,7 @@ mod record;
 mod scenario;
 mod stack;
 
-pub use loss::{Loss, Lost};
+pub use loss::{Loss, NotInProcess};
 pub use metrics::{Fall, Metrics, FALLEN_HEIGHT_M, FALLEN_TILT_RAD};
 pub use record::record_tick;
 pub use scenario::{FlightRamp, Scenario};

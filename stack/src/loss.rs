@@ -1,82 +1,65 @@
-//! Lost messages between the stack's processes, seeded.
+//! Lost messages between the stack's processes, in process, seeded.
 //!
 //! In the running system each hop is a multicast datagram that can be lost.
-//! [`Loss`] drops each hop of a tick with its own probability, from a seeded
-//! generator, so a lossy run repeats exactly. What a loss means is what the
-//! processes do in real time when a message does not come:
-//! - a state lost on the way to wbc: wbc does not answer that tick; the robot
-//!   (the sim) keeps acting on the last command, the planner gets no estimate;
+//! The in-process loop loses them with the bus's own fault injector
+//! ([`bound_bus::faults`]), drawing once per message on each channel as
+//! the processes' publishers do, so `bound --faults drop=P run` in process
+//! and over LCM (in lockstep) lose the same messages and move the robot
+//! alike (tested). What a loss means is what the processes do in real time
+//! when a message does not come:
+//! - a state lost: wbc does not answer that tick; the robot (the sim) keeps
+//!   acting on the last command, the planner gets no estimate;
 //! - a command lost on the way to the robot: the robot keeps the last one;
-//! - an estimate lost on the way to the planner: no plan that tick;
+//! - an estimate lost on the way to the planner: no plan from it;
 //! - a plan lost on the way to wbc: wbc goes on with the last plan (until it
 //!   is too old: `[wbc] plan_stale_ms`);
-//! - a user command lost: each process keeps the last one it heard.
+//! - a user command lost: nobody hears it (multicast), each process keeps the last.
 
-/// Loss probability of each hop, 0..1, and the seed.
-#[derive(Debug, Clone, Copy, PartialEq)]
+use bound_bus::faults::{FaultSpec, Fate, Injector};
+use bound_types::channels;
+use std::collections::BTreeMap;
+
+/// A spec the in-process loop cannot play: it has no wire to duplicate, delay or reorder on.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("in process only `drop` faults happen ({channel} has dup, reorder or a delay); run over the bus (--over-lcm) for those")]
+pub struct NotInProcess {
+    pub channel: String,
+}
+
+/// The channels between the stack's processes.
+const HOPS: [&str; 5] =
+    [channels::A1_STATE, channels::A1_COMMAND, channels::STATE_ESTIMATE, channels::LEG_PLAN, channels::USER_COMMAND];
+
+/// Loses messages of the stack's hops as a drop-only [`FaultSpec`] says.
+#[derive(Debug, Clone)]
 pub struct Loss {
-    pub state: f64,
-    pub command: f64,
-    pub estimate: f64,
-    pub plan: f64,
-    pub user: f64,
-    pub seed: u64,
+    injector: Injector,
 }
 
 impl Loss {
-    /// Every hop lost with probability `p`.
+    pub fn new(spec: FaultSpec) -> Result<Loss, NotInProcess> {
+        for channel in HOPS {
+            let f = spec.of(channel);
+            if f.dup > 0.0 || f.reorder > 0.0 || f.delay_ms > 0.0 || f.jitter_ms > 0.0 {
+                return Err(NotInProcess { channel: channel.to_string() });
+            }
+        }
+        Ok(Loss { injector: Injector::new(spec) })
+    }
+
+    /// Every hop lost with probability `p`, seeded.
     pub fn every_channel(p: f64, seed: u64) -> Loss {
-        Loss { state: p, command: p, estimate: p, plan: p, user: p, seed }
-    }
-}
-
-/// Counts of what was lost.
-#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
-pub struct Lost {
-    pub states: u64,
-    pub commands: u64,
-    pub estimates: u64,
-    pub plans: u64,
-    pub user_commands: u64,
-}
-
-/// A seeded coin for each hop (splitmix64: small, fast, and the same everywhere).
-#[derive(Debug, Clone)]
-pub(crate) struct Coin {
-    state: u64,
-}
-
-impl Coin {
-    pub(crate) fn new(seed: u64) -> Coin {
-        Coin { state: seed }
+        let spec = format!("drop={p},seed={seed}").parse().expect("a probability and a seed make a spec");
+        Loss::new(spec).expect("drop only")
     }
 
-    fn next_u64(&mut self) -> u64 {
-        self.state = self.state.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = self.state;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        z ^ (z >> 31)
+    /// Whether the next message on `channel` is lost.
+    pub(crate) fn lost(&mut self, channel: &str) -> bool {
+        self.injector.fate(channel) == Fate::Drop
     }
 
-    /// True with probability `p`.
-    pub(crate) fn lost(&mut self, p: f64) -> bool {
-        p > 0.0 && (self.next_u64() >> 11) as f64 / (1u64 << 53) as f64 <= p
-    }
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn the_coin_is_seeded_and_fair() {
-        let (mut a, mut b) = (Coin::new(5), Coin::new(5));
-        let n = 100_000;
-        let hits = (0..n).filter(|_| a.lost(0.1)).count();
-        assert!((hits as f64 / n as f64 - 0.1).abs() < 0.005, "{hits} of {n}");
-        let mut a = Coin::new(5);
-        assert!((0..1000).all(|_| a.lost(0.3) == b.lost(0.3)), "the same seed, the same losses");
-        assert!(!(0..1000).any(|_| a.lost(0.0)));
+    /// Messages lost so far, per channel.
+    pub fn lost_per_channel(&self) -> BTreeMap<String, u64> {
+        self.injector.counts.iter().map(|(c, n)| (c.clone(), n.dropped)).collect()
     }
 }

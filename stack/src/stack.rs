@@ -1,9 +1,10 @@
 //! The loop: state in, command and estimate out, a plan when scheduled, one physics step.
 
-use crate::loss::{Coin, Loss, Lost};
+use crate::loss::Loss;
 use bound_model::Robot;
 use bound_planner::{PlanSchedule, Planner, PlannerConfig};
 use bound_sim::{Sim, SimConfig};
+use bound_types::channels;
 use bound_types::bound::{A1Command, A1State, LegPlan, SimTruth, StateEstimate, UserCommand};
 use bound_wbc::{Wbc, WbcConfig};
 
@@ -39,8 +40,7 @@ pub struct Stack {
     state: A1State,
     plan: Option<LegPlan>,
     /// Messages lost between the processes (none by default).
-    loss: Option<(Loss, Coin)>,
-    pub lost: Lost,
+    loss: Option<Loss>,
     /// What each side last heard, for when a message is lost.
     last_command: A1Command,
     last_estimate: StateEstimate,
@@ -74,8 +74,8 @@ impl Stack {
             state,
             plan: None,
             loss: None,
-            lost: Lost::default(),
-            last_command: A1Command::default(),
+            // What the robot does before any command comes (as the sim process).
+            last_command: A1Command { mode: A1Command::MODE_DAMPING, ..Default::default() },
             last_estimate: StateEstimate::default(),
             user_at_wbc: damping.clone(),
             user_at_planner: damping,
@@ -84,13 +84,18 @@ impl Stack {
 
     /// This stack losing messages between its processes as `loss` says (see [`crate::Loss`]).
     pub fn with_loss(mut self, loss: Loss) -> Stack {
-        self.loss = Some((loss, Coin::new(loss.seed)));
+        self.loss = Some(loss);
         self
     }
 
-    /// Whether the hop of probability `p_of(loss)` loses its message this tick.
-    fn lose(&mut self, p_of: impl Fn(&Loss) -> f64) -> bool {
-        self.loss.as_mut().is_some_and(|(l, coin)| coin.lost(p_of(l)))
+    /// Messages lost so far, per channel (empty without a [`Loss`]).
+    pub fn lost(&self) -> std::collections::BTreeMap<String, u64> {
+        self.loss.as_ref().map(Loss::lost_per_channel).unwrap_or_default()
+    }
+
+    /// Whether the next message on `channel` is lost.
+    fn lose(&mut self, channel: &str) -> bool {
+        self.loss.as_mut().is_some_and(|l| l.lost(channel))
     }
 
     /// The state the next tick answers.
@@ -107,39 +112,25 @@ impl Stack {
     /// and every process hears everything of this tick).
     pub fn step(&mut self, user: &UserCommand) -> Tick {
         let state = std::mem::take(&mut self.state);
-        if !self.lose(|l| l.user) {
+        // Each message draws once, in the order its publisher sends it (as over the bus).
+        if !self.lose(channels::USER_COMMAND) {
             self.user_at_wbc = user.clone();
-        } else {
-            self.lost.user_commands += 1;
-        }
-        if !self.lose(|l| l.user) {
             self.user_at_planner = user.clone();
-        } else {
-            self.lost.user_commands += 1;
         }
         let mut plan = None;
-        if self.lose(|l| l.state) {
-            // wbc never hears this state: it answers nothing, the robot keeps the last command.
-            self.lost.states += 1;
-        } else {
+        // Lost, wbc never hears this state: it answers nothing, the robot keeps the last command.
+        if !self.lose(channels::A1_STATE) {
             let (command, estimate) = self.wbc.step(&state, self.plan.as_ref(), &self.user_at_wbc);
-            if self.lose(|l| l.command) {
-                self.lost.commands += 1;
-            } else {
+            if !self.lose(channels::A1_COMMAND) {
                 self.last_command = command;
             }
-            if self.schedule.plans_at(estimate.tick) {
-                if self.lose(|l| l.estimate) {
-                    self.lost.estimates += 1;
-                } else {
-                    let p = self.planner.step(&estimate, &self.user_at_planner);
-                    if self.lose(|l| l.plan) {
-                        self.lost.plans += 1;
-                    } else {
-                        self.plan = Some(p.clone());
-                    }
-                    plan = Some(p);
+            let estimate_lost = self.lose(channels::STATE_ESTIMATE);
+            if self.schedule.plans_at(estimate.tick) && !estimate_lost {
+                let p = self.planner.step(&estimate, &self.user_at_planner);
+                if !self.lose(channels::LEG_PLAN) {
+                    self.plan = Some(p.clone());
                 }
+                plan = Some(p);
             }
             self.last_estimate = estimate;
         }

@@ -3,11 +3,12 @@
 
 use bound_sim::Engine;
 use bound_stack::{Loss, Metrics, Scenario, Stack};
+use bound_bus::faults::FaultSpec;
 use bound_types::bound::UserCommand;
 
 /// SLIP ramping at 0.5 m/s² to 2 m/s for 10 s after 2 s standing, losing `p` of every hop:
 /// the mean speed over the last 5 s, whether it fell, and what was lost.
-fn slip_2_mps(engine: Engine, p: f64) -> (f64, bool, bound_stack::Lost) {
+fn slip_2_mps(engine: Engine, p: f64) -> (f64, bool, std::collections::BTreeMap<String, u64>) {
     let mut st = Stack::a1_in(engine).with_loss(Loss::every_channel(p, 1));
     let sc = Scenario {
         template: UserCommand::TEMPLATE_SLIP,
@@ -24,7 +25,7 @@ fn slip_2_mps(engine: Engine, p: f64) -> (f64, bool, bound_stack::Lost) {
             break;
         }
     }
-    (m.mean_speed_mps(), m.fell_at.is_some(), st.lost)
+    (m.mean_speed_mps(), m.fell_at.is_some(), st.lost())
 }
 
 #[test]
@@ -33,9 +34,10 @@ fn slip_holds_2_mps_with_5_percent_of_every_message_lost_in_both_engines() {
         let (v, fell, lost) = slip_2_mps(engine, 0.05);
         assert!(!fell, "{engine}: fell with 5 % loss");
         assert!((v - 2.0).abs() <= 0.2, "{engine}: {v:.3} m/s with 5 % loss");
-        // About 5 % of 12 000 states, and of the commands that followed them.
-        assert!((450..750).contains(&lost.states), "{engine}: {lost:?}");
-        assert!(lost.commands > 400 && lost.plans > 150 && lost.estimates > 150, "{engine}: {lost:?}");
+        // About 5 % of 12 000 states, and of the commands, estimates and plans that followed them.
+        assert!((450..750).contains(&lost["A1_STATE"]), "{engine}: {lost:?}");
+        assert!(lost["A1_COMMAND"] > 400 && lost["STATE_ESTIMATE"] > 400, "{engine}: {lost:?}");
+        assert!(lost["LEG_PLAN"] > 200 && lost["USER_COMMAND"] > 450, "{engine}: {lost:?}");
     }
 }
 
@@ -44,4 +46,12 @@ fn the_same_seed_loses_the_same_messages() {
     let (a, b) = (slip_2_mps(Engine::Bullet, 0.1), slip_2_mps(Engine::Bullet, 0.1));
     assert_eq!(a.2, b.2);
     assert_eq!(a.0, b.0, "the same run");
+}
+
+#[test]
+fn only_losses_happen_in_process() {
+    let spec: FaultSpec = "drop=0.1;LEG_PLAN:dup=0.1".parse().unwrap();
+    let e = Loss::new(spec).unwrap_err().to_string();
+    assert!(e.contains("LEG_PLAN") && e.contains("--over-lcm"), "{e}");
+    assert!(Loss::new("drop=0.1;SIM_TRUTH:delay_ms=3".parse().unwrap()).is_ok(), "the truth is no hop");
 }

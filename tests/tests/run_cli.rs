@@ -71,8 +71,8 @@ fn payloads(path: &std::path::Path, channel: &str) -> Vec<Vec<u8>> {
 }
 
 /// `bound run` with `extra` arguments in process and over LCM (on `port`) give the
-/// same states, commands and estimates, message for message.
-fn over_lcm_equals_in_process(extra: &[&str], port: u16) {
+/// same `channels`, message for message.
+fn over_lcm_equals_in_process(extra: &[&str], port: u16, channels: &[&str]) {
     bound_tests::require_private_netns();
     let _machine = bound_tests::exclusive();
     let dir = tempfile::tempdir().unwrap();
@@ -91,7 +91,7 @@ fn over_lcm_equals_in_process(extra: &[&str], port: u16) {
             .arg(&over),
     );
     assert!(String::from_utf8_lossy(&out.stdout).contains("(over LCM)"));
-    for channel in ["A1_STATE", "A1_COMMAND", "STATE_ESTIMATE"] {
+    for channel in channels {
         let (a, b) = (payloads(&inproc, channel), payloads(&over, channel));
         assert_eq!(a.len(), 2000, "{channel}: in process");
         assert!(b.len() >= a.len(), "{channel}: {} over LCM, {} in process", b.len(), a.len());
@@ -104,9 +104,12 @@ fn over_lcm_equals_in_process(extra: &[&str], port: u16) {
     }
 }
 
+/// Every channel between the processes.
+const HOPS: &[&str] = &["A1_STATE", "A1_COMMAND", "STATE_ESTIMATE"];
+
 #[test]
 fn over_lcm_in_lockstep_equals_in_process() {
-    over_lcm_equals_in_process(&[], 17901);
+    over_lcm_equals_in_process(&[], 17901, HOPS);
 }
 
 /// With sensor noise on, in MuJoCo: the sim process publishes the same noisy state the
@@ -121,7 +124,17 @@ fn over_lcm_equals_in_process_with_sensor_noise_in_mujoco() {
     )
     .unwrap();
     let cfg = cfg.display().to_string();
-    over_lcm_equals_in_process(&["--engine", "mujoco", "--config", &cfg], 17902);
+    over_lcm_equals_in_process(&["--engine", "mujoco", "--config", &cfg], 17902, HOPS);
+}
+
+/// 5 % of every message lost (and duplicates and late messages over the bus, which
+/// the processes must shrug off): in lockstep over LCM the processes lose the same
+/// messages as the in-process loop and do the same about it (go on with the last
+/// state, command, plan), so the robot moves identically, tick for tick, with no
+/// process waiting out a lockstep timeout for a message that will not come.
+#[test]
+fn lost_messages_mean_the_same_over_lcm_as_in_process() {
+    over_lcm_equals_in_process(&["--faults", "drop=0.05,seed=3"], 17903, &["SIM_TRUTH"]);
 }
 
 #[test]
@@ -170,8 +183,9 @@ fn bad_command_line_values_are_refused_before_anything_runs() {
         (&["run", "--ramp", "0"], "'--ramp <RAMP>': 0 must be above 0"),
         (&["run", "--stand", "fast"], "'--stand <STAND>': 'fast' is not a number"),
         (&["run", "--template", "trot"], "invalid value 'trot' for '--template <TEMPLATE>'"),
-        (&["run", "--loss", "1.5"], "1.5 is not a probability (0 to 1)"),
-        (&["run", "--loss", "0.1", "--over-lcm"], "error: --loss runs in process only"),
+        (&["run", "--faults", "drop=1.5"], "a probability is 0..1"),
+        (&["run", "--faults", "lose=0.1"], "unknown key 'lose'"),
+        (&["run", "--faults", "dup=0.1"], "in process only `drop` faults happen"),
         (&["demo", "--speed", "50", "--out", &out_arg], "--speed 50: bound's top command is 6.0 m/s"),
         (&["demo", "--duration", "nan", "--out", &out_arg], "nan is not a finite number"),
         (&["experiment", "paper", "--top", "7", "--out", &out_arg], "--top 7: bound's top command is 6.0 m/s"),

@@ -58,6 +58,11 @@ pub struct WbcStats {
 /// of ms must not reset the estimator in the middle of a stride.)
 const NEW_SOURCE_GAP_S: f64 = 0.5;
 
+/// A state of the same source this little older than the last one answered
+/// (or of its tick) is a duplicate or a late datagram, not a restart, s. Above
+/// it (a restarted or reset source counts from 0 again) it is a new source.
+const REPEAT_WINDOW_S: f64 = 0.02;
+
 /// The simulator's `A1_STATE.source`.
 const SIM_SOURCE: &str = "sim";
 
@@ -160,6 +165,16 @@ impl Wbc {
             .copied()
             .unwrap_or(f64::INFINITY);
         std::array::from_fn(|i| if f64::from(s.foot_force[i]) >= threshold { 1.0 } else { 0.0 })
+    }
+
+    /// Whether `s` repeats a state already answered: the same source, at the
+    /// last tick or up to [`REPEAT_WINDOW_S`] before it (a duplicated or
+    /// overtaken datagram). Such a state must not be answered or stepped on:
+    /// to [`Wbc::step`] a tick that goes back is a new source.
+    pub fn is_repeat(&self, s: &A1State) -> bool {
+        let window = (REPEAT_WINDOW_S / self.cfg.tick_s).round() as i64;
+        let same_source = self.last_source.as_deref() == Some(s.source.as_str());
+        same_source && bound_bus::stamped::is_repeat(self.last_tick, s.tick, window)
     }
 
     /// One control step.
