@@ -58,7 +58,14 @@ pub struct ChannelFaults {
 
 impl Default for ChannelFaults {
     fn default() -> Self {
-        ChannelFaults { drop: 0.0, dup: 0.0, reorder: 0.0, delay_ms: 0.0, jitter_ms: 0.0, reorder_ms: DEFAULT_REORDER_MS }
+        ChannelFaults {
+            drop: 0.0,
+            dup: 0.0,
+            reorder: 0.0,
+            delay_ms: 0.0,
+            jitter_ms: 0.0,
+            reorder_ms: DEFAULT_REORDER_MS,
+        }
     }
 }
 
@@ -107,9 +114,11 @@ impl FaultSpec {
 
     /// Whether any message may be delayed (the publisher then needs a delay line).
     pub fn delays(&self) -> bool {
-        self.general.iter().chain(self.channels.values()).any(|c| c.reorder > 0.0 || c.delay_ms > 0.0 || c.jitter_ms > 0.0)
+        self.general
+            .iter()
+            .chain(self.channels.values())
+            .any(|c| c.reorder > 0.0 || c.delay_ms > 0.0 || c.jitter_ms > 0.0)
     }
-
 }
 
 impl FromStr for FaultSpec {

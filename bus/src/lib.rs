@@ -14,12 +14,14 @@
 //! - [`log`]: the LCM log file format of `lcm-logger` and `lcm-logplayer`.
 //! - [`stamped`]: the message in force at a time, for lockstep loops.
 //! - [`faults`]: seeded transport faults (loss, duplicates, delay, reordering).
+//! - [`realtime`]: SCHED_FIFO, locked memory and a CPU for the 1 kHz loops.
 //! - [`isolation`]: private network namespaces, so multicast never leaves
 //!   a test or demo.
 
 pub mod faults;
 pub mod isolation;
 pub mod log;
+pub mod realtime;
 pub mod stamped;
 mod udpm;
 mod url;

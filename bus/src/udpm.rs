@@ -1,6 +1,6 @@
 //! The `udpm` provider: LCM over UDP multicast, with typed subscriptions.
 
-use crate::faults::{self, FaultCounts, FaultSpec, Fate, Injector};
+use crate::faults::{self, Fate, FaultCounts, FaultSpec, Injector};
 use crate::wire::{self, Datagram, Reassembler};
 use crate::{now_utime, BusError, LcmUrl};
 use crossbeam_channel::{Receiver, Sender, TrySendError};

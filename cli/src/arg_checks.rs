@@ -41,7 +41,6 @@ pub(crate) fn non_negative(text: &str) -> Result<f64, String> {
     }
 }
 
-
 /// A count of one or more (instances, steps).
 pub(crate) fn count(text: &str) -> Result<usize, String> {
     match text.trim().parse::<usize>() {
@@ -100,4 +99,3 @@ mod tests {
         assert!(e.contains("from 0 to 6.0 m/s"), "{e}");
     }
 }
-

@@ -42,6 +42,7 @@ fn parse_addr(text: &str, key: &str) -> Result<SocketAddr> {
 
 pub fn run_driver(url: Option<&str>, args: DriverArgs) -> Result<()> {
     let all = args.setup.config()?;
+    args.setup.enter_realtime("a1-driver", &all)?;
     let mut cfg = DriverConfig::from_config(&all)?;
     if let Some(r) = &args.rate {
         cfg.rate_hz = r.parse()?;
@@ -113,8 +114,9 @@ pub struct FakeArgs {
 }
 
 pub fn run_fake(url: Option<&str>, args: FakeArgs) -> Result<()> {
-    let mut cfg =
-        SimConfig::from_config(&crate::with_engine(args.setup.config()?, args.engine.map(crate::EngineArg::engine))?)?;
+    let all = crate::with_engine(args.setup.config()?, args.engine.map(crate::EngineArg::engine))?;
+    args.setup.enter_realtime("a1-fake", &all)?;
+    let mut cfg = SimConfig::from_config(&all)?;
     cfg.start_pose = if args.pose == "stand" { StartPose::Stand } else { StartPose::Lie };
     let robot = FakeRobot::new(Sim::new(cfg, args.setup.robot()?)?);
     let socket = UdpSocket::bind(args.bind).with_context(|| format!("cannot bind the fake robot to {}", args.bind))?;

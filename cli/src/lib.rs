@@ -193,6 +193,10 @@ pub(crate) struct Setup {
     /// Use this URDF instead of the bundled model/a1.urdf.
     #[arg(long, value_name = "FILE")]
     urdf: Option<PathBuf>,
+    /// Real-time scheduling: SCHED_FIFO at [realtime] priority, locked memory, and the
+    /// [realtime] cpu if one is set; what is not permitted is said, with the fix.
+    #[arg(long)]
+    realtime: bool,
 }
 
 impl Setup {
@@ -203,6 +207,26 @@ impl Setup {
 
     pub(crate) fn robot(&self) -> Result<bound_model::Robot> {
         load_robot(self.urdf.as_deref())
+    }
+
+    /// With `--realtime`: process `name` asks for real-time scheduling as `[realtime]` says,
+    /// and says what it got.
+    pub(crate) fn enter_realtime(&self, name: &str, cfg: &bound_config::Config) -> Result<()> {
+        if !self.realtime {
+            return Ok(());
+        }
+        let priorities: std::collections::BTreeMap<String, i32> = cfg.key("realtime", "priority")?;
+        let cpus: std::collections::BTreeMap<String, i64> = cfg.key("realtime", "cpu")?;
+        let Some(&priority) = priorities.get(name) else {
+            anyhow::bail!("--realtime: [realtime] priority has no entry for {name}; add one, e.g. {name} = 80");
+        };
+        let granted =
+            bound_bus::realtime::Realtime { priority, cpu: cpus.get(name).and_then(|&c| usize::try_from(c).ok()) }
+                .enter();
+        for line in granted.lines() {
+            eprintln!("{name}: realtime {line}");
+        }
+        Ok(())
     }
 }
 

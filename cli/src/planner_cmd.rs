@@ -19,6 +19,7 @@ pub struct PlannerArgs {
 
 pub fn run(url: Option<&str>, args: PlannerArgs) -> Result<()> {
     let cfg = args.setup.config()?;
+    args.setup.enter_realtime("planner", &cfg)?;
     let planner = Planner::new(PlannerConfig::from_config(&cfg)?, &args.setup.robot()?);
     let schedule = bound_planner::PlanSchedule::from_config(&cfg)?;
     let lcm = Lcm::from_env_polled(url)?;

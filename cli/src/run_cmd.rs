@@ -10,8 +10,8 @@
 
 use crate::supervise::{spawn, terminate};
 use anyhow::{bail, Context, Result};
-use bound_bus::Waited;
 use bound_bus::log::LogWriter;
+use bound_bus::Waited;
 use bound_stack::Stack;
 pub(crate) use bound_stack::{FlightRamp, Metrics, Scenario};
 use bound_types::bound::{SimTruth, StateEstimate, UserCommand};

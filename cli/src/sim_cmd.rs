@@ -23,6 +23,7 @@ pub struct SimArgs {
 
 pub fn run(url: Option<&str>, args: SimArgs) -> Result<()> {
     let cfg = crate::with_engine(args.setup.config()?, args.engine.map(crate::EngineArg::engine))?;
+    args.setup.enter_realtime("sim", &cfg)?;
     let sim = Sim::new(SimConfig::from_config(&cfg)?, args.setup.robot()?)?;
     let lcm = Lcm::from_env_polled(url)?;
     let stop = crate::stop_flag()?;

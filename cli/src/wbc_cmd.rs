@@ -16,6 +16,7 @@ pub struct WbcArgs {
 
 pub fn run(url: Option<&str>, args: WbcArgs) -> Result<()> {
     let cfg = args.setup.config()?;
+    args.setup.enter_realtime("wbc", &cfg)?;
     let wbc = Wbc::new(WbcConfig::from_config(&cfg)?, args.setup.robot()?);
     let schedule = bound_planner::PlanSchedule::from_config(&cfg)?;
     let lcm = Lcm::from_env_polled(url)?;

@@ -244,7 +244,14 @@ fn report_change(driver: &Driver, before: Output, now_us: i64) {
 /// Lockstep: waits for the `A1_COMMAND` answering `tick`; false on a timeout.
 /// A command announced lost (`A1_COMMAND_LOST`) leaves the last one in
 /// force, as in real time.
-fn wait_for_answer(driver: &mut Driver, lcm: &Lcm, commands: &Commands, tick: i64, robot_us: i64, timeout: Duration) -> bool {
+fn wait_for_answer(
+    driver: &mut Driver,
+    lcm: &Lcm,
+    commands: &Commands,
+    tick: i64,
+    robot_us: i64,
+    timeout: Duration,
+) -> bool {
     match lcm.recv_until_or_lost(&commands.0, &commands.1, timeout, |c| c.tick == tick) {
         Waited::Got(c) => driver.on_command(c.msg, robot_us),
         Waited::Lost(_) => driver.counters.lost_commands += 1,

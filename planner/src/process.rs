@@ -71,9 +71,9 @@ pub fn run(
                     // In real time there would be no plan from it: say so, so wbc goes on with the last.
                     report.lost_estimates += 1;
                     if schedule.plans_at(e.msg.tick) && planner.is_repeat(&e.msg) {
-                // A duplicate, or one overtaken by a newer estimate: planned from already.
-                report.repeated_estimates += 1;
-            } else if schedule.plans_at(e.msg.tick) {
+                        // A duplicate, or one overtaken by a newer estimate: planned from already.
+                        report.repeated_estimates += 1;
+                    } else if schedule.plans_at(e.msg.tick) {
                         let none = LegPlan { utime: e.msg.utime, tick: e.msg.tick, ..Default::default() };
                         lcm.publish_lost(channels::LEG_PLAN, &none)?;
                     }
@@ -93,8 +93,7 @@ pub fn run(
                 // exactly the one of this estimate's time (a newer one may have arrived).
                 match lockstep {
                     Some(timeout) => {
-                        let (found, timed_out) =
-                            recent.at(lcm, &commands, Some(&lost_commands), e.msg.utime, timeout);
+                        let (found, timed_out) = recent.at(lcm, &commands, Some(&lost_commands), e.msg.utime, timeout);
                         report.lockstep_timeouts += u64::from(timed_out);
                         if let Some(c) = found {
                             cmd = c;

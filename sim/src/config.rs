@@ -26,6 +26,10 @@ pub struct SimConfig {
     /// The A1's damping gain in `MODE_DAMPING`, N m s/rad: `[driver] damping_kd`.
     #[serde(skip)]
     pub damping_kd: f64,
+    /// Real time: no command for this long and the simulated robot damps, as the
+    /// driver's safety layer does (`[driver] watchdog_ms`), ms.
+    #[serde(skip)]
+    pub watchdog_ms: f64,
     pub actuator: ActuatorModel,
     pub armature_kgm2: f64,
     pub joint_friction_nm: f64,
@@ -78,6 +82,7 @@ impl SimConfig {
     pub fn from_config(c: &bound_config::Config) -> Result<SimConfig, bound_config::ConfigError> {
         let mut s: SimConfig = c.section("sim")?;
         s.damping_kd = c.key("driver", "damping_kd")?;
+        s.watchdog_ms = c.key("driver", "watchdog_ms")?;
         let bad = |m: &str| bound_config::ConfigError::Section { section: "sim".into(), message: m.into() };
         if !(s.dt_s > 0.0 && s.dt_s <= 0.01) {
             return Err(bad("dt_s must be in (0, 0.01] s"));

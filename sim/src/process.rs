@@ -2,7 +2,8 @@
 //!
 //! Publishes `A1_STATE` and `SIM_TRUTH` every step and listens to
 //! `A1_COMMAND` and `SIM_CONTROL`. Real time: steps follow the wall clock
-//! with the latest command; a step that starts more than one period late is
+//! with the latest command, damping when none came within the driver's
+//! watchdog (`[driver] watchdog_ms`), as the real robot behind it; a step that starts more than one period late is
 //! an overrun (counted, and the clock re-anchored). Lockstep: after
 //! publishing the state of tick k the sim waits for the command answering
 //! tick k (its `tick` field), up to `lockstep_timeout_s`; on a timeout it
@@ -39,6 +40,10 @@ pub struct RunReport {
     /// Lockstep: commands announced lost on the way (the last one stayed in force).
     pub lost_commands: u64,
     pub commands: u64,
+    /// Real time: steps damped because no command came within the watchdog.
+    pub watchdog_steps: u64,
+    /// Real time: times the watchdog started damping.
+    pub watchdog_trips: u64,
     pub wall_s: f64,
 }
 
@@ -57,6 +62,10 @@ struct Loop<'a> {
     lost_commands: Receiver<bound_bus::Received<A1Command>>,
     controls: Receiver<bound_bus::Received<SimControl>>,
     last: A1Command,
+    /// Real time: when the last command arrived (the watchdog's clock).
+    last_command_at: Instant,
+    damping: A1Command,
+    watchdog_damping: bool,
     paused: bool,
     report: RunReport,
     heartbeat: HeartbeatClock,
@@ -97,6 +106,19 @@ impl Loop<'_> {
                 if let Some(r) = self.commands.try_iter().last() {
                     self.report.commands += 1;
                     self.last = r.msg;
+                    self.last_command_at = Instant::now();
+                    self.watchdog_damping = false;
+                }
+                // As the robot behind the driver: silence from the controller means damping.
+                let silent_ms = self.last_command_at.elapsed().as_secs_f64() * 1e3;
+                if self.report.commands > 0 && silent_ms > self.sim.config().watchdog_ms {
+                    if !self.watchdog_damping {
+                        self.watchdog_damping = true;
+                        self.report.watchdog_trips += 1;
+                        eprintln!("sim: no A1_COMMAND for {silent_ms:.0} ms: damping until commands return");
+                    }
+                    self.report.watchdog_steps += 1;
+                    return self.damping.clone();
                 }
             }
             Clock::Lockstep => {
@@ -123,6 +145,8 @@ impl Loop<'_> {
             ("commands", self.report.commands as i64),
             ("lockstep_timeouts", self.report.lockstep_timeouts as i64),
             ("lost_commands", self.report.lost_commands as i64),
+            ("watchdog_steps", self.report.watchdog_steps as i64),
+            ("watchdog_trips", self.report.watchdog_trips as i64),
             // Real time: wall time lost to overruns so far, ms (the loop keeps 1 kHz apart from it).
             ("overrun_lost_ms", (self.report.overrun_lost_s * 1e3).round() as i64),
             ("bad_commands", stats.bad_commands as i64),
@@ -154,6 +178,9 @@ pub fn run(sim: Sim, lcm: &Lcm, options: &RunOptions, stop: &AtomicBool) -> Resu
         sim,
         lcm,
         last: A1Command { mode: A1Command::MODE_DAMPING, ..Default::default() },
+        last_command_at: Instant::now(),
+        damping: A1Command { mode: A1Command::MODE_DAMPING, ..Default::default() },
+        watchdog_damping: false,
         paused: false,
         report: RunReport::default(),
         heartbeat: HeartbeatClock::new(),

@@ -15,7 +15,7 @@
 //!   is too old: `[wbc] plan_stale_ms`);
 //! - a user command lost: nobody hears it (multicast), each process keeps the last.
 
-use bound_bus::faults::{FaultSpec, Fate, Injector};
+use bound_bus::faults::{Fate, FaultSpec, Injector};
 use bound_types::channels;
 use std::collections::BTreeMap;
 

@@ -4,8 +4,8 @@ use crate::loss::Loss;
 use bound_model::Robot;
 use bound_planner::{PlanSchedule, Planner, PlannerConfig};
 use bound_sim::{Sim, SimConfig};
-use bound_types::channels;
 use bound_types::bound::{A1Command, A1State, LegPlan, SimTruth, StateEstimate, UserCommand};
+use bound_types::channels;
 use bound_wbc::{Wbc, WbcConfig};
 
 #[derive(Debug, thiserror::Error)]

@@ -1,9 +1,9 @@
 //! Lost messages between the processes (in process, seeded): the figure, SLIP at
 //! 2 m/s with 5 % of every channel lost holds within 0.2 m/s, in each engine.
 
+use bound_bus::faults::FaultSpec;
 use bound_sim::Engine;
 use bound_stack::{Loss, Metrics, Scenario, Stack};
-use bound_bus::faults::FaultSpec;
 use bound_types::bound::UserCommand;
 
 /// SLIP ramping at 0.5 m/s² to 2 m/s for 10 s after 2 s standing, losing `p` of every hop:

@@ -167,3 +167,43 @@ fn the_planners_lockstep_wait_is_the_configured_one() {
     assert!(status.success());
     assert!(took < std::time::Duration::from_secs(2), "three plans took {took:?}");
 }
+
+/// `--realtime`: the sim asks for SCHED_FIFO, locked memory (and a CPU when configured),
+/// says what it got, and runs either way; an unprivileged user gets each refusal with its fix.
+#[test]
+fn realtime_says_what_it_got_and_runs_without_it() {
+    require_private_netns();
+    let url = "udpm://239.255.76.67:17713?ttl=0";
+    let dir = tempfile::tempdir().unwrap();
+    let cfg = config_file(&dir, "[realtime]\ncpu = { sim = 0 }\n");
+    let out = run_ok(bound_on(url).args(["sim", "--realtime", "--steps", "200", "--config"]).arg(&cfg));
+    let err = String::from_utf8_lossy(&out.stderr);
+    let status = std::fs::read_to_string("/proc/self/status").unwrap();
+    let root = status.lines().any(|l| l.starts_with("Uid:") && l.split_whitespace().nth(2) == Some("0"));
+    if root {
+        for granted in ["ok: SCHED_FIFO priority 90", "ok: memory locked (mlockall)", "ok: pinned to CPU 0"] {
+            assert!(err.contains(&format!("sim: realtime {granted}")), "{err}");
+        }
+    }
+    assert!(err.contains("200 steps"), "{err}");
+    if !root || !bound_tests::have("setpriv") {
+        return;
+    }
+    // The same as nobody, without capabilities (from a copy nobody may run, wherever the checkout is).
+    use std::os::unix::fs::PermissionsExt;
+    std::fs::set_permissions(dir.path(), std::fs::Permissions::from_mode(0o755)).unwrap();
+    let exe = dir.path().join("bound");
+    std::fs::copy(bound_tests::bound().get_program(), &exe).unwrap();
+    let o = bound_tests::output_within(
+        std::process::Command::new("setpriv")
+            .args(["--reuid=65534", "--regid=65534", "--clear-groups", "--inh-caps=-all", "--bounding-set=-all"])
+            .arg(&exe)
+            .args(["--lcm-url", url, "sim", "--realtime", "--steps", "200"]),
+        std::time::Duration::from_secs(60),
+    );
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(o.status.success(), "{err}");
+    assert!(err.contains("sim: realtime refused: SCHED_FIFO priority 90") && err.contains("CAP_SYS_NICE"), "{err}");
+    assert!(err.contains("sim: realtime refused: mlockall") && err.contains("ulimit -l"), "{err}");
+    assert!(err.contains("200 steps"), "it ran anyway: {err}");
+}

@@ -6,6 +6,8 @@ use serde::Deserialize;
 #[serde(deny_unknown_fields)]
 pub struct WbcConfig {
     pub plan_stale_ms: f64,
+    pub planner_lost_ms: f64,
+    pub source_lost_ms: f64,
     pub absurd_q_rad: f64,
     pub absurd_dq_radps: f64,
     /// The A1's damping gain, N m s/rad: `[driver] damping_kd`.
@@ -67,10 +69,16 @@ impl WbcConfig {
                 message: "contact_force_raw thresholds must be finite".into(),
             });
         }
-        if !(w.stand_up_s > 0.0 && w.plan_stale_ms > 0.0) {
+        if !(w.stand_up_s > 0.0 && w.plan_stale_ms > 0.0 && w.source_lost_ms > 0.0) {
             return Err(bound_config::ConfigError::Section {
                 section: "wbc".into(),
-                message: "stand_up_s and plan_stale_ms must be > 0".into(),
+                message: "stand_up_s, plan_stale_ms and source_lost_ms must be > 0".into(),
+            });
+        }
+        if !(w.planner_lost_ms >= w.plan_stale_ms) {
+            return Err(bound_config::ConfigError::Section {
+                section: "wbc".into(),
+                message: "planner_lost_ms must be at least plan_stale_ms".into(),
             });
         }
         Ok(w)

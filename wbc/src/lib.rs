@@ -10,7 +10,10 @@
 //! plan older than `plan_stale_ms` is never tracked (the robot stands); a
 //! new state source or a jump in ticks (a live swap) resets the estimator and
 //! damps for `swap_damping_s`, then the robot stands up and follows the user
-//! command again.
+//! command again. Plans stale for `planner_lost_ms` while bounding (a lost
+//! planner) make it stand, and no state for `source_lost_ms` makes it damp;
+//! after either it bounds again only when the operator asks anew (a command
+//! other than bound, then bound).
 
 mod config;
 pub mod estimator;
@@ -50,6 +53,10 @@ pub struct WbcStats {
     pub missed_states: u64,
     /// USER_COMMANDs rejected (non-finite, unknown, out of range); the last valid one stayed.
     pub rejected_commands: u64,
+    /// Times the plans stayed stale past `planner_lost_ms` while bounding (the robot stood).
+    pub planner_losses: u64,
+    /// Times no state came for `source_lost_ms` (wbc damped).
+    pub source_losses: u64,
 }
 
 /// A tick this much later than the previous one (or not after it) is a new
@@ -77,6 +84,10 @@ pub struct Wbc {
     last_tick: Option<i64>,
     /// After a new source or a tick jump: damping until this utime (of the new source).
     damp_until_utime: Option<i64>,
+    /// While bounding: since when (state utime) the plans have been stale.
+    stale_since_utime: Option<i64>,
+    /// After the planner or the source was lost: bound only once the operator asks anew.
+    bound_latched: bool,
     stance_ticks: [u32; 4],
     /// The operator's command, checked (bound_planner::command_gate).
     gate: bound_planner::CommandGate,
@@ -117,6 +128,8 @@ impl Wbc {
             last_source: None,
             last_tick: None,
             damp_until_utime: None,
+            stale_since_utime: None,
+            bound_latched: false,
             stance_ticks: [0; 4],
             stats: WbcStats::default(),
         }
@@ -124,6 +137,10 @@ impl Wbc {
 
     pub fn a1_default() -> Wbc {
         Wbc::new(WbcConfig::defaults(), Robot::a1())
+    }
+
+    pub fn config(&self) -> &WbcConfig {
+        &self.cfg
     }
 
     pub fn mode(&self) -> &Mode {
@@ -177,6 +194,19 @@ impl Wbc {
         same_source && bound_bus::stamped::is_repeat(self.last_tick, s.tick, window)
     }
 
+    /// No state came for `source_lost_ms` (the process loop's clock): damp from
+    /// here, and bound again only when the operator asks anew.
+    pub fn source_lost(&mut self) {
+        self.stats.source_losses += 1;
+        self.mode = Mode::Damping;
+        self.bound_latched = true;
+    }
+
+    /// Whether bounding waits for the operator to ask anew (after a lost planner or source).
+    pub fn bound_latched(&self) -> bool {
+        self.bound_latched
+    }
+
     /// One control step.
     pub fn step(&mut self, s: &A1State, plan: Option<&LegPlan>, cmd: &UserCommand) -> (A1Command, StateEstimate) {
         self.stats.steps += 1;
@@ -215,9 +245,19 @@ impl Wbc {
             Mode::Bounding { start_utime } => {
                 let fresh = plan.filter(|p| (s.utime - p.utime) as f64 * 1e-3 <= self.cfg.plan_stale_ms);
                 match fresh {
-                    Some(p) => self.track(s, &est, p, (s.utime - start_utime) as f64 * 1e-6),
+                    Some(p) => {
+                        self.stale_since_utime = None;
+                        self.track(s, &est, p, (s.utime - start_utime) as f64 * 1e-6)
+                    }
                     None => {
                         self.stats.stale_plans += 1;
+                        let since = *self.stale_since_utime.get_or_insert(s.utime);
+                        if (s.utime - since) as f64 * 1e-3 >= self.cfg.planner_lost_ms {
+                            self.stats.planner_losses += 1;
+                            self.mode = Mode::Standing;
+                            self.bound_latched = true;
+                            self.stale_since_utime = None;
+                        }
                         self.hold(s, &self.stand_q)
                     }
                 }
@@ -239,7 +279,11 @@ impl Wbc {
             self.mode = Mode::Standing;
         }
         let q_now: [f64; NUM_JOINTS] = std::array::from_fn(|i| s.q[i].into());
+        if cmd.mode != UserCommand::MODE_BOUND {
+            self.bound_latched = false;
+        }
         self.mode = match (&self.mode, cmd.mode) {
+            (Mode::Standing, UserCommand::MODE_BOUND) if self.bound_latched => Mode::Standing,
             (_, UserCommand::MODE_DAMPING) => Mode::Damping,
             (Mode::Damping, UserCommand::MODE_STAND | UserCommand::MODE_BOUND) => {
                 Mode::StandingUp { from: q_now, start_utime: s.utime }

@@ -62,8 +62,9 @@ impl Inputs {
 
 /// Queue of each subscription.
 const QUEUE: usize = 256;
-/// How long the loop waits for a state before it looks at its stop flag again.
-const STATE_POLL: Duration = Duration::from_millis(50);
+/// How long the loop waits for a state before it looks at its stop flag (and, in
+/// real time, at how long the source has been silent) again.
+const STATE_POLL: Duration = Duration::from_millis(10);
 
 /// The newest plan by tick among `incoming` and `current` (a duplicate or a
 /// late plan does not replace a newer one; a source that restarted its ticks does).
@@ -93,6 +94,8 @@ pub fn run(
     let mut lost_plan_tick = i64::MIN;
     let mut report = RunReport::default();
     let mut heartbeat = HeartbeatClock::new();
+    let source_lost = Duration::from_secs_f64(wbc.config().source_lost_ms * 1e-3);
+    let mut source_silent = false;
     // The longest wait between two states in this heartbeat period (loop jitter), µs.
     let (mut last_state_at, mut max_gap_us) = (None::<Instant>, 0i64);
     while !stop.load(Ordering::Relaxed) {
@@ -103,14 +106,35 @@ pub fn run(
                     // In real time wbc would not answer: the robot keeps the last command, the planner
                     // gets no estimate. Say so, so neither waits for what will not come.
                     report.lost_states += 1;
-                    lcm.publish_lost(channels::A1_COMMAND, &A1Command { utime: s.msg.utime, tick: s.msg.tick, ..Default::default() })?;
-                    lcm.publish_lost(channels::STATE_ESTIMATE, &StateEstimate { utime: s.msg.utime, tick: s.msg.tick, ..Default::default() })?;
+                    lcm.publish_lost(
+                        channels::A1_COMMAND,
+                        &A1Command { utime: s.msg.utime, tick: s.msg.tick, ..Default::default() },
+                    )?;
+                    lcm.publish_lost(
+                        channels::STATE_ESTIMATE,
+                        &StateEstimate { utime: s.msg.utime, tick: s.msg.tick, ..Default::default() },
+                    )?;
                     continue;
                 }
                 Waited::TimedOut => continue,
             }
         } else {
-            let Some(s) = lcm.recv_timeout(&inputs.states, STATE_POLL) else { continue };
+            let Some(s) = lcm.recv_timeout(&inputs.states, STATE_POLL) else {
+                let silent = last_state_at.is_some_and(|t| t.elapsed() >= source_lost);
+                if silent && !source_silent {
+                    source_silent = true;
+                    wbc.source_lost();
+                    eprintln!(
+                        "wbc: no A1_STATE for {} ms: damping; bounding again needs a new request",
+                        source_lost.as_millis()
+                    );
+                }
+                if let Some(hz) = heartbeat.due(report.states) {
+                    publish_status(lcm, &wbc, &report, hz, source_silent, std::mem::take(&mut max_gap_us))?;
+                }
+                continue;
+            };
+            source_silent = false;
             s.msg
         };
         let now = Instant::now();
@@ -166,31 +190,45 @@ pub fn run(
         lcm.publish(channels::A1_COMMAND, &command)?;
         lcm.publish(channels::STATE_ESTIMATE, &estimate)?;
         if let Some(loop_hz) = heartbeat.due(report.states) {
-            let st = &wbc.stats;
-            let counters = [
-                ("states", report.states as i64),
-                ("lockstep_timeouts", report.lockstep_timeouts as i64),
-                ("skipped_states", report.skipped_states as i64),
-                ("repeated_states", report.repeated_states as i64),
-                ("lost_states", report.lost_states as i64),
-                ("lost_plans", report.lost_plans as i64),
-                ("bad_states", st.bad_states as i64),
-                ("stale_plans", st.stale_plans as i64),
-                ("source_changes", st.source_changes as i64),
-                ("missed_states", st.missed_states as i64),
-                ("rejected_commands", st.rejected_commands as i64),
-                ("max_state_gap_us", std::mem::take(&mut max_gap_us)),
-            ];
-            let status = ProcessStatus::heartbeat(
-                "wbc",
-                ProcessStatus::RUNNING,
-                format!("{:?}", wbc.mode()).split([' ', '{']).next().unwrap_or("").to_string(),
-                loop_hz,
-                0,
-                &counters,
-            );
-            lcm.publish(channels::BOUND_STATUS, &status)?;
+            publish_status(lcm, &wbc, &report, loop_hz, false, std::mem::take(&mut max_gap_us))?;
         }
     }
     Ok(report)
+}
+
+/// wbc's heartbeat: its mode (or that the source is silent) and its counters.
+fn publish_status(
+    lcm: &Lcm,
+    wbc: &Wbc,
+    report: &RunReport,
+    loop_hz: f64,
+    source_silent: bool,
+    max_gap_us: i64,
+) -> Result<(), BusError> {
+    let st = &wbc.stats;
+    let counters = [
+        ("states", report.states as i64),
+        ("lockstep_timeouts", report.lockstep_timeouts as i64),
+        ("skipped_states", report.skipped_states as i64),
+        ("repeated_states", report.repeated_states as i64),
+        ("lost_states", report.lost_states as i64),
+        ("lost_plans", report.lost_plans as i64),
+        ("bad_states", st.bad_states as i64),
+        ("stale_plans", st.stale_plans as i64),
+        ("planner_losses", st.planner_losses as i64),
+        ("source_losses", st.source_losses as i64),
+        ("source_changes", st.source_changes as i64),
+        ("missed_states", st.missed_states as i64),
+        ("rejected_commands", st.rejected_commands as i64),
+        ("max_state_gap_us", max_gap_us),
+    ];
+    let mode = format!("{:?}", wbc.mode()).split([' ', '{']).next().unwrap_or("").to_string();
+    let detail = match (source_silent, wbc.bound_latched()) {
+        (true, _) => format!("{mode}; no A1_STATE"),
+        (false, true) => format!("{mode}; bound again on a new request"),
+        (false, false) => mode,
+    };
+    let state = if source_silent { ProcessStatus::DEGRADED } else { ProcessStatus::RUNNING };
+    let status = ProcessStatus::heartbeat("wbc", state, detail, loop_hz, 0, &counters);
+    lcm.publish(channels::BOUND_STATUS, &status)
 }

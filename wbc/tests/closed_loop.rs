@@ -435,3 +435,65 @@ fn bad_operator_commands_never_reach_the_motors() {
     assert_eq!(st.wbc.stats.rejected_commands, 3000);
     assert_eq!(st.planner.stats.rejected_commands, 1500, "the planner sees every second tick");
 }
+
+/// Bounding at 1 m/s, then no plan at all (a planner killed): wbc holds the stand pose
+/// while the plans are merely stale, stands once they have been for `planner_lost_ms`,
+/// keeps the robot up, and bounds again only after the operator asks anew.
+#[test]
+fn a_lost_planner_makes_it_stand_until_the_operator_asks_again() {
+    let mut st = stack(Sim::a1_default(), Wbc::a1_default());
+    run_with(
+        &mut st,
+        4000,
+        |k| if k < 2000 { cmd(UserCommand::MODE_STAND) } else { slip_ramp(1.0)(k - 2000) },
+        |_, _| {},
+    );
+    assert!(matches!(st.wbc.mode(), Mode::Bounding { .. }));
+    let bound = slip_ramp(1.0)(4000);
+    let lost_ms = st.wbc.config().planner_lost_ms;
+    let mut state = st.sim.state();
+    let mut stood_at = None;
+    for k in 0..1500 {
+        let (c, _) = st.wbc.step(&state, None, &bound);
+        state = st.sim.step(&c);
+        if stood_at.is_none() && st.wbc.mode() == &Mode::Standing {
+            stood_at = Some(k);
+        }
+    }
+    let stood_at = stood_at.expect("it stands");
+    assert!((stood_at as f64 - lost_ms).abs() <= 2.0, "stood after {stood_at} ms without plans ({lost_ms} ms)");
+    assert_eq!(st.wbc.stats.planner_losses, 1);
+    assert!(st.sim.truth().p_world_m[2] > 0.25, "still up: {:?}", st.sim.truth().p_world_m);
+    assert!(bound_stack::Fall::of(&st.sim.truth()).is_none());
+    // The planner is back and the operator still sends bound: it stays standing.
+    st.resync();
+    run(&mut st, &bound, 500);
+    assert_eq!(st.wbc.mode(), &Mode::Standing, "the old bound request does not restart bounding");
+    // Asked anew (stand, then bound), it bounds.
+    run(&mut st, &cmd(UserCommand::MODE_STAND), 100);
+    run(&mut st, &bound, 100);
+    assert!(matches!(st.wbc.mode(), Mode::Bounding { .. }), "{:?}", st.wbc.mode());
+}
+
+/// The state source goes silent: wbc damps, and after the source is back it stands up
+/// but bounds only when asked anew.
+#[test]
+fn a_lost_source_means_damping_and_a_new_request_to_bound() {
+    let mut st = stack(Sim::a1_default(), Wbc::a1_default());
+    run_with(
+        &mut st,
+        3000,
+        |k| if k < 2000 { cmd(UserCommand::MODE_STAND) } else { slip_ramp(1.0)(k - 2000) },
+        |_, _| {},
+    );
+    assert!(matches!(st.wbc.mode(), Mode::Bounding { .. }));
+    st.wbc.source_lost();
+    assert_eq!(st.wbc.mode(), &Mode::Damping);
+    assert_eq!(st.wbc.stats.source_losses, 1);
+    let bound = slip_ramp(1.0)(3000);
+    run(&mut st, &bound, 2000);
+    assert_eq!(st.wbc.mode(), &Mode::Standing, "stood up, not bounding: {:?}", st.wbc.mode());
+    run(&mut st, &cmd(UserCommand::MODE_STAND), 50);
+    run(&mut st, &bound, 50);
+    assert!(matches!(st.wbc.mode(), Mode::Bounding { .. }));
+}
