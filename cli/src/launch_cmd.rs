@@ -166,6 +166,8 @@ struct Supervisor {
     running: Vec<Running>,
     restarts: u64,
     swaps: u64,
+    /// The last exit or restart, for the heartbeat (`bound status`).
+    last_event: Option<String>,
 }
 
 impl Supervisor {
@@ -238,12 +240,14 @@ impl Supervisor {
                 Restart::Never => false,
             };
             if again && r.restarts < r.spec.max_restarts {
-                eprintln!(
-                    "launch: {} exited ({status}); restarting ({} of {})",
+                let event = format!(
+                    "{} exited ({status}); restarting ({} of {})",
                     r.spec.name,
                     r.restarts + 1,
                     r.spec.max_restarts
                 );
+                eprintln!("launch: {event}");
+                self.last_event = Some(event);
                 std::thread::sleep(RESTART_PAUSE);
                 let spec = r.spec.clone();
                 let child = self.start(&spec)?;
@@ -265,7 +269,10 @@ impl Supervisor {
 
     fn heartbeat(&self) -> ProcessStatus {
         let names: Vec<&str> = self.running.iter().map(|r| r.spec.name.as_str()).collect();
-        let detail = format!("source={}; running: {}", self.source.as_deref().unwrap_or("-"), names.join(" "));
+        let mut detail = format!("source={}; running: {}", self.source.as_deref().unwrap_or("-"), names.join(" "));
+        if let Some(e) = &self.last_event {
+            detail.push_str(&format!("; last: {e}"));
+        }
         let counters =
             [("processes", names.len() as i64), ("swaps", self.swaps as i64), ("restarts", self.restarts as i64)];
         ProcessStatus::heartbeat(NAME, ProcessStatus::RUNNING, detail, 0.0, 0, &counters)
@@ -299,8 +306,15 @@ pub fn run(url: Option<&str>, args: LaunchArgs) -> Result<()> {
         );
     }
     let source = file.launch.source.clone();
-    let mut sup =
-        Supervisor { file, dir: dir.clone(), source: source.clone(), running: Vec::new(), restarts: 0, swaps: 0 };
+    let mut sup = Supervisor {
+        file,
+        dir: dir.clone(),
+        source: source.clone(),
+        running: Vec::new(),
+        restarts: 0,
+        swaps: 0,
+        last_event: None,
+    };
     eprintln!("launch: {} in {} (Ctrl-C stops all)", args.which, dir.display());
     let mut outcome = sup.start_group(source.as_deref(), true);
     let mut heartbeat = HeartbeatClock::due_now();

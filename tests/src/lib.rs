@@ -2,6 +2,7 @@
 //! deterministic sample messages (as JSON and as C code that fills the same
 //! values into lcm-gen's C structs), and running external programs.
 
+pub mod live;
 pub mod sample;
 
 pub use bound_bus::isolation::require_private_netns;

@@ -4,67 +4,19 @@
 
 use bound_bus::Lcm;
 use bound_drivers::protocol::{LowCmd, LowState, POS_STOP_F};
+use bound_tests::live::{bus, drive, heartbeats, start, user, Proc};
 use bound_tests::{bound_on, exclusive, output_within, require_private_netns, run_ok};
 use bound_types::bound::{A1Command, A1State, ProcessStatus, SimTruth, UserCommand};
 use bound_types::channels;
 use std::net::UdpSocket;
-use std::process::{Child, Command};
+use std::process::Command;
 use std::time::{Duration, Instant};
-
-/// A supervised child that is stopped (SIGINT, then kill) when the test ends.
-struct Proc(Child);
-
-impl Drop for Proc {
-    fn drop(&mut self) {
-        let _ = Command::new("kill").args(["-INT", &self.0.id().to_string()]).status();
-        let end = Instant::now() + Duration::from_secs(5);
-        while self.0.try_wait().ok().flatten().is_none() && Instant::now() < end {
-            std::thread::sleep(Duration::from_millis(20));
-        }
-        let _ = self.0.kill();
-        let _ = self.0.wait();
-    }
-}
-
-fn start(cmd: &mut Command) -> Proc {
-    Proc(cmd.stdin(std::process::Stdio::null()).spawn().expect("spawn bound"))
-}
-
-fn bus(url: &str) -> Lcm {
-    Lcm::new_polled(&url.parse().unwrap()).unwrap()
-}
-
-/// Heartbeats heard within `for_s`, newest per name.
-fn heartbeats(
-    lcm: &Lcm,
-    rx: &crossbeam_channel::Receiver<bound_bus::Received<ProcessStatus>>,
-    for_s: f64,
-) -> std::collections::BTreeMap<String, ProcessStatus> {
-    let mut m = std::collections::BTreeMap::new();
-    let end = Instant::now() + Duration::from_secs_f64(for_s);
-    while let Some(left) = end.checked_duration_since(Instant::now()) {
-        if let Some(r) = lcm.recv_timeout(rx, left) {
-            m.insert(r.msg.name.clone(), r.msg);
-        }
-    }
-    m
-}
 
 fn counter(s: &ProcessStatus, name: &str) -> i64 {
     s.counter_names
         .iter()
         .position(|n| n == name)
         .map_or_else(|| panic!("{} has no counter {name}: {s:?}", s.name), |i| s.counter_values[i])
-}
-
-fn user(mode: i8, vx: f32) -> UserCommand {
-    UserCommand {
-        utime: bound_bus::now_utime(),
-        mode,
-        template_id: UserCommand::TEMPLATE_SLIP,
-        vx_mps: vx,
-        ..Default::default()
-    }
 }
 
 /// `bound driver` on `url`, talking to the test's `robot` socket from an ephemeral loopback port.
@@ -260,30 +212,6 @@ fn a_stopping_driver_leaves_the_robot_damping() {
         last.motors.iter().all(|m| m.kp == 0.0 && m.kd == 2.0 && m.q_rad == POS_STOP_F),
         "last command damping: {last:?}"
     );
-}
-
-/// Follows SIM_TRUTH while `commands` (time s -> user command) play; returns
-/// (time s, truth) samples every 10 ms.
-fn drive(lcm: &Lcm, seconds: f64, commands: impl Fn(f64) -> UserCommand) -> Vec<(f64, SimTruth)> {
-    let truths = lcm.subscribe::<SimTruth>(channels::SIM_TRUTH, 65_536).unwrap();
-    let t0 = Instant::now();
-    let mut out = Vec::new();
-    let mut last_cmd = t0 - Duration::from_secs(1);
-    while t0.elapsed().as_secs_f64() < seconds {
-        let t = t0.elapsed().as_secs_f64();
-        if last_cmd.elapsed() >= Duration::from_millis(50) {
-            lcm.publish(channels::USER_COMMAND, &commands(t)).unwrap();
-            last_cmd = Instant::now();
-        }
-        lcm.pump();
-        if let Some(tr) = truths.try_iter().last() {
-            if out.last().is_none_or(|(s, _): &(f64, SimTruth)| t - s >= 0.01) {
-                out.push((t, tr.msg));
-            }
-        }
-        std::thread::sleep(Duration::from_millis(2));
-    }
-    out
 }
 
 /// Bounding at 1 m/s with every message through the driver and the fake

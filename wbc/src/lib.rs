@@ -12,8 +12,8 @@
 //! damps for `swap_damping_s`, then the robot stands up and follows the user
 //! command again. Plans stale for `planner_lost_ms` while bounding (a lost
 //! planner) make it stand, and no state for `source_lost_ms` makes it damp;
-//! after either it bounds again only when the operator asks anew (a command
-//! other than bound, then bound).
+//! after either, and after a start, it bounds only when the operator asks
+//! anew (a stand command, then bound).
 
 mod config;
 pub mod estimator;
@@ -129,7 +129,8 @@ impl Wbc {
             last_tick: None,
             damp_until_utime: None,
             stale_since_utime: None,
-            bound_latched: false,
+            // A controller (re)started under an old bound request does not bound until asked anew.
+            bound_latched: true,
             stance_ticks: [0; 4],
             stats: WbcStats::default(),
         }
@@ -195,7 +196,7 @@ impl Wbc {
     }
 
     /// No state came for `source_lost_ms` (the process loop's clock): damp from
-    /// here, and bound again only when the operator asks anew.
+    /// here, and bound again only when the operator asks anew (stand, then bound).
     pub fn source_lost(&mut self) {
         self.stats.source_losses += 1;
         self.mode = Mode::Damping;
@@ -279,7 +280,9 @@ impl Wbc {
             self.mode = Mode::Standing;
         }
         let q_now: [f64; NUM_JOINTS] = std::array::from_fn(|i| s.q[i].into());
-        if cmd.mode != UserCommand::MODE_BOUND {
+        // Only an explicit stand request clears it: a process that has heard no operator yet
+        // damps on a stand-in command, which must not count as one.
+        if cmd.mode == UserCommand::MODE_STAND {
             self.bound_latched = false;
         }
         self.mode = match (&self.mode, cmd.mode) {

@@ -128,6 +128,8 @@ pub fn run(
                         "wbc: no A1_STATE for {} ms: damping; bounding again needs a new request",
                         source_lost.as_millis()
                     );
+                    // Said at once, not at the next heartbeat: the source may be back before it.
+                    publish_status(lcm, &wbc, &report, 0.0, true, max_gap_us)?;
                 }
                 if let Some(hz) = heartbeat.due(report.states) {
                     publish_status(lcm, &wbc, &report, hz, source_silent, std::mem::take(&mut max_gap_us))?;
