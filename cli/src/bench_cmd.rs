@@ -39,6 +39,18 @@ pub enum BenchCommand {
         #[arg(long, value_enum)]
         engine: Option<crate::EngineArg>,
     },
+    /// A1_STATE -> A1_COMMAND through wbc and the planner (bounding) in real time, beside a C echo on liblcm: p50, p99, max, unanswered, ratio. Needs --isolated.
+    Latency {
+        /// States measured on each side.
+        #[arg(long, default_value_t = 10_000, value_parser = crate::arg_checks::count)]
+        states: usize,
+        /// Without real-time scheduling (by default both sides run as with --realtime).
+        #[arg(long)]
+        no_realtime: bool,
+        /// Also write the figures as JSON.
+        #[arg(long, value_name = "FILE")]
+        json: Option<PathBuf>,
+    },
 }
 
 fn percentile(sorted: &[f64], q: f64) -> f64 {
@@ -203,6 +215,7 @@ fn bench_qp(instances: usize, json_file: Option<PathBuf>) -> Result<()> {
 pub fn run(cmd: BenchCommand) -> Result<()> {
     match cmd {
         BenchCommand::Qp { instances, json } => bench_qp(instances.max(10), json),
+        BenchCommand::Latency { states, no_realtime, json } => crate::bench_latency::bench(states, !no_realtime, json),
         BenchCommand::Sim { steps, json, no_pybullet, engine } => {
             let engines = match engine {
                 Some(e) => vec![e.engine()],

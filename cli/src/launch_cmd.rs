@@ -406,3 +406,18 @@ pub fn swap(url: Option<&str>, args: SwapArgs) -> Result<()> {
         args.timeout
     )
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_bundled_launch_files_parse_and_run_the_loops_real_time() {
+        for (name, text) in BUNDLED {
+            let f = LaunchFile::parse(text, name).unwrap_or_else(|e| panic!("{name}: {e:#}"));
+            for p in f.process.iter().filter(|p| p.name != "logger") {
+                assert!(p.command.iter().any(|a| a == "--realtime"), "{name}: {} runs without --realtime", p.name);
+            }
+        }
+    }
+}

@@ -5,6 +5,7 @@
 
 mod arg_checks;
 mod bench_cmd;
+mod bench_latency;
 mod demo_cmd;
 mod driver_cmd;
 mod experiment_cmd;
