@@ -51,6 +51,25 @@ fn rotation(axis: &Unit<Vector3<f64>>, q: f64) -> Isometry3<f64> {
     Isometry3::from_parts(Default::default(), UnitQuaternion::from_axis_angle(axis, q))
 }
 
+/// Up to four joint-angle solutions of one foot target (two hip branches, two knees),
+/// kept on the stack: inverse kinematics runs in the 1 kHz step.
+#[derive(Debug, Clone, Copy, Default)]
+struct Candidates {
+    q: [[f64; 3]; 4],
+    n: usize,
+}
+
+impl Candidates {
+    fn push(&mut self, q: [f64; 3]) {
+        self.q[self.n] = q;
+        self.n += 1;
+    }
+
+    fn as_slice(&self) -> &[[f64; 3]] {
+        &self.q[..self.n]
+    }
+}
+
 impl LegChain {
     /// Finds a leg's chain by the names `{leg}_hip_joint`, `{leg}_thigh_joint`,
     /// `{leg}_calf_joint` and the link `{leg}_foot`.
@@ -170,7 +189,7 @@ impl LegChain {
     }
 
     /// Closed-form candidates: (knee back, foot below) first, then the others.
-    fn closed_form(&self, s: &A1Shape, target: &Vector3<f64>) -> Result<Vec<[f64; 3]>, String> {
+    fn closed_form(&self, s: &A1Shape, target: &Vector3<f64>) -> Result<Candidates, String> {
         let p = target - s.hip_m;
         let r2 = p.y * p.y + p.z * p.z;
         let d = s.abduction_m;
@@ -182,7 +201,7 @@ impl LegChain {
             ));
         }
         let (l1, l2) = (s.thigh_m, s.calf_m);
-        let mut out = Vec::new();
+        let mut out = Candidates::default();
         for z_sign in [-1.0, 1.0] {
             let zp = z_sign * (r2 - d * d).sqrt();
             let q0 = p.z.atan2(p.y) - zp.atan2(d);
@@ -238,15 +257,15 @@ impl LegChain {
         let unreachable = |why: String| IkError::Unreachable { leg: self.leg, target_body_m: target, why };
         let candidates = match &self.shape {
             Some(s) => self.closed_form(s, target_body_m).map_err(unreachable)?,
-            None => vec![self.numeric(robot, target_body_m)],
+            None => {
+                let mut one = Candidates::default();
+                one.push(self.numeric(robot, target_body_m));
+                one
+            }
         };
-        let reaches = |q: &[f64; 3]| (self.foot_position(*q) - target_body_m).norm() < IK_TOLERANCE_M;
-        let reaching: Vec<[f64; 3]> = candidates.into_iter().filter(reaches).collect();
-        if reaching.is_empty() {
-            return Err(unreachable("no joint angles reproduce it".into()));
-        }
+        let reaches = |q: &&[f64; 3]| (self.foot_position(**q) - target_body_m).norm() < IK_TOLERANCE_M;
         let mut first_violation = None;
-        for q in reaching.iter().map(|q| self.into_range(robot, *q)) {
+        for q in candidates.as_slice().iter().filter(reaches).map(|q| self.into_range(robot, *q)) {
             match self.within_limits(robot, q) {
                 Ok(()) => return Ok(q),
                 Err(v) => {
@@ -254,7 +273,9 @@ impl LegChain {
                 }
             }
         }
-        let (i, value_rad) = first_violation.expect("some candidate");
+        let Some((i, value_rad)) = first_violation else {
+            return Err(unreachable("no joint angles reproduce it".into()));
+        };
         let j = &robot.joints[self.joints[i]];
         Err(IkError::JointLimit {
             leg: self.leg,

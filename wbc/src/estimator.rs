@@ -13,15 +13,20 @@
 use crate::config::WbcConfig;
 use bound_model::{Leg, Robot};
 use bound_types::bound::{A1State, StateEstimate};
-use nalgebra::{DMatrix, DVector, Quaternion, UnitQuaternion, Vector3};
+use nalgebra::{Quaternion, SMatrix, SVector, UnitQuaternion, Vector3};
 
 const N: usize = 18;
 const M: usize = 28;
 
+// Fixed sizes, on the stack: the 1 kHz step allocates nothing (tests/no_alloc.rs).
+type StateVector = SVector<f64, N>;
+type StateMatrix = SMatrix<f64, N, N>;
+type MeasureVector = SVector<f64, M>;
+
 pub struct Estimator {
     cfg: WbcConfig,
-    x: DVector<f64>,
-    p_cov: DMatrix<f64>,
+    x: StateVector,
+    p_cov: StateMatrix,
     last_utime: Option<i64>,
     initialised: bool,
 }
@@ -46,8 +51,8 @@ impl Estimator {
     pub fn new(cfg: WbcConfig) -> Estimator {
         Estimator {
             cfg,
-            x: DVector::zeros(N),
-            p_cov: DMatrix::identity(N, N) * 1e-2,
+            x: StateVector::zeros(),
+            p_cov: StateMatrix::identity() * 1e-2,
             last_utime: None,
             initialised: false,
         }
@@ -83,7 +88,7 @@ impl Estimator {
         });
         if !self.initialised {
             // Start level on flat ground: the lowest foot on it.
-            let feet_world: Vec<Vector3<f64>> = fk.iter().map(|f| r * f).collect();
+            let feet_world: [Vector3<f64>; 4] = std::array::from_fn(|i| r * fk[i]);
             let lowest = feet_world.iter().map(|f| f.z).fold(f64::INFINITY, f64::min);
             let p = Vector3::new(0.0, 0.0, robot.foot_radius_m(Leg::FR) - lowest);
             self.x.fixed_rows_mut::<3>(0).copy_from(&p);
@@ -97,14 +102,14 @@ impl Estimator {
         let c = &self.cfg;
         // Predict.
         let a_world = r * accel - Vector3::new(0.0, 0.0, self.cfg.gravity_mps2);
-        let mut f = DMatrix::identity(N, N);
+        let mut f = StateMatrix::identity();
         for k in 0..3 {
             f[(k, 3 + k)] = dt;
         }
-        let mut u = DVector::zeros(N);
+        let mut u = StateVector::zeros();
         u.fixed_rows_mut::<3>(3).copy_from(&(a_world * dt));
         self.x = &f * &self.x + u;
-        let mut q_diag = DVector::zeros(N);
+        let mut q_diag = StateVector::zeros();
         for k in 0..3 {
             q_diag[k] = c.process_noise_p.powi(2) * dt;
             q_diag[3 + k] = c.process_noise_v.powi(2) * dt;
@@ -115,11 +120,11 @@ impl Estimator {
                 q_diag[6 + 3 * leg + k] = (c.process_noise_foot * scale).powi(2) * dt;
             }
         }
-        self.p_cov = &f * &self.p_cov * f.transpose() + DMatrix::from_diagonal(&q_diag);
+        self.p_cov = f * self.p_cov * f.transpose() + StateMatrix::from_diagonal(&q_diag);
         // Measure.
-        let mut h = DMatrix::zeros(M, N);
-        let mut y = DVector::zeros(M);
-        let mut r_diag = DVector::zeros(M);
+        let mut h = SMatrix::<f64, M, N>::zeros();
+        let mut y = MeasureVector::zeros();
+        let mut r_diag = MeasureVector::zeros();
         for leg in 0..4 {
             let trust = if contact[leg] >= 0.5 { 1.0 } else { c.swing_noise_scale };
             let rel = r * fk[leg];
@@ -146,13 +151,13 @@ impl Estimator {
             y[row_z] = robot.foot_radius_m(Leg::ALL[leg]);
             r_diag[row_z] = (c.measure_noise_height_m * trust).powi(2);
         }
-        let innovation = &y - &h * &self.x;
-        let s_cov = &h * &self.p_cov * h.transpose() + DMatrix::from_diagonal(&r_diag);
+        let innovation = y - h * self.x;
+        let s_cov = h * self.p_cov * h.transpose() + SMatrix::<f64, M, M>::from_diagonal(&r_diag);
         if let Some(s_inv) = s_cov.try_inverse() {
-            let k = &self.p_cov * h.transpose() * s_inv;
-            self.x += &k * innovation;
-            self.p_cov = (DMatrix::identity(N, N) - &k * &h) * &self.p_cov;
-            self.p_cov = (&self.p_cov + self.p_cov.transpose()) * 0.5;
+            let k = self.p_cov * h.transpose() * s_inv;
+            self.x += k * innovation;
+            self.p_cov = (StateMatrix::identity() - k * h) * self.p_cov;
+            self.p_cov = (self.p_cov + self.p_cov.transpose()) * 0.5;
         }
         self.estimate(s, &rot, &gyro, &fk, &foot_vel_body, contact)
     }

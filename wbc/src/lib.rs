@@ -225,7 +225,9 @@ impl Wbc {
             self.damp_until_utime = Some(s.utime + (self.cfg.swap_damping_s * 1e6) as i64);
         }
         self.last_tick = Some(s.tick);
-        self.last_source = Some(s.source.clone());
+        if self.last_source.as_deref() != Some(s.source.as_str()) {
+            self.last_source = Some(s.source.clone());
+        }
         if !self.sane(s) {
             self.stats.bad_states += 1;
             self.mode = Mode::Damping;
