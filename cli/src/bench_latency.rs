@@ -101,7 +101,12 @@ fn url_on(port: u16) -> String {
 }
 
 /// Publishes `state` as tick `tick` and waits for its command; the latency, µs.
-fn round_trip(lcm: &Lcm, rx: &crossbeam_channel::Receiver<bound_bus::Received<A1Command>>, state: &mut A1State, tick: i64) -> Result<Option<f64>> {
+fn round_trip(
+    lcm: &Lcm,
+    rx: &crossbeam_channel::Receiver<bound_bus::Received<A1Command>>,
+    state: &mut A1State,
+    tick: i64,
+) -> Result<Option<f64>> {
     state.tick = tick;
     state.utime = tick * 1000;
     let sent = Instant::now();
@@ -161,19 +166,29 @@ pub fn bench(states: usize, realtime: bool, json_file: Option<PathBuf>) -> Resul
     let (stack_port, echo_port) = (17991, 17992);
     let rt: Vec<String> = if realtime { vec!["--realtime".into()] } else { vec![] };
     let with_url = |port: u16, args: &[&str]| -> Vec<String> {
-        ["--lcm-url".to_string(), url_on(port)].into_iter().chain(args.iter().map(|s| s.to_string())).chain(rt.iter().cloned()).collect()
+        ["--lcm-url".to_string(), url_on(port)]
+            .into_iter()
+            .chain(args.iter().map(|s| s.to_string()))
+            .chain(rt.iter().cloned())
+            .collect()
     };
     let mut children: Vec<Child> = vec![
         spawn(&dir, "wbc", None, &with_url(stack_port, &["wbc"]))?,
         spawn(&dir, "planner", None, &with_url(stack_port, &["planner"]))?,
     ];
-    let chrt_ok = realtime && Command::new("chrt").args(["-f", &ECHO_PRIORITY.to_string(), "true"]).status().is_ok_and(|s| s.success());
+    let chrt_ok = realtime
+        && Command::new("chrt").args(["-f", &ECHO_PRIORITY.to_string(), "true"]).status().is_ok_and(|s| s.success());
     let echo_args: Vec<String> = if chrt_ok {
         vec!["-f".into(), ECHO_PRIORITY.to_string(), echo_bin.display().to_string(), url_on(echo_port)]
     } else {
         vec![url_on(echo_port)]
     };
-    children.push(spawn(&dir, "a1_echo", Some(if chrt_ok { "chrt" } else { echo_bin.to_str().unwrap_or("a1_echo") }), &echo_args)?);
+    children.push(spawn(
+        &dir,
+        "a1_echo",
+        Some(if chrt_ok { "chrt" } else { echo_bin.to_str().unwrap_or("a1_echo") }),
+        &echo_args,
+    )?);
     let result = measure(states, realtime, stack_port, echo_port);
     terminate(&mut children);
     let (stack, echo) = result.with_context(|| format!("each process's output is in {}", dir.display()))?;
@@ -185,7 +200,10 @@ pub fn bench(states: usize, realtime: bool, json_file: Option<PathBuf>) -> Resul
         "stack": s, "echo": e,
         "ratio_p50_stack_vs_echo": ratio("p50_us"), "ratio_p99_stack_vs_echo": ratio("p99_us"),
     });
-    println!("bench latency: A1_STATE -> A1_COMMAND at 1 kHz, {states} states each, alternating blocks of {BLOCK}{}", if realtime { ", real-time scheduling" } else { "" });
+    println!(
+        "bench latency: A1_STATE -> A1_COMMAND at 1 kHz, {states} states each, alternating blocks of {BLOCK}{}",
+        if realtime { ", real-time scheduling" } else { "" }
+    );
     println!("{:<26} {:>9} {:>9} {:>9} {:>11}", "", "p50 us", "p99 us", "max us", "unanswered");
     for (name, f) in [("wbc + planner (bounding)", &out["stack"]), ("liblcm C echo", &out["echo"])] {
         println!(
@@ -199,7 +217,8 @@ pub fn bench(states: usize, realtime: bool, json_file: Option<PathBuf>) -> Resul
     }
     println!("ratio stack / echo: p50 {:.2}, p99 {:.2}", ratio("p50_us"), ratio("p99_us"));
     if let Some(f) = json_file {
-        std::fs::write(&f, serde_json::to_string_pretty(&out)? + "\n").with_context(|| format!("cannot write {}", f.display()))?;
+        std::fs::write(&f, serde_json::to_string_pretty(&out)? + "\n")
+            .with_context(|| format!("cannot write {}", f.display()))?;
     }
     Ok(())
 }
@@ -215,7 +234,8 @@ fn measure(states: usize, realtime: bool, stack_port: u16, echo_port: u16) -> Re
     let (mut stack, mut echo) = (Bus::open(stack_port)?, Bus::open(echo_port)?);
     std::thread::sleep(Duration::from_millis(500));
     let mut state = bound_sim::Sim::a1_default().state();
-    let stand = UserCommand { mode: UserCommand::MODE_STAND, template_id: UserCommand::TEMPLATE_SLIP, ..Default::default() };
+    let stand =
+        UserCommand { mode: UserCommand::MODE_STAND, template_id: UserCommand::TEMPLATE_SLIP, ..Default::default() };
     let bound = UserCommand { mode: UserCommand::MODE_BOUND, vx_mps: 1.0, ..stand.clone() };
     eprintln!("bench: warming up ({WARMUP_STAND_S} s standing, {WARMUP_BOUND_S} s bounding)");
     stack.run(&mut state, (WARMUP_STAND_S * 1e3) as usize, false, Some(&stand))?;

@@ -21,7 +21,15 @@ const M: usize = 28;
 // Fixed sizes, on the stack: the 1 kHz step allocates nothing (tests/no_alloc.rs).
 type StateVector = SVector<f64, N>;
 type StateMatrix = SMatrix<f64, N, N>;
-type MeasureVector = SVector<f64, M>;
+
+/// One row of the measurement: `y = Σ coefficient × x[index]` (two entries at most),
+/// with variance `r`.
+#[derive(Debug, Clone, Copy, Default)]
+struct Row {
+    h: [(usize, f64); 2],
+    y: f64,
+    r: f64,
+}
 
 pub struct Estimator {
     cfg: WbcConfig,
@@ -100,31 +108,35 @@ impl Estimator {
         let dt = self.last_utime.map_or(self.cfg.tick_s, |u| ((s.utime - u) as f64 * 1e-6).clamp(1e-4, 0.02));
         self.last_utime = Some(s.utime);
         let c = &self.cfg;
-        // Predict.
+        // Predict: p += v dt, v += a dt; P = F P Fᵀ + Q with F = I + dt (v -> p), by rows then columns.
         let a_world = r * accel - Vector3::new(0.0, 0.0, self.cfg.gravity_mps2);
-        let mut f = StateMatrix::identity();
         for k in 0..3 {
-            f[(k, 3 + k)] = dt;
+            self.x[k] += dt * self.x[3 + k];
+            self.x[3 + k] += dt * a_world[k];
         }
-        let mut u = StateVector::zeros();
-        u.fixed_rows_mut::<3>(3).copy_from(&(a_world * dt));
-        self.x = &f * &self.x + u;
-        let mut q_diag = StateVector::zeros();
         for k in 0..3 {
-            q_diag[k] = c.process_noise_p.powi(2) * dt;
-            q_diag[3 + k] = c.process_noise_v.powi(2) * dt;
+            for j in 0..N {
+                self.p_cov[(k, j)] += dt * self.p_cov[(3 + k, j)];
+            }
+        }
+        for k in 0..3 {
+            for i in 0..N {
+                self.p_cov[(i, k)] += dt * self.p_cov[(i, 3 + k)];
+            }
+        }
+        for k in 0..3 {
+            self.p_cov[(k, k)] += c.process_noise_p.powi(2) * dt;
+            self.p_cov[(3 + k, 3 + k)] += c.process_noise_v.powi(2) * dt;
         }
         for leg in 0..4 {
             let scale = if contact[leg] >= 0.5 { 1.0 } else { c.swing_noise_scale };
             for k in 0..3 {
-                q_diag[6 + 3 * leg + k] = (c.process_noise_foot * scale).powi(2) * dt;
+                let i = 6 + 3 * leg + k;
+                self.p_cov[(i, i)] += (c.process_noise_foot * scale).powi(2) * dt;
             }
         }
-        self.p_cov = f * self.p_cov * f.transpose() + StateMatrix::from_diagonal(&q_diag);
-        // Measure.
-        let mut h = SMatrix::<f64, M, N>::zeros();
-        let mut y = MeasureVector::zeros();
-        let mut r_diag = MeasureVector::zeros();
+        // Measure: 28 rows, each one or two ±1 entries of H, built on the prediction.
+        let mut rows = [Row::default(); M];
         for leg in 0..4 {
             let trust = if contact[leg] >= 0.5 { 1.0 } else { c.swing_noise_scale };
             let rel = r * fk[leg];
@@ -135,30 +147,42 @@ impl Estimator {
             let predicted = self.x.fixed_rows::<3>(3).into_owned();
             let slipping = c.slip_gate_mps > 0.0 && (vel - predicted).xy().norm() > c.slip_gate_mps;
             let vel_trust = if slipping { c.swing_noise_scale } else { trust };
+            let foot = 6 + 3 * leg;
             for k in 0..3 {
-                let (row_p, row_v) = (3 * leg + k, 12 + 3 * leg + k);
-                h[(row_p, k)] = -1.0;
-                h[(row_p, 6 + 3 * leg + k)] = 1.0;
-                y[row_p] = rel[k];
-                r_diag[row_p] = c.measure_noise_foot_m.powi(2) * trust.min(10.0);
-                h[(row_v, 3 + k)] = 1.0;
-                y[row_v] = vel[k];
-                r_diag[row_v] = (c.measure_noise_foot_mps * vel_trust).powi(2);
+                // The foot relative to the base, the base velocity the foot implies.
+                rows[3 * leg + k] = Row {
+                    h: [(foot + k, 1.0), (k, -1.0)],
+                    y: rel[k],
+                    r: c.measure_noise_foot_m.powi(2) * trust.min(10.0),
+                };
+                rows[12 + 3 * leg + k] = Row {
+                    h: [(3 + k, 1.0), (3 + k, 0.0)],
+                    y: vel[k],
+                    r: (c.measure_noise_foot_mps * vel_trust).powi(2),
+                };
             }
-            let row_z = 24 + leg;
-            h[(row_z, 6 + 3 * leg + 2)] = 1.0;
             // A foot on flat ground has its centre one foot radius up.
-            y[row_z] = robot.foot_radius_m(Leg::ALL[leg]);
-            r_diag[row_z] = (c.measure_noise_height_m * trust).powi(2);
+            rows[24 + leg] = Row {
+                h: [(foot + 2, 1.0), (foot + 2, 0.0)],
+                y: robot.foot_radius_m(Leg::ALL[leg]),
+                r: (c.measure_noise_height_m * trust).powi(2),
+            };
         }
-        let innovation = y - h * self.x;
-        let s_cov = h * self.p_cov * h.transpose() + SMatrix::<f64, M, M>::from_diagonal(&r_diag);
-        if let Some(s_inv) = s_cov.try_inverse() {
-            let k = self.p_cov * h.transpose() * s_inv;
-            self.x += k * innovation;
-            self.p_cov = (StateMatrix::identity() - k * h) * self.p_cov;
-            self.p_cov = (self.p_cov + self.p_cov.transpose()) * 0.5;
+        // With R diagonal, one scalar update per row is the batch update (no inverse, no
+        // allocation, a few thousand operations).
+        for row in &rows {
+            let ph: StateVector =
+                self.p_cov.column(row.h[0].0) * row.h[0].1 + self.p_cov.column(row.h[1].0) * row.h[1].1;
+            let s_var = row.h[0].1 * ph[row.h[0].0] + row.h[1].1 * ph[row.h[1].0] + row.r;
+            if !(s_var > 0.0) {
+                continue;
+            }
+            let innovation = row.y - (row.h[0].1 * self.x[row.h[0].0] + row.h[1].1 * self.x[row.h[1].0]);
+            let gain = ph / s_var;
+            self.x += gain * innovation;
+            self.p_cov.ger(-1.0, &gain, &ph, 1.0);
         }
+        self.p_cov = (self.p_cov + self.p_cov.transpose()) * 0.5;
         self.estimate(s, &rot, &gyro, &fk, &foot_vel_body, contact)
     }
 

@@ -61,7 +61,11 @@ fn the_wbc_step_allocates_nothing_standing_or_bounding() {
             }
             state = sim.step(&command);
         }
-        assert!(bound_stack::Fall::of(&sim.truth()).is_none(), "mode {mode}: the robot is up: {:?}", sim.truth().p_world_m);
+        assert!(
+            bound_stack::Fall::of(&sim.truth()).is_none(),
+            "mode {mode}: the robot is up: {:?}",
+            sim.truth().p_world_m
+        );
         assert_eq!(counted, 0, "mode {mode}: {counted} heap allocations in 500 steps of wbc");
     }
     assert!(matches!(wbc.mode(), bound_wbc::Mode::Bounding { .. }), "{:?}", wbc.mode());
