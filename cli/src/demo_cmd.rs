@@ -49,6 +49,7 @@ pub fn run(args: DemoArgs) -> Result<()> {
         via_driver: false,
         engine: args.engine,
         run_dir: Some(dir.clone()),
+        external: Vec::new(),
     };
     run_cmd::run(run)?;
     let plots = crate::report_cmd::plots(&log, &dir)?;

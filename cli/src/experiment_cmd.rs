@@ -29,6 +29,8 @@ const PAPER: [(&str, &str, &str); 3] = [
 pub enum ExperimentCommand {
     /// CoM driving vs LIP vs SLIP from 0 to 4 m/s (the paper's Section III).
     Paper(PaperArgs),
+    /// The largest push survived while bounding, forward, backward and sideways, in each engine.
+    Push(crate::push_cmd::PushArgs),
 }
 
 #[derive(Args, Debug)]
@@ -87,7 +89,7 @@ pub enum EngineChoice {
 }
 
 impl EngineChoice {
-    fn engines(self) -> Vec<bound_sim::Engine> {
+    pub(crate) fn engines(self) -> Vec<bound_sim::Engine> {
         match self {
             EngineChoice::Bullet => vec![bound_sim::Engine::Bullet],
             EngineChoice::Mujoco => vec![bound_sim::Engine::Mujoco],
@@ -120,6 +122,7 @@ fn experiment_config(args: &PaperArgs) -> Result<bound_config::Config> {
 pub fn run(command: ExperimentCommand) -> Result<()> {
     match command {
         ExperimentCommand::Paper(args) => paper(args),
+        ExperimentCommand::Push(args) => crate::push_cmd::run(args),
     }
 }
 

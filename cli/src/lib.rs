@@ -13,6 +13,7 @@ mod launch_cmd;
 mod log_cmd;
 mod model_cmd;
 mod planner_cmd;
+mod push_cmd;
 mod report_cmd;
 mod run_cmd;
 mod schema;

@@ -60,6 +60,10 @@ pub struct RunArgs {
     /// With --over-lcm: where each process's output goes (default runs/run-<time>).
     #[arg(long, value_name = "DIR")]
     pub run_dir: Option<PathBuf>,
+    /// With --over-lcm: do not start these (planner, wbc); they run elsewhere on the bus, in
+    /// lockstep, e.g. on another computer (`--lcm-url 'udpm://...?ttl=1'`).
+    #[arg(long, value_enum, value_delimiter = ',', value_name = "PROCESS")]
+    pub external: Vec<External>,
 }
 
 pub(crate) fn template_id(name: &str) -> Result<i8> {
@@ -133,6 +137,13 @@ fn free_udp_port() -> Result<u16> {
     Ok(std::net::UdpSocket::bind("127.0.0.1:0")?.local_addr()?.port())
 }
 
+/// A controller process a run over LCM leaves to someone else.
+#[derive(clap::ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
+pub enum External {
+    Planner,
+    Wbc,
+}
+
 /// What a run over LCM saw besides the metrics.
 struct OverLcm {
     dir: PathBuf,
@@ -172,10 +183,13 @@ fn over_lcm(args: &RunArgs, sc: &Scenario, steps: u64, m: &mut Metrics) -> Resul
     let engine: Vec<String> =
         args.engine.iter().flat_map(|e| ["--engine".to_string(), e.engine().name().to_string()]).collect();
     let with = |base: &[&str]| base.iter().map(|s| s.to_string()).chain(config.iter().cloned()).collect::<Vec<_>>();
-    let mut children = vec![
-        spawn(&dir, "planner", None, &with(&["planner", "--lockstep"]))?,
-        spawn(&dir, "wbc", None, &with(&["wbc", "--lockstep"]))?,
-    ];
+    let mut children = Vec::new();
+    if !args.external.contains(&External::Planner) {
+        children.push(spawn(&dir, "planner", None, &with(&["planner", "--lockstep"]))?);
+    }
+    if !args.external.contains(&External::Wbc) {
+        children.push(spawn(&dir, "wbc", None, &with(&["wbc", "--lockstep"]))?);
+    }
     std::thread::sleep(std::time::Duration::from_millis(500));
     // The operator's commands go one tick ahead, so no process waits for them.
     lcm.publish(channels::USER_COMMAND, &sc.user(0))?;
@@ -307,6 +321,9 @@ pub fn run(args: RunArgs) -> Result<()> {
     // loses the same messages (drop only).
     let faults = bound_bus::faults::FaultSpec::from_env()?;
     let over = args.over_lcm || args.via_driver;
+    if !args.external.is_empty() && !over {
+        bail!("--external leaves processes to the bus: it needs --over-lcm");
+    }
     let loss = match (&faults, over) {
         (Some(spec), false) => Some(bound_stack::Loss::new(spec.clone())?),
         _ => None,

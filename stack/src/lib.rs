@@ -11,6 +11,7 @@
 pub mod evaluation;
 mod loss;
 mod metrics;
+pub mod push;
 mod record;
 mod scenario;
 mod stack;
