@@ -18,12 +18,12 @@ fn sh(cmd: &str) {
 
 /// The planner on "the other computer": a new network namespace that waits for its end
 /// of the link, configures it, and runs `bound planner --lockstep` on it.
-fn remote_planner(url: &str, log: &std::path::Path) -> std::process::Child {
+fn remote_planner(url: &str, log: &std::path::Path, extra: &str) -> std::process::Child {
     let exe = bound().get_program().to_owned();
     let script = format!(
         "while ! ip link show veth-b >/dev/null 2>&1; do sleep 0.05; done; \
          ip link set lo up && ip addr add 10.77.0.2/24 dev veth-b && ip link set veth-b up && \
-         ip route add {GROUP}/32 dev veth-b && exec {} --lcm-url '{url}' planner --lockstep",
+         ip route add {GROUP}/32 dev veth-b && exec {} --lcm-url '{url}' planner {extra}",
         exe.display()
     );
     let out = std::fs::File::create(log).unwrap();
@@ -37,20 +37,33 @@ fn remote_planner(url: &str, log: &std::path::Path) -> std::process::Child {
         .unwrap()
 }
 
+/// The veth pair to the planner's namespace, and the route of [`GROUP`] over it; removed on drop.
+struct Link;
+
+impl Link {
+    fn to(remote: &std::process::Child) -> Link {
+        sh(&format!("ip link add veth-a type veth peer name veth-b netns {}", remote.id()));
+        sh("ip addr add 10.77.0.1/24 dev veth-a && ip link set veth-a up");
+        sh(&format!("ip route add {GROUP}/32 dev veth-a"));
+        std::thread::sleep(Duration::from_millis(500));
+        Link
+    }
+}
+
+impl Drop for Link {
+    fn drop(&mut self) {
+        let _ = Command::new("sh").arg("-c").arg(format!("ip route del {GROUP}/32; ip link del veth-a")).status();
+    }
+}
+
 #[test]
 fn the_planner_on_another_host_bounds_the_robot_in_lockstep() {
     require_private_netns();
     let _machine = exclusive();
     let dir = tempfile::tempdir().unwrap();
     let url = format!("udpm://{GROUP}:{PORT}?ttl=1");
-    let mut planner = remote_planner(&url, &dir.path().join("planner.log"));
-    sh(&format!("ip link add veth-a type veth peer name veth-b netns {}", planner.id()));
-    sh("ip addr add 10.77.0.1/24 dev veth-a && ip link set veth-a up");
-    sh(&format!("ip route add {GROUP}/32 dev veth-a"));
-    let cleanup = || {
-        let _ = Command::new("sh").arg("-c").arg(format!("ip route del {GROUP}/32; ip link del veth-a")).status();
-    };
-    std::thread::sleep(Duration::from_millis(500));
+    let mut planner = remote_planner(&url, &dir.path().join("planner.log"), "--lockstep");
+    let link = Link::to(&planner);
     let common = ["run", "--speed", "1", "--stand", "0.5", "--duration", "1.5"];
     let inproc = dir.path().join("in.lcm");
     run_ok(bound().args(common).arg("--log").arg(&inproc));
@@ -67,7 +80,7 @@ fn the_planner_on_another_host_bounds_the_robot_in_lockstep() {
     let wall = started.elapsed();
     let _ = planner.kill();
     let _ = planner.wait();
-    cleanup();
+    drop(link);
     let planner_log = std::fs::read_to_string(dir.path().join("planner.log")).unwrap_or_default();
     assert!(out.status.success(), "{}\nplanner: {planner_log}", String::from_utf8_lossy(&out.stderr));
     let payloads = |p: &std::path::Path, ch: &str| -> Vec<Vec<u8>> {
@@ -129,4 +142,43 @@ fn plan_delay_p50_us(log: &std::path::Path) -> f64 {
     }
     delays.sort_by(f64::total_cmp);
     delays.get(delays.len() / 2).copied().unwrap_or(f64::NAN)
+}
+
+/// Real time across the link: sim and wbc here under `bound launch`, the planner on the
+/// other host; the robot stands up and bounds at 1 m/s.
+#[test]
+fn the_planner_on_another_host_bounds_the_robot_in_real_time() {
+    use bound_tests::live::{bus, drive, start, user};
+    use bound_types::bound::UserCommand;
+    require_private_netns();
+    let _machine = exclusive();
+    let dir = tempfile::tempdir().unwrap();
+    let url = format!("udpm://{GROUP}:{}?ttl=1", PORT + 1);
+    let mut planner = remote_planner(&url, &dir.path().join("planner.log"), "--realtime");
+    let link = Link::to(&planner);
+    let file = dir.path().join("here.toml");
+    std::fs::write(
+        &file,
+        "[launch]\nsource = \"sim\"\n[[process]]\nname = \"wbc\"\ncommand = [\"wbc\", \"--realtime\"]\n\
+         [[process]]\nname = \"sim\"\nsource = \"sim\"\ncommand = [\"sim\", \"--realtime\"]\n",
+    )
+    .unwrap();
+    let lcm = bus(&url);
+    let launch = start(bound_on(&url).arg("launch").arg(&file).arg("--run-dir").arg(dir.path()));
+    let samples =
+        drive(
+            &lcm,
+            8.0,
+            |t| if t < 3.0 { user(UserCommand::MODE_STAND, 0.0) } else { user(UserCommand::MODE_BOUND, 1.0) },
+        );
+    drop(launch);
+    let _ = planner.kill();
+    let _ = planner.wait();
+    drop(link);
+    let v: Vec<f64> = samples.iter().filter(|(t, _)| *t > 6.0).map(|(_, s)| s.v_world_mps[0]).collect();
+    let mean = v.iter().sum::<f64>() / v.len().max(1) as f64;
+    let lowest = samples.iter().filter(|(t, _)| *t > 2.5).map(|(_, s)| s.p_world_m[2]).fold(f64::MAX, f64::min);
+    eprintln!("real time across the link: {mean:.2} m/s held at 1 m/s, lowest trunk {lowest:.3} m");
+    assert!(lowest > 0.2, "stayed up: {lowest:.3} m");
+    assert!((mean - 1.0).abs() < 0.3, "bounding across the link: {mean:.2} m/s");
 }
