@@ -39,6 +39,17 @@ pub enum BenchCommand {
         #[arg(long, value_enum)]
         engine: Option<crate::EngineArg>,
     },
+    /// Every parser of outside input (message decoders, LCM datagrams and reassembly, the A1's LowState and LowCmd, config and launch files) on seeded random and mutated input: cases, accepted, panics.
+    Fuzz {
+        /// Cases per target (text files: at most 20 000).
+        #[arg(long, default_value_t = 100_000, value_parser = crate::arg_checks::count)]
+        cases: usize,
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+        /// Also write the figures as JSON.
+        #[arg(long, value_name = "FILE")]
+        json: Option<PathBuf>,
+    },
     /// A1_STATE -> A1_COMMAND through wbc and the planner (bounding) in real time, beside a C echo on liblcm: p50, p99, max, unanswered, ratio. Needs --isolated.
     Latency {
         /// States measured on each side.
@@ -215,6 +226,7 @@ fn bench_qp(instances: usize, json_file: Option<PathBuf>) -> Result<()> {
 pub fn run(cmd: BenchCommand) -> Result<()> {
     match cmd {
         BenchCommand::Qp { instances, json } => bench_qp(instances.max(10), json),
+        BenchCommand::Fuzz { cases, seed, json } => crate::fuzz_cmd::run(cases as u64, seed, json),
         BenchCommand::Latency { states, no_realtime, json } => crate::bench_latency::bench(states, !no_realtime, json),
         BenchCommand::Sim { steps, json, no_pybullet, engine } => {
             let engines = match engine {

@@ -27,7 +27,7 @@ const NAME: &str = "launch";
 const RESTART_PAUSE: Duration = Duration::from_millis(500);
 
 /// The launch files that come with bound.
-const BUNDLED: &[(&str, &str)] = &[
+pub(crate) const BUNDLED: &[(&str, &str)] = &[
     ("sim", include_str!("../../config/launch/sim.toml")),
     ("fake", include_str!("../../config/launch/fake.toml")),
     ("hardware", include_str!("../../config/launch/hardware.toml")),
@@ -75,13 +75,13 @@ struct LaunchSection {
 
 #[derive(Debug, Clone, Deserialize)]
 #[serde(deny_unknown_fields)]
-struct LaunchFile {
+pub(crate) struct LaunchFile {
     launch: LaunchSection,
     process: Vec<ProcessSpec>,
 }
 
 impl LaunchFile {
-    fn parse(text: &str, origin: &str) -> Result<LaunchFile> {
+    pub(crate) fn parse(text: &str, origin: &str) -> Result<LaunchFile> {
         let f: LaunchFile = toml::from_str(text).with_context(|| format!("bad launch file {origin}"))?;
         let mut names: Vec<&str> = f.process.iter().map(|p| p.name.as_str()).collect();
         names.sort();

@@ -9,6 +9,7 @@ mod bench_latency;
 mod demo_cmd;
 mod driver_cmd;
 mod experiment_cmd;
+mod fuzz_cmd;
 mod launch_cmd;
 mod log_cmd;
 mod model_cmd;
