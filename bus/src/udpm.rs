@@ -560,33 +560,48 @@ fn dispatch(shared: &Shared, channel: &str, recv_utime: i64, payload: &[u8]) {
     // Counted before it is delivered, so whoever holds the message sees it counted.
     {
         let mut stats = shared.stats.lock().expect("stats lock");
-        let c = stats.channels.entry(channel.to_string()).or_default();
+        let c = channel_stats(&mut stats, channel);
         c.messages += 1;
         c.bytes += payload.len() as u64;
     }
-    let mut outcomes = Vec::new();
+    // Outcomes tallied on the way (no list of them: this runs for every message).
+    let (mut dropped, mut failed) = (0u64, None::<(u64, String)>);
     {
         let mut subs = shared.subs.lock().expect("subs lock");
         subs.retain_mut(|s| {
             if !s.pattern.is_match(channel) {
                 return true;
             }
-            let outcome = (s.handler)(channel, recv_utime, payload);
-            let keep = !matches!(outcome, Delivery::Closed);
-            outcomes.push(outcome);
-            keep
+            match (s.handler)(channel, recv_utime, payload) {
+                Delivery::Delivered => true,
+                Delivery::Closed => false,
+                Delivery::Dropped => {
+                    dropped += 1;
+                    true
+                }
+                Delivery::DecodeFailed(e) => {
+                    let n = failed.as_ref().map_or(0, |f| f.0);
+                    failed = Some((n + 1, e));
+                    true
+                }
+            }
         });
     }
-    let mut stats = shared.stats.lock().expect("stats lock");
-    let c = stats.channels.entry(channel.to_string()).or_default();
-    for o in outcomes {
-        match o {
-            Delivery::Dropped => c.dropped += 1,
-            Delivery::DecodeFailed(e) => {
-                c.decode_errors += 1;
-                c.last_error = Some(e);
-            }
-            Delivery::Delivered | Delivery::Closed => {}
+    if dropped > 0 || failed.is_some() {
+        let mut stats = shared.stats.lock().expect("stats lock");
+        let c = channel_stats(&mut stats, channel);
+        c.dropped += dropped;
+        if let Some((n, e)) = failed {
+            c.decode_errors += n;
+            c.last_error = Some(e);
         }
     }
+}
+
+/// The counters of `channel`, made on its first message (looked up without allocating after).
+fn channel_stats<'a>(stats: &'a mut BusStats, channel: &str) -> &'a mut ChannelStats {
+    if !stats.channels.contains_key(channel) {
+        stats.channels.insert(channel.to_string(), ChannelStats::default());
+    }
+    stats.channels.get_mut(channel).expect("just made")
 }

@@ -51,7 +51,8 @@ fn mutate(coin: &mut Coin, valid: &[u8], keep_prefix: usize) -> Vec<u8> {
 
 /// `text` with a few characters or lines changed.
 fn mutate_text(coin: &mut Coin, text: &str) -> String {
-    const PIECES: &[&str] = &["=", "[", "]", "\"", "\n", "[[process]]", "x = 1", "{", "}", ",", "-1e309", "nan", "#", "\\u0000"];
+    const PIECES: &[&str] =
+        &["=", "[", "]", "\"", "\n", "[[process]]", "x = 1", "{", "}", ",", "-1e309", "nan", "#", "\\u0000"];
     let mut s: Vec<char> = text.chars().collect();
     for _ in 0..1 + coin.next_u64() % 6 {
         if s.is_empty() {
@@ -125,10 +126,8 @@ pub fn run(cases: u64, seed: u64, json_file: Option<PathBuf>) -> Result<()> {
     let schema = bound_types::schema_with(&[])?;
     let low_state = bound_drivers::protocol::LowState::default().encode();
     let low_cmd = bound_drivers::protocol::LowCmd::default().encode();
-    let frames: Vec<Vec<u8>> = [10usize, 70_000, 200_000]
-        .iter()
-        .flat_map(|&n| wire::frame("A1_STATE", 7, &vec![3u8; n]))
-        .collect();
+    let frames: Vec<Vec<u8>> =
+        [10usize, 70_000, 200_000].iter().flat_map(|&n| wire::frame("A1_STATE", 7, &vec![3u8; n])).collect();
     let configs = [bound_config::DEFAULTS];
     let launches: Vec<&str> = crate::launch_cmd::BUNDLED.iter().map(|(_, t)| *t).collect();
     // Quiet while cases panic on purpose (the panic hook would print each one).
@@ -136,64 +135,92 @@ pub fn run(cases: u64, seed: u64, json_file: Option<PathBuf>) -> Result<()> {
     std::panic::set_hook(Box::new(|_| {}));
     let pb = crate::run_cmd::progress(8);
     let mut results: Vec<(&str, Tally)> = Vec::new();
-    results.push(("messages: random bytes behind a fingerprint", run_target(cases, seed, |c| {
-        let t = &types[(c.next_u64() as usize) % types.len()];
-        let mut b = t.fingerprint.to_be_bytes().to_vec();
-        b.extend(random_bytes(c, 600));
-        let typed = (t.reencode)(&b).is_ok();
-        let _ = lcm_gen_rs::dynamic::decode(&schema, t.name, &b);
-        typed
-    })));
-    pb.inc(1);
-    results.push(("messages: mutated valid ones, every decoder", run_target(cases, seed ^ 1, |c| {
-        let which = (c.next_u64() as usize) % messages.len();
-        let b = mutate(c, &messages[which], 8);
-        let accepted = types.iter().filter(|t| (t.reencode)(&b).is_ok()).count() > 0;
-        for t in types {
+    results.push((
+        "messages: random bytes behind a fingerprint",
+        run_target(cases, seed, |c| {
+            let t = &types[(c.next_u64() as usize) % types.len()];
+            let mut b = t.fingerprint.to_be_bytes().to_vec();
+            b.extend(random_bytes(c, 600));
+            let typed = (t.reencode)(&b).is_ok();
             let _ = lcm_gen_rs::dynamic::decode(&schema, t.name, &b);
-        }
-        accepted
-    })));
+            typed
+        }),
+    ));
     pb.inc(1);
-    results.push(("LCM datagrams: random bytes", run_target(cases, seed ^ 2, |c| wire::parse(&random_bytes(c, 2000)).is_ok())));
+    results.push((
+        "messages: mutated valid ones, every decoder",
+        run_target(cases, seed ^ 1, |c| {
+            let which = (c.next_u64() as usize) % messages.len();
+            let b = mutate(c, &messages[which], 8);
+            let accepted = types.iter().filter(|t| (t.reencode)(&b).is_ok()).count() > 0;
+            for t in types {
+                let _ = lcm_gen_rs::dynamic::decode(&schema, t.name, &b);
+            }
+            accepted
+        }),
+    ));
+    pb.inc(1);
+    results.push((
+        "LCM datagrams: random bytes",
+        run_target(cases, seed ^ 2, |c| wire::parse(&random_bytes(c, 2000)).is_ok()),
+    ));
     pb.inc(1);
     let mut reassembler = Reassembler::with_limit(wire::DEFAULT_MESSAGE_LIMIT);
     let from: std::net::SocketAddr = "127.0.0.1:9".parse().expect("an address");
-    results.push(("LCM datagrams: mutated fragments, reassembled", run_target(cases, seed ^ 3, |c| {
-        let which = (c.next_u64() as usize) % frames.len();
-        let d = mutate(c, &frames[which], 0);
-        match wire::parse(&d) {
-            Ok(Datagram::Fragment(f)) => matches!(reassembler.push(from, &f, Instant::now(), &|_| true), Ok(Some(_))),
-            Ok(Datagram::Short { .. }) => true,
-            Err(_) => false,
-        }
-    })));
+    results.push((
+        "LCM datagrams: mutated fragments, reassembled",
+        run_target(cases, seed ^ 3, |c| {
+            let which = (c.next_u64() as usize) % frames.len();
+            let d = mutate(c, &frames[which], 0);
+            match wire::parse(&d) {
+                Ok(Datagram::Fragment(f)) => {
+                    matches!(reassembler.push(from, &f, Instant::now(), &|_| true), Ok(Some(_)))
+                }
+                Ok(Datagram::Short { .. }) => true,
+                Err(_) => false,
+            }
+        }),
+    ));
     pb.inc(1);
-    results.push(("A1 LowState: mutated", run_target(cases, seed ^ 4, |c| {
-        bound_drivers::protocol::LowState::decode(&mutate(c, &low_state, 0)).is_ok()
-    })));
+    results.push((
+        "A1 LowState: mutated",
+        run_target(cases, seed ^ 4, |c| bound_drivers::protocol::LowState::decode(&mutate(c, &low_state, 0)).is_ok()),
+    ));
     pb.inc(1);
-    results.push(("A1 LowCmd: mutated", run_target(cases, seed ^ 5, |c| {
-        bound_drivers::protocol::LowCmd::decode(&mutate(c, &low_cmd, 0)).is_ok()
-    })));
+    results.push((
+        "A1 LowCmd: mutated",
+        run_target(cases, seed ^ 5, |c| bound_drivers::protocol::LowCmd::decode(&mutate(c, &low_cmd, 0)).is_ok()),
+    ));
     pb.inc(1);
     let text_cases = cases.min(20_000);
-    results.push(("config files: mutated defaults", run_target(text_cases, seed ^ 6, |c| {
-        bound_config::Config::with_overrides(&mutate_text(c, configs[0]), "fuzz").is_ok()
-    })));
+    results.push((
+        "config files: mutated defaults",
+        run_target(text_cases, seed ^ 6, |c| {
+            bound_config::Config::with_overrides(&mutate_text(c, configs[0]), "fuzz").is_ok()
+        }),
+    ));
     pb.inc(1);
-    results.push(("launch files: mutated bundled ones", run_target(text_cases, seed ^ 7, |c| {
-        let which = (c.next_u64() as usize) % launches.len();
-        let text = mutate_text(c, launches[which]);
-        crate::launch_cmd::LaunchFile::parse(&text, "fuzz").is_ok()
-    })));
+    results.push((
+        "launch files: mutated bundled ones",
+        run_target(text_cases, seed ^ 7, |c| {
+            let which = (c.next_u64() as usize) % launches.len();
+            let text = mutate_text(c, launches[which]);
+            crate::launch_cmd::LaunchFile::parse(&text, "fuzz").is_ok()
+        }),
+    ));
     pb.finish_and_clear();
     std::panic::set_hook(hook);
     println!("bench fuzz: seed {seed}, {cases} cases per target ({text_cases} for text files)");
     println!("{:<48} {:>9} {:>9} {:>7} {:>9}", "target", "cases", "accepted", "panics", "cases/s");
     let mut rows = Vec::new();
     for (name, t) in &results {
-        println!("{name:<48} {:>9} {:>9} {:>7} {:>9.0}", t.cases, t.accepted, t.panics.len(), t.cases as f64 / t.seconds.max(1e-9));
+        println!(
+            "{name:<48} {:>9} {:>9} {:>7} {:>9.0}",
+            t.cases,
+            t.accepted,
+            t.panics.len(),
+            t.cases as f64 / t.seconds.max(1e-9)
+        );
         rows.push(json!({"target": name, "cases": t.cases, "accepted": t.accepted, "panic_seeds": t.panics, "seconds": t.seconds}));
     }
     if let Some(f) = json_file {

@@ -182,3 +182,36 @@ fn a_killed_source_makes_wbc_damp() {
     let launch = d.status_at("launch", 10.0).unwrap();
     assert!(launch.detail.contains("last: sim exited (signal: 9 (SIGKILL)); restarting (1 of 3)"), "{launch:?}");
 }
+
+/// Real time with 5 % of every message lost and 1 % doubled (`--faults`, inherited by
+/// every process the launch starts): the robot stands up and bounds at 1 m/s.
+#[test]
+fn real_time_bounding_shrugs_off_lost_and_doubled_messages() {
+    require_private_netns();
+    let _machine = exclusive();
+    let url = "udpm://239.255.76.67:17674?ttl=0";
+    let dir = tempfile::tempdir().unwrap();
+    let lcm = bus(url);
+    let _launch = start(
+        bound_on(url)
+            .args(["--faults", "drop=0.05,dup=0.01,seed=4", "launch"])
+            .arg(launch_file(&dir, "never"))
+            .arg("--run-dir")
+            .arg(dir.path()),
+    );
+    let schedule = |t: f64| {
+        if t < STAND_S {
+            user(UserCommand::MODE_STAND, 0.0)
+        } else {
+            user(UserCommand::MODE_BOUND, BOUND_MPS)
+        }
+    };
+    let d = drive_with(&lcm, 9.0, schedule, |_, _| {});
+    let held = mean_vx(d.between(7.0, 9.0));
+    let lowest = d.between(STAND_S, 9.0).map(|s| s.p_world_m[2]).fold(f64::MAX, f64::min);
+    let sim_log = std::fs::read_to_string(dir.path().join("sim.log")).unwrap_or_default();
+    eprintln!("real time, 5 % lost, 1 % doubled: {held:.2} m/s held at 1 m/s, lowest trunk {lowest:.3} m");
+    assert!(sim_log.contains("injecting transport faults"), "{sim_log}");
+    assert!(lowest > 0.2, "stayed up: {lowest:.3} m");
+    assert!((held - 1.0).abs() < 0.3, "bounding with losses in real time: {held:.2} m/s");
+}
