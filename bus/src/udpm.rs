@@ -103,6 +103,9 @@ pub struct Lcm {
     faults: Option<Mutex<Injector>>,
     /// Messages sent late by a fault, to the thread that sends them.
     delay_line: Option<Sender<Late>>,
+    /// Reused for every message published: the encoded payload, and its datagram.
+    payload_buf: Mutex<Vec<u8>>,
+    datagram_buf: Mutex<Vec<u8>>,
 }
 
 /// What [`Lcm::recv_until_or_lost`] found.
@@ -280,6 +283,8 @@ impl Lcm {
             poller,
             faults: None,
             delay_line: None,
+            payload_buf: Mutex::new(Vec::new()),
+            datagram_buf: Mutex::new(Vec::new()),
         };
         if let Some(spec) = spec {
             let text = std::env::var(faults::FAULTS_ENV).unwrap_or_default();
@@ -412,9 +417,12 @@ impl Lcm {
         &self.url
     }
 
-    /// Encodes and publishes a message.
+    /// Encodes and publishes a message (into reused buffers: once warm, a message
+    /// that fits one datagram is published without allocating).
     pub fn publish<T: Message>(&self, channel: &str, msg: &T) -> Result<(), BusError> {
-        self.publish_raw(channel, &msg.encode()?)
+        let mut payload = self.payload_buf.lock().expect("payload buffer lock");
+        msg.encode_into(&mut payload)?;
+        self.publish_raw(channel, &payload)
     }
 
     /// Publishes already-encoded bytes (through the injected faults, if any).
@@ -456,12 +464,21 @@ impl Lcm {
 
     fn send_now(&self, channel: &str, data: &[u8]) -> Result<(), BusError> {
         let seq = self.seq.fetch_add(1, Ordering::Relaxed);
-        for d in wire::frame(channel, seq, data) {
-            self.send.send_to(&d, self.dest).map_err(|cause| match cause.raw_os_error() {
-                Some(libc::ENETUNREACH) => BusError::NoMulticastRoute { group: self.url.group },
-                _ => BusError::Send { channel: channel.into(), cause },
-            })?;
+        let mut datagram = self.datagram_buf.lock().expect("datagram buffer lock");
+        if wire::frame_short_into(&mut datagram, channel, seq, data) {
+            return self.send_datagram(channel, &datagram);
         }
+        for d in wire::frame(channel, seq, data) {
+            self.send_datagram(channel, &d)?;
+        }
+        Ok(())
+    }
+
+    fn send_datagram(&self, channel: &str, d: &[u8]) -> Result<(), BusError> {
+        self.send.send_to(d, self.dest).map_err(|cause| match cause.raw_os_error() {
+            Some(libc::ENETUNREACH) => BusError::NoMulticastRoute { group: self.url.group },
+            _ => BusError::Send { channel: channel.into(), cause },
+        })?;
         Ok(())
     }
 

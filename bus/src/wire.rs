@@ -119,6 +119,22 @@ pub fn valid_channel(channel: &str) -> bool {
     !channel.is_empty() && channel.len() <= CHANNEL_MAX && !channel.contains('\0')
 }
 
+/// Writes the one `LC02` datagram of `payload` on `channel` into `out` (cleared first,
+/// its capacity reused); false, with `out` untouched, when it needs fragments.
+pub fn frame_short_into(out: &mut Vec<u8>, channel: &str, seq: u32, payload: &[u8]) -> bool {
+    let ch = channel.as_bytes();
+    if ch.len() + 1 + payload.len() > SHORT_MESSAGE_MAX {
+        return false;
+    }
+    out.clear();
+    out.extend(MAGIC_SHORT.to_be_bytes());
+    out.extend(seq.to_be_bytes());
+    out.extend(ch);
+    out.push(0);
+    out.extend(payload);
+    true
+}
+
 /// The datagrams that carry `payload` on `channel` (one, or `LC03` fragments).
 /// The caller checks the channel name and payload size first.
 pub fn frame(channel: &str, seq: u32, payload: &[u8]) -> Vec<Vec<u8>> {

@@ -58,6 +58,16 @@ pub trait Message: Sized {
     /// Decodes the members (no fingerprint) of a nested occurrence.
     fn decode_body(input: &mut Decoder<'_>) -> Result<Self, DecodeError>;
 
+    /// Encodes a complete message into `buf` (cleared first), reusing its capacity:
+    /// once `buf` has grown to the message's size, encoding allocates nothing.
+    fn encode_into(&self, buf: &mut Vec<u8>) -> Result<(), EncodeError> {
+        let mut out = Encoder::reusing(std::mem::take(buf));
+        out.put_u64(Self::FINGERPRINT);
+        let r = self.encode_body(&mut out);
+        *buf = out.into_bytes();
+        r
+    }
+
     /// Encodes a complete message: fingerprint, then members.
     fn encode(&self) -> Result<Vec<u8>, EncodeError> {
         let mut out = Encoder::with_capacity(64);
@@ -100,6 +110,11 @@ impl Encoder {
     /// An empty encoder with room for `n` bytes.
     pub fn with_capacity(n: usize) -> Self {
         Self { buf: Vec::with_capacity(n) }
+    }
+    /// An encoder writing into `buf`, emptied (its capacity kept).
+    pub fn reusing(mut buf: Vec<u8>) -> Self {
+        buf.clear();
+        Self { buf }
     }
     /// The bytes written so far.
     pub fn into_bytes(self) -> Vec<u8> {
