@@ -13,6 +13,7 @@
 //! - [`wire`]: the LC02/LC03 datagram framing and fragment reassembly.
 //! - [`log`]: the LCM log file format of `lcm-logger` and `lcm-logplayer`.
 //! - [`stamped`]: the message in force at a time, for lockstep loops.
+//! - [`slot`]: the newest message of a channel, decoded in place (no allocation).
 //! - [`faults`]: seeded transport faults (loss, duplicates, delay, reordering).
 //! - [`realtime`]: SCHED_FIFO, locked memory and a CPU for the 1 kHz loops.
 //! - [`isolation`]: private network namespaces, so multicast never leaves
@@ -22,11 +23,13 @@ pub mod faults;
 pub mod isolation;
 pub mod log;
 pub mod realtime;
+pub mod slot;
 pub mod stamped;
 mod udpm;
 mod url;
 pub mod wire;
 
+pub use slot::{Messages, Slot};
 pub use udpm::{BusStats, ChannelStats, Lcm, RawMessage, Received, Waited};
 pub use url::{LcmUrl, DEFAULT_URL, URL_ENV};
 

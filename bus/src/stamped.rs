@@ -6,8 +6,9 @@
 //! (one stamped at or after t has arrived). [`Stamped`] keeps the recent
 //! messages of a subscription and answers that.
 
-use crate::{Lcm, Received};
+use crate::{Lcm, Messages, Received, Slot};
 use crossbeam_channel::Receiver;
+use lcm_codec::Message;
 use std::collections::VecDeque;
 use std::time::Duration;
 
@@ -16,6 +17,33 @@ use std::time::Duration;
 /// overtaken datagram). Further back is a source that restarted its ticks.
 pub fn is_repeat(last: Option<i64>, tick: i64, window: i64) -> bool {
     last.is_some_and(|t| tick <= t && t - tick <= window)
+}
+
+/// Where a [`Stamped`] takes its messages from: a subscription's queue or a [`Slot`].
+pub trait Inbox<T> {
+    /// Appends what has arrived, oldest first.
+    fn drain_into(&self, into: &mut VecDeque<T>);
+}
+
+impl<T> Inbox<T> for Receiver<Received<T>> {
+    fn drain_into(&self, into: &mut VecDeque<T>) {
+        into.extend(self.try_iter().map(|r| r.msg));
+    }
+}
+
+impl<T> Inbox<T> for Messages<T> {
+    fn drain_into(&self, into: &mut VecDeque<T>) {
+        into.extend(self.0.try_iter());
+    }
+}
+
+impl<T: Message + Default> Inbox<T> for Slot<T> {
+    fn drain_into(&self, into: &mut VecDeque<T>) {
+        let mut m = T::default();
+        if self.take(&mut m).is_some() {
+            into.push_back(m);
+        }
+    }
 }
 
 /// Messages kept to find the one in force at a time.
@@ -35,8 +63,8 @@ impl<T: Clone> Stamped<T> {
     }
 
     /// Takes in what has arrived on `rx`, without waiting.
-    pub fn take(&mut self, rx: &Receiver<Received<T>>) {
-        self.recent.extend(rx.try_iter().map(|r| r.msg));
+    pub fn take(&mut self, rx: &impl Inbox<T>) {
+        rx.drain_into(&mut self.recent);
         self.trim();
     }
 
@@ -52,7 +80,7 @@ impl<T: Clone> Stamped<T> {
     pub fn at(
         &mut self,
         lcm: &Lcm,
-        rx: &Receiver<Received<T>>,
+        rx: &impl Inbox<T>,
         lost: Option<&Receiver<Received<T>>>,
         at: i64,
         timeout: Duration,
@@ -60,7 +88,7 @@ impl<T: Clone> Stamped<T> {
         let stamp = self.stamp;
         let arrived = lcm.wait_until(
             || {
-                self.recent.extend(rx.try_iter().map(|r| r.msg));
+                rx.drain_into(&mut self.recent);
                 if let Some(l) = lost {
                     self.lost_up_to = l.try_iter().map(|r| stamp(&r.msg)).fold(self.lost_up_to, i64::max);
                 }

@@ -1,6 +1,7 @@
 //! The `udpm` provider: LCM over UDP multicast, with typed subscriptions.
 
 use crate::faults::{self, Fate, FaultCounts, FaultSpec, Injector};
+use crate::slot::{Messages, Slot};
 use crate::wire::{self, Datagram, Reassembler};
 use crate::{now_utime, BusError, LcmUrl};
 use crossbeam_channel::{Receiver, Sender, TrySendError};
@@ -501,6 +502,54 @@ impl Lcm {
             }),
         )?;
         Ok(rx)
+    }
+
+    /// The newest message of `channel` (exactly that name), decoded in place: see
+    /// [`crate::slot`]. Messages that do not decode are dropped and counted.
+    pub fn subscribe_slot<T: Message + Default + Send + 'static>(&self, channel: &str) -> Result<Slot<T>, BusError> {
+        let slot = Slot::new();
+        let inner = std::sync::Arc::clone(&slot.inner);
+        self.add(
+            &regex::escape(channel),
+            Box::new(move |_, recv_utime, data| match inner.lock().expect("slot lock").offer(data, recv_utime) {
+                Ok(()) => Delivery::Delivered,
+                Err(e) => Delivery::DecodeFailed(e.to_string()),
+            }),
+        )?;
+        Ok(slot)
+    }
+
+    /// Every message of `channel` (exactly that name), decoded, in a queue of the newest
+    /// `capacity`: see [`Messages`]. Messages that do not decode are dropped and counted.
+    pub fn subscribe_messages<T: Message + Send + 'static>(
+        &self,
+        channel: &str,
+        capacity: usize,
+    ) -> Result<Messages<T>, BusError> {
+        let (tx, rx) = crossbeam_channel::bounded(capacity.max(1));
+        let drain = rx.clone();
+        self.add(
+            &regex::escape(channel),
+            Box::new(move |_, _, data| match T::decode(data) {
+                Ok(msg) => offer(&tx, &drain, msg),
+                Err(e) => Delivery::DecodeFailed(e.to_string()),
+            }),
+        )?;
+        Ok(Messages(rx))
+    }
+
+    /// Waits up to `timeout` for a message in `slot` and takes it into `out`; its
+    /// receive time. In polled mode it looks after every datagram, so none is missed.
+    pub fn recv_slot<T: Message + Default>(&self, slot: &Slot<T>, out: &mut T, timeout: Duration) -> Option<i64> {
+        let mut got = None;
+        self.wait_until(
+            || {
+                got = slot.take(out);
+                got.is_some()
+            },
+            timeout,
+        );
+        got
     }
 
     /// The loss notices of `channel` (see [`crate::faults`]), decoded as `T`.

@@ -78,3 +78,47 @@ fn every_valid_message_round_trips() {
         assert_eq!((t.reencode)(&bytes).unwrap(), bytes, "{}", t.name);
     }
 }
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(500))]
+
+    /// Decoding into a message that held other values (longer or shorter strings and
+    /// arrays) gives exactly what decoding afresh gives.
+    #[test]
+    fn decode_into_a_used_message_equals_decode(
+        names in proptest::collection::vec("[a-z_]{0,12}", 0..6),
+        old_names in proptest::collection::vec("[a-z_]{0,20}", 0..9),
+        source in "[a-z0-9]{0,16}",
+        old_source in "[a-z0-9]{0,16}",
+        q in proptest::array::uniform12(-3.0f32..3.0),
+    ) {
+        use bound_types::bound::{A1State, ProcessStatus};
+        use lcm_codec::Message;
+        let status = |names: &[String]| ProcessStatus {
+            name: names.join("-"),
+            n_counters: names.len() as i32,
+            counter_names: names.to_vec(),
+            counter_values: (0..names.len() as i64).collect(),
+            ..Default::default()
+        };
+        let fresh = status(&names);
+        let mut used = status(&old_names);
+        used.decode_into(&fresh.encode().unwrap()).unwrap();
+        prop_assert_eq!(&used, &fresh);
+        let state = A1State { source: source.clone(), q, tick: 7, ..Default::default() };
+        let mut used = A1State { source: old_source, q: [9.0; 12], ..Default::default() };
+        used.decode_into(&state.encode().unwrap()).unwrap();
+        prop_assert_eq!(used, state);
+    }
+}
+
+#[test]
+fn decode_into_refuses_what_decode_refuses() {
+    use bound_types::bound::{A1Command, A1State};
+    use lcm_codec::Message;
+    let mut s = A1State::default();
+    assert!(s.decode_into(&A1Command::default().encode().unwrap()).is_err(), "a foreign fingerprint");
+    let mut bytes = A1State::default().encode().unwrap();
+    bytes.push(0);
+    assert!(s.decode_into(&bytes).is_err(), "a trailing byte");
+}

@@ -42,6 +42,18 @@ pub enum Mode {
     },
 }
 
+impl Mode {
+    /// Its name, as the heartbeat shows it.
+    pub fn name(&self) -> &'static str {
+        match self {
+            Mode::Damping => "Damping",
+            Mode::StandingUp { .. } => "StandingUp",
+            Mode::Standing => "Standing",
+            Mode::Bounding { .. } => "Bounding",
+        }
+    }
+}
+
 /// Counters of the controller.
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct WbcStats {

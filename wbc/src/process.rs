@@ -11,10 +11,16 @@
 //! state is not answered (wbc announces its command and estimate lost), a
 //! lost plan or command leaves the last one in force. A duplicate or
 //! overtaken state is not answered twice.
+//!
+//! Once warm, a tick allocates nothing: the state and the plan arrive in
+//! [`Slot`]s (decoded in place), the operator's commands in a queue of
+//! [`Messages`] (none of their fields own memory), the outputs are encoded into reused buffers, and the
+//! heartbeat is updated in place (`tests/no_alloc.rs`). Only a lost message
+//! (a notice) or an operator-facing line allocates.
 
 use crate::Wbc;
 use bound_bus::stamped::Stamped;
-use bound_bus::{BusError, Lcm, Received, Waited};
+use bound_bus::{BusError, Lcm, Messages, Received, Slot};
 use bound_planner::PlanSchedule;
 use bound_types::bound::{A1Command, A1State, LegPlan, ProcessStatus, StateEstimate, UserCommand};
 use bound_types::{channels, HeartbeatClock};
@@ -27,7 +33,7 @@ use std::time::{Duration, Instant};
 pub struct RunReport {
     pub states: u64,
     pub lockstep_timeouts: u64,
-    /// Real time: states passed over because a newer one was already queued.
+    /// Real time: states passed over because a newer one was already there.
     pub skipped_states: u64,
     /// States not answered because one of that tick (or a newer) already was: duplicates, late ones.
     pub repeated_states: u64,
@@ -36,12 +42,14 @@ pub struct RunReport {
     pub lost_plans: u64,
 }
 
-/// The subscriptions of the loop; the `lost_*` ones are the loss notices
-/// (`<CHANNEL>_LOST`, [`bound_bus::faults`]) that only lockstep reads.
+/// The subscriptions of the loop: the newest state, plan and user command, each
+/// decoded in place, and the loss notices (`<CHANNEL>_LOST`, [`bound_bus::faults`])
+/// that only lockstep reads.
 struct Inputs {
-    states: Receiver<Received<A1State>>,
-    plans: Receiver<Received<LegPlan>>,
-    commands: Receiver<Received<UserCommand>>,
+    states: Slot<A1State>,
+    plans: Slot<LegPlan>,
+    /// Every command, in order: in lockstep the operator sends them ahead.
+    commands: Messages<UserCommand>,
     lost_states: Receiver<Received<A1State>>,
     lost_plans: Receiver<Received<LegPlan>>,
     lost_commands: Receiver<Received<UserCommand>>,
@@ -50,9 +58,9 @@ struct Inputs {
 impl Inputs {
     fn new(lcm: &Lcm) -> Result<Inputs, BusError> {
         Ok(Inputs {
-            states: lcm.subscribe(channels::A1_STATE, QUEUE)?,
-            plans: lcm.subscribe(channels::LEG_PLAN, QUEUE)?,
-            commands: lcm.subscribe(channels::USER_COMMAND, QUEUE)?,
+            states: lcm.subscribe_slot(channels::A1_STATE)?,
+            plans: lcm.subscribe_slot(channels::LEG_PLAN)?,
+            commands: lcm.subscribe_messages(channels::USER_COMMAND, QUEUE)?,
             lost_states: lcm.subscribe_lost(channels::A1_STATE, QUEUE)?,
             lost_plans: lcm.subscribe_lost(channels::LEG_PLAN, QUEUE)?,
             lost_commands: lcm.subscribe_lost(channels::USER_COMMAND, QUEUE)?,
@@ -60,177 +68,301 @@ impl Inputs {
     }
 }
 
-/// Queue of each subscription.
+/// Queue of each loss-notice subscription.
 const QUEUE: usize = 256;
 /// How long the loop waits for a state before it looks at its stop flag (and, in
 /// real time, at how long the source has been silent) again.
 const STATE_POLL: Duration = Duration::from_millis(10);
 
-/// The newest plan by tick among `incoming` and `current` (a duplicate or a
-/// late plan does not replace a newer one; a source that restarted its ticks does).
-fn newest_plan(current: Option<LegPlan>, incoming: impl Iterator<Item = LegPlan>) -> Option<LegPlan> {
-    incoming.fold(current, |cur, p| match &cur {
-        Some(c) if p.tick < c.tick && c.tick - p.tick < RESTART_TICKS => cur,
-        _ => Some(p),
-    })
+/// `incoming` if it is newer by tick than `current` (a duplicate or a late plan does
+/// not replace a newer one; a source that restarted its ticks does).
+fn newer_plan(current: &Option<LegPlan>, incoming: &LegPlan) -> bool {
+    match current {
+        Some(c) => !(incoming.tick < c.tick && c.tick - incoming.tick < RESTART_TICKS),
+        None => true,
+    }
 }
 
 /// Ticks back beyond which an older tick is a restarted source, not a late message.
 const RESTART_TICKS: i64 = 500;
 
+/// What [`WbcLoop::tick`] did.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Tick {
+    /// A state came and was answered.
+    Answered,
+    /// A state came and was not answered (a repeat, or announced lost).
+    Passed,
+    /// No state within the poll period.
+    Idle,
+}
+
+/// wbc on the bus, one state at a time (the clock is the state source's).
+pub struct WbcLoop<'a> {
+    wbc: Wbc,
+    schedule: PlanSchedule,
+    lcm: &'a Lcm,
+    lockstep: bool,
+    timeout: Duration,
+    inputs: Inputs,
+    /// The state answered now, and the buffers the inputs are taken into (reused).
+    state: A1State,
+    incoming_plan: LegPlan,
+    plan: Option<LegPlan>,
+    user: UserCommand,
+    recent: Stamped<UserCommand>,
+    /// Lockstep: the newest plan tick announced lost (the plan before it stays in force).
+    lost_plan_tick: i64,
+    pub report: RunReport,
+    heartbeat: HeartbeatClock,
+    status: ProcessStatus,
+    source_lost: Duration,
+    source_silent: bool,
+    /// The longest wait between two states in this heartbeat period (loop jitter), µs.
+    last_state_at: Option<Instant>,
+    max_gap_us: i64,
+}
+
+impl<'a> WbcLoop<'a> {
+    pub fn new(
+        wbc: Wbc,
+        schedule: PlanSchedule,
+        lcm: &'a Lcm,
+        lockstep: bool,
+        timeout: Duration,
+    ) -> Result<Self, BusError> {
+        let source_lost = Duration::from_secs_f64(wbc.config().source_lost_ms * 1e-3);
+        Ok(WbcLoop {
+            wbc,
+            schedule,
+            lcm,
+            lockstep,
+            timeout,
+            inputs: Inputs::new(lcm)?,
+            state: A1State::default(),
+            incoming_plan: LegPlan::default(),
+            plan: None,
+            // Until the operator is heard: damping.
+            user: UserCommand { mode: UserCommand::MODE_DAMPING, ..Default::default() },
+            recent: Stamped::new(|c: &UserCommand| c.utime),
+            lost_plan_tick: i64::MIN,
+            report: RunReport::default(),
+            heartbeat: HeartbeatClock::new(),
+            status: ProcessStatus::heartbeat(
+                "wbc",
+                ProcessStatus::RUNNING,
+                String::with_capacity(64),
+                0.0,
+                0,
+                &COUNTERS.map(|n| (n, 0)),
+            ),
+            source_lost,
+            source_silent: false,
+            last_state_at: None,
+            max_gap_us: 0,
+        })
+    }
+
+    /// The controller.
+    pub fn wbc(&self) -> &Wbc {
+        &self.wbc
+    }
+
+    /// Waits up to a poll period for a state and answers it.
+    pub fn tick(&mut self) -> Result<Tick, BusError> {
+        if !self.next_state()? {
+            return Ok(Tick::Idle);
+        }
+        let now = Instant::now();
+        if let Some(t) = self.last_state_at.replace(now) {
+            self.max_gap_us = self.max_gap_us.max((now - t).as_micros() as i64);
+        }
+        if self.wbc.is_repeat(&self.state) {
+            // A duplicate, or a late state overtaken by a newer one: already answered.
+            self.report.repeated_states += 1;
+            return Ok(Tick::Passed);
+        }
+        self.report.states += 1;
+        if self.lockstep {
+            self.lockstep_inputs();
+        } else {
+            self.lcm.pump();
+            while let Some(c) = self.inputs.commands.try_recv() {
+                self.user = c;
+            }
+            self.take_plan();
+        }
+        let (command, estimate) = self.wbc.step(&self.state, self.plan.as_ref(), &self.user);
+        self.lcm.publish(channels::A1_COMMAND, &command)?;
+        self.lcm.publish(channels::STATE_ESTIMATE, &estimate)?;
+        if let Some(loop_hz) = self.heartbeat.due(self.report.states) {
+            self.publish_status(loop_hz)?;
+        }
+        Ok(Tick::Answered)
+    }
+
+    /// Takes the next state into `self.state`; false when there is none to answer.
+    fn next_state(&mut self) -> Result<bool, BusError> {
+        if self.lockstep {
+            let (states, lost) = (&self.inputs.states, &self.inputs.lost_states);
+            let (state, mut lost_state) = (&mut self.state, None);
+            let got = self.lcm.wait_until(
+                || {
+                    if states.take(state).is_some() {
+                        return true;
+                    }
+                    lost_state = lost.try_recv().ok();
+                    lost_state.is_some()
+                },
+                STATE_POLL,
+            );
+            if let Some(s) = lost_state {
+                // In real time wbc would not answer: the robot keeps the last command, the planner
+                // gets no estimate. Say so, so neither waits for what will not come.
+                self.report.lost_states += 1;
+                let (utime, tick) = (s.msg.utime, s.msg.tick);
+                self.lcm.publish_lost(channels::A1_COMMAND, &A1Command { utime, tick, ..Default::default() })?;
+                self.lcm
+                    .publish_lost(channels::STATE_ESTIMATE, &StateEstimate { utime, tick, ..Default::default() })?;
+                return Ok(false);
+            }
+            return Ok(got);
+        }
+        if self.lcm.recv_slot(&self.inputs.states, &mut self.state, STATE_POLL).is_none() {
+            self.on_silence()?;
+            return Ok(false);
+        }
+        self.source_silent = false;
+        // Behind (the machine stalled): answer the newest state, not a backlog of old ones.
+        let before = self.inputs.states.overwritten();
+        self.lcm.pump();
+        let newer = self.inputs.states.take(&mut self.state).is_some();
+        self.report.skipped_states += self.inputs.states.overwritten() - before + u64::from(newer);
+        Ok(true)
+    }
+
+    /// Real time without a state: damp once the source has been silent `source_lost_ms`.
+    fn on_silence(&mut self) -> Result<(), BusError> {
+        let silent = self.last_state_at.is_some_and(|t| t.elapsed() >= self.source_lost);
+        if silent && !self.source_silent {
+            self.source_silent = true;
+            self.wbc.source_lost();
+            eprintln!(
+                "wbc: no A1_STATE for {} ms: damping; bounding again needs a new request",
+                self.source_lost.as_millis()
+            );
+            // Said at once, not at the next heartbeat: the source may be back before it.
+            self.publish_status(0.0)?;
+        }
+        if let Some(hz) = self.heartbeat.due(self.report.states) {
+            self.publish_status(hz)?;
+        }
+        Ok(())
+    }
+
+    /// Lockstep: the user command of this state's time exactly (the operator may send
+    /// ahead), and the plan the planner made from the last even tick before it.
+    fn lockstep_inputs(&mut self) {
+        let (lcm, timeout) = (self.lcm, self.timeout);
+        let (found, timed_out) =
+            self.recent.at(lcm, &self.inputs.commands, Some(&self.inputs.lost_commands), self.state.utime, timeout);
+        self.report.lockstep_timeouts += u64::from(timed_out);
+        if let Some(c) = found {
+            self.user = c;
+        }
+        let Some(want) = self.schedule.plan_for_state(self.state.tick) else { return };
+        // Every plan that arrives is taken (the newest kept); a plan announced lost means, as
+        // in real time, going on with the last one (until it is stale).
+        let arrived = lcm.wait_until(
+            || {
+                self.take_plan();
+                for l in self.inputs.lost_plans.try_iter() {
+                    self.report.lost_plans += 1;
+                    self.lost_plan_tick = self.lost_plan_tick.max(l.msg.tick);
+                }
+                self.plan.as_ref().is_some_and(|p| p.tick >= want) || self.lost_plan_tick >= want
+            },
+            timeout,
+        );
+        self.report.lockstep_timeouts += u64::from(!arrived);
+    }
+
+    /// Takes a plan that came, if it is newer than the one in force.
+    fn take_plan(&mut self) {
+        if self.inputs.plans.take(&mut self.incoming_plan).is_some() && newer_plan(&self.plan, &self.incoming_plan) {
+            match &mut self.plan {
+                Some(p) => p.clone_from(&self.incoming_plan),
+                None => self.plan = Some(self.incoming_plan.clone()),
+            }
+        }
+    }
+
+    /// wbc's heartbeat: its mode (or that the source is silent) and its counters,
+    /// updated in place.
+    fn publish_status(&mut self, loop_hz: f64) -> Result<(), BusError> {
+        let (st, r) = (&self.wbc.stats, &self.report);
+        let values = [
+            r.states as i64,
+            r.lockstep_timeouts as i64,
+            r.skipped_states as i64,
+            r.repeated_states as i64,
+            r.lost_states as i64,
+            r.lost_plans as i64,
+            st.bad_states as i64,
+            st.stale_plans as i64,
+            st.planner_losses as i64,
+            st.source_losses as i64,
+            st.source_changes as i64,
+            st.missed_states as i64,
+            st.rejected_commands as i64,
+            std::mem::take(&mut self.max_gap_us),
+        ];
+        let status = &mut self.status;
+        status.counter_values.copy_from_slice(&values);
+        status.utime = bound_bus::now_utime();
+        status.loop_hz = loop_hz as f32;
+        status.detail.clear();
+        status.detail.push_str(self.wbc.mode().name());
+        if self.source_silent {
+            status.detail.push_str("; no A1_STATE");
+        } else if self.wbc.bound_latched() {
+            status.detail.push_str("; bound again on a new request");
+        }
+        status.state = if self.source_silent { ProcessStatus::DEGRADED } else { ProcessStatus::RUNNING };
+        self.lcm.publish(channels::BOUND_STATUS, status)
+    }
+}
+
+/// The heartbeat's counters, in order.
+const COUNTERS: [&str; 14] = [
+    "states",
+    "lockstep_timeouts",
+    "skipped_states",
+    "repeated_states",
+    "lost_states",
+    "lost_plans",
+    "bad_states",
+    "stale_plans",
+    "planner_losses",
+    "source_losses",
+    "source_changes",
+    "missed_states",
+    "rejected_commands",
+    "max_state_gap_us",
+];
+
 /// Runs the controller on the bus until `stop` is set.
 pub fn run(
-    mut wbc: Wbc,
+    wbc: Wbc,
     schedule: PlanSchedule,
     lcm: &Lcm,
     lockstep: bool,
     timeout: Duration,
     stop: &AtomicBool,
 ) -> Result<RunReport, BusError> {
-    let inputs = Inputs::new(lcm)?;
-    let (mut plan, mut user): (Option<LegPlan>, Option<UserCommand>) = (None, None);
-    let mut recent = Stamped::new(|c: &UserCommand| c.utime);
-    // Lockstep: the newest plan tick announced lost (the plan before it stays in force).
-    let mut lost_plan_tick = i64::MIN;
-    let mut report = RunReport::default();
-    let mut heartbeat = HeartbeatClock::new();
-    let source_lost = Duration::from_secs_f64(wbc.config().source_lost_ms * 1e-3);
-    let mut source_silent = false;
-    // The longest wait between two states in this heartbeat period (loop jitter), µs.
-    let (mut last_state_at, mut max_gap_us) = (None::<Instant>, 0i64);
+    let mut l = WbcLoop::new(wbc, schedule, lcm, lockstep, timeout)?;
     while !stop.load(Ordering::Relaxed) {
-        let mut s = if lockstep {
-            match lcm.recv_until_or_lost(&inputs.states, &inputs.lost_states, STATE_POLL, |_| true) {
-                Waited::Got(s) => s.msg,
-                Waited::Lost(s) => {
-                    // In real time wbc would not answer: the robot keeps the last command, the planner
-                    // gets no estimate. Say so, so neither waits for what will not come.
-                    report.lost_states += 1;
-                    lcm.publish_lost(
-                        channels::A1_COMMAND,
-                        &A1Command { utime: s.msg.utime, tick: s.msg.tick, ..Default::default() },
-                    )?;
-                    lcm.publish_lost(
-                        channels::STATE_ESTIMATE,
-                        &StateEstimate { utime: s.msg.utime, tick: s.msg.tick, ..Default::default() },
-                    )?;
-                    continue;
-                }
-                Waited::TimedOut => continue,
-            }
-        } else {
-            let Some(s) = lcm.recv_timeout(&inputs.states, STATE_POLL) else {
-                let silent = last_state_at.is_some_and(|t| t.elapsed() >= source_lost);
-                if silent && !source_silent {
-                    source_silent = true;
-                    wbc.source_lost();
-                    eprintln!(
-                        "wbc: no A1_STATE for {} ms: damping; bounding again needs a new request",
-                        source_lost.as_millis()
-                    );
-                    // Said at once, not at the next heartbeat: the source may be back before it.
-                    publish_status(lcm, &wbc, &report, 0.0, true, max_gap_us)?;
-                }
-                if let Some(hz) = heartbeat.due(report.states) {
-                    publish_status(lcm, &wbc, &report, hz, source_silent, std::mem::take(&mut max_gap_us))?;
-                }
-                continue;
-            };
-            source_silent = false;
-            s.msg
-        };
-        let now = Instant::now();
-        if let Some(t) = last_state_at.replace(now) {
-            max_gap_us = max_gap_us.max((now - t).as_micros() as i64);
-        }
-        if !lockstep {
-            // Behind (the machine stalled): answer the newest state, not a backlog of old ones.
-            lcm.pump();
-            for newer in inputs.states.try_iter() {
-                report.skipped_states += 1;
-                s = newer.msg;
-            }
-        }
-        if wbc.is_repeat(&s) {
-            // A duplicate, or a late state overtaken by a newer one: already answered.
-            report.repeated_states += 1;
-            continue;
-        }
-        report.states += 1;
-        if lockstep {
-            // The command of this state's time exactly (the operator may send ahead).
-            let (found, timed_out) = recent.at(lcm, &inputs.commands, Some(&inputs.lost_commands), s.utime, timeout);
-            report.lockstep_timeouts += u64::from(timed_out);
-            if found.is_some() {
-                user = found;
-            }
-            if let Some(want) = schedule.plan_for_state(s.tick) {
-                // Every plan that arrives is taken (the newest kept); a plan announced lost means, as
-                // in real time, going on with the last one (until it is stale).
-                let arrived = lcm.wait_until(
-                    || {
-                        plan = newest_plan(plan.take(), inputs.plans.try_iter().map(|p| p.msg));
-                        for l in inputs.lost_plans.try_iter() {
-                            report.lost_plans += 1;
-                            lost_plan_tick = lost_plan_tick.max(l.msg.tick);
-                        }
-                        plan.as_ref().is_some_and(|p| p.tick >= want) || lost_plan_tick >= want
-                    },
-                    timeout,
-                );
-                report.lockstep_timeouts += u64::from(!arrived);
-            }
-        } else {
-            lcm.pump();
-            if let Some(c) = inputs.commands.try_iter().last() {
-                user = Some(c.msg);
-            }
-            plan = newest_plan(plan, inputs.plans.try_iter().map(|p| p.msg));
-        }
-        let u = user.clone().unwrap_or(UserCommand { mode: UserCommand::MODE_DAMPING, ..Default::default() });
-        let (command, estimate) = wbc.step(&s, plan.as_ref(), &u);
-        lcm.publish(channels::A1_COMMAND, &command)?;
-        lcm.publish(channels::STATE_ESTIMATE, &estimate)?;
-        if let Some(loop_hz) = heartbeat.due(report.states) {
-            publish_status(lcm, &wbc, &report, loop_hz, false, std::mem::take(&mut max_gap_us))?;
-        }
+        l.tick()?;
     }
-    Ok(report)
-}
-
-/// wbc's heartbeat: its mode (or that the source is silent) and its counters.
-fn publish_status(
-    lcm: &Lcm,
-    wbc: &Wbc,
-    report: &RunReport,
-    loop_hz: f64,
-    source_silent: bool,
-    max_gap_us: i64,
-) -> Result<(), BusError> {
-    let st = &wbc.stats;
-    let counters = [
-        ("states", report.states as i64),
-        ("lockstep_timeouts", report.lockstep_timeouts as i64),
-        ("skipped_states", report.skipped_states as i64),
-        ("repeated_states", report.repeated_states as i64),
-        ("lost_states", report.lost_states as i64),
-        ("lost_plans", report.lost_plans as i64),
-        ("bad_states", st.bad_states as i64),
-        ("stale_plans", st.stale_plans as i64),
-        ("planner_losses", st.planner_losses as i64),
-        ("source_losses", st.source_losses as i64),
-        ("source_changes", st.source_changes as i64),
-        ("missed_states", st.missed_states as i64),
-        ("rejected_commands", st.rejected_commands as i64),
-        ("max_state_gap_us", max_gap_us),
-    ];
-    let mode = format!("{:?}", wbc.mode()).split([' ', '{']).next().unwrap_or("").to_string();
-    let detail = match (source_silent, wbc.bound_latched()) {
-        (true, _) => format!("{mode}; no A1_STATE"),
-        (false, true) => format!("{mode}; bound again on a new request"),
-        (false, false) => mode,
-    };
-    let state = if source_silent { ProcessStatus::DEGRADED } else { ProcessStatus::RUNNING };
-    let status = ProcessStatus::heartbeat("wbc", state, detail, loop_hz, 0, &counters);
-    lcm.publish(channels::BOUND_STATUS, &status)
+    Ok(l.report)
 }

@@ -70,3 +70,69 @@ fn the_wbc_step_allocates_nothing_standing_or_bounding() {
     }
     assert!(matches!(wbc.mode(), bound_wbc::Mode::Bounding { .. }), "{:?}", wbc.mode());
 }
+
+/// The wbc process's loop on the bus, in lockstep with the sim and the planner (in
+/// threads of their own, on loopback in the test's namespace): once warm, a tick
+/// (take the state, the plan and the operator's command, step, publish the command,
+/// the estimate and the heartbeat) allocates nothing in wbc's thread.
+#[test]
+fn the_wbc_process_tick_allocates_nothing_once_warm() {
+    use bound_bus::Lcm;
+    use bound_types::channels;
+    use bound_wbc::process::{Tick, WbcLoop};
+    use std::sync::atomic::{AtomicBool, Ordering};
+    use std::time::Duration;
+    bound_bus::isolation::require_private_netns();
+    let url: bound_bus::LcmUrl = "udpm://239.255.76.67:17662?ttl=0".parse().unwrap();
+    let stop = AtomicBool::new(false);
+    let lcm = Lcm::new_polled(&url).unwrap();
+    let timeout = Duration::from_secs(1);
+    let mut l = WbcLoop::new(Wbc::a1_default(), PlanSchedule::defaults(), &lcm, true, timeout).unwrap();
+    std::thread::scope(|scope| {
+        let planner = scope.spawn(|| {
+            let lcm = Lcm::new_polled(&url).unwrap();
+            bound_planner::process::run(
+                Planner::a1_default(),
+                PlanSchedule::defaults(),
+                &lcm,
+                None,
+                Some(timeout),
+                &stop,
+            )
+        });
+        std::thread::sleep(Duration::from_millis(300));
+        // The operator's commands, stamped ahead (stand from 0, bound from 2 s, and one far
+        // ahead so no process waits for a newer one).
+        for (utime, mode, vx) in [
+            (0, UserCommand::MODE_STAND, 0.0),
+            (2_000_000, UserCommand::MODE_BOUND, 1.0),
+            (1 << 50, UserCommand::MODE_BOUND, 1.0),
+        ] {
+            lcm.publish(channels::USER_COMMAND, &UserCommand { utime, ..user(mode, vx) }).unwrap();
+        }
+        std::thread::sleep(Duration::from_millis(100));
+        let sim = scope.spawn(|| {
+            let lcm = Lcm::new_polled(&url).unwrap();
+            let options =
+                bound_sim::process::RunOptions { clock: bound_sim::process::Clock::Lockstep, max_steps: Some(4500) };
+            bound_sim::process::run(Sim::a1_default(), &lcm, &options, &stop)
+        });
+        let (mut counted, mut answered) = (0u64, 0u64);
+        while answered < 4400 {
+            let before = allocations();
+            let t = l.tick().unwrap();
+            if answered >= 1000 {
+                counted += allocations() - before;
+            }
+            if t == Tick::Answered {
+                answered += 1;
+            }
+        }
+        stop.store(true, Ordering::Relaxed);
+        let sim_report = sim.join().unwrap().unwrap();
+        planner.join().unwrap().unwrap();
+        assert_eq!(sim_report.lockstep_timeouts, 0);
+        assert!(matches!(l.wbc().mode(), bound_wbc::Mode::Bounding { .. }), "bounding by then: {:?}", l.wbc().mode());
+        assert_eq!(counted, 0, "{counted} heap allocations in wbc's thread over 3400 ticks (standing, then bounding)");
+    });
+}

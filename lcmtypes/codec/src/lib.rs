@@ -58,6 +58,33 @@ pub trait Message: Sized {
     /// Decodes the members (no fingerprint) of a nested occurrence.
     fn decode_body(input: &mut Decoder<'_>) -> Result<Self, DecodeError>;
 
+    /// Decodes the members into `self`, reusing its strings' and arrays' capacity (the
+    /// generated types do; this default allocates). On an error `self` is left part
+    /// overwritten: decode into a scratch message and keep it only on success.
+    fn decode_body_into(&mut self, input: &mut Decoder<'_>) -> Result<(), DecodeError> {
+        *self = Self::decode_body(input)?;
+        Ok(())
+    }
+
+    /// Decodes a complete message into `self` (see [`Message::decode_body_into`]),
+    /// rejecting a foreign fingerprint and leftover bytes as [`Message::decode`] does.
+    fn decode_into(&mut self, bytes: &[u8]) -> Result<(), DecodeError> {
+        let mut input = Decoder::new(bytes);
+        let found = input.u64()?;
+        if found != Self::FINGERPRINT {
+            return Err(DecodeError::WrongFingerprint {
+                expected_type: Self::TYPE_NAME,
+                expected: Self::FINGERPRINT,
+                found,
+            });
+        }
+        self.decode_body_into(&mut input)?;
+        match input.remaining() {
+            0 => Ok(()),
+            extra => Err(DecodeError::TrailingBytes { type_name: Self::TYPE_NAME, extra }),
+        }
+    }
+
     /// Encodes a complete message into `buf` (cleared first), reusing its capacity:
     /// once `buf` has grown to the message's size, encoding allocates nothing.
     fn encode_into(&self, buf: &mut Vec<u8>) -> Result<(), EncodeError> {
@@ -245,6 +272,23 @@ impl<'a> Decoder<'a> {
             return Err(DecodeError::BadString { offset, why: "not NUL-terminated" });
         }
         String::from_utf8(text.to_vec()).map_err(|_| DecodeError::BadString { offset, why: "not valid UTF-8" })
+    }
+    /// A string into `out`, reusing its capacity (no allocation when it fits).
+    pub fn string_into(&mut self, out: &mut String) -> Result<(), DecodeError> {
+        let offset = self.pos;
+        let len = self.i32()?;
+        if len < 1 {
+            return Err(DecodeError::BadString { offset, why: "length prefix is not positive" });
+        }
+        let bytes = self.take_slice(len as usize)?;
+        let (last, text) = bytes.split_last().expect("len >= 1");
+        if *last != 0 {
+            return Err(DecodeError::BadString { offset, why: "not NUL-terminated" });
+        }
+        let text = std::str::from_utf8(text).map_err(|_| DecodeError::BadString { offset, why: "not valid UTF-8" })?;
+        out.clear();
+        out.push_str(text);
+        Ok(())
     }
     /// Validates a variable array length: non-negative and, with each element
     /// taking at least `min_elem_bytes`, no larger than what is left. This keeps

@@ -170,6 +170,48 @@ impl Emitter<'_> {
         }
     }
 
+    /// Statements that decode a value with `dims` left into the place `place` (a
+    /// `&mut` expression), reusing what it holds.
+    fn decode_into_stmts(&self, out: &mut String, m: &Member, place: &str, dims: &[Dim], depth: usize) {
+        let indent = "        ".to_string() + &"    ".repeat(depth);
+        match dims.split_first() {
+            None => {
+                let stmt = match &m.ty {
+                    TypeRef::Primitive(Primitive::String) => format!("dec.string_into({place})?;"),
+                    TypeRef::Primitive(p) => format!("*{place} = dec.{}()?;", put_suffix(*p)),
+                    TypeRef::Struct(_) => format!("::lcm_codec::Message::decode_body_into({place}, dec)?;"),
+                };
+                writeln!(out, "{indent}{stmt}").unwrap();
+            }
+            Some((Dim::Const { .. }, rest)) => {
+                let var = format!("x{depth}");
+                writeln!(out, "{indent}for {var} in ({place}).iter_mut() {{").unwrap();
+                self.decode_into_stmts(out, m, &var, rest, depth + 1);
+                writeln!(out, "{indent}}}").unwrap();
+            }
+            Some((Dim::Var { member }, rest)) => {
+                let min = self.schema.min_elem_bytes(&m.ty, rest);
+                writeln!(
+                    out,
+                    "{indent}let n{depth} = dec.array_len(self.{} as i64, {min}, \"{}\")?;",
+                    field_name(member),
+                    m.name
+                )
+                .unwrap();
+                writeln!(
+                    out,
+                    "{indent}({place}).truncate(n{depth}); while ({place}).len() < n{depth} {{ ({place}).push({}); }}",
+                    self.default_expr(&m.ty, rest)
+                )
+                .unwrap();
+                let var = format!("x{depth}");
+                writeln!(out, "{indent}for {var} in ({place}).iter_mut() {{").unwrap();
+                self.decode_into_stmts(out, m, &var, rest, depth + 1);
+                writeln!(out, "{indent}}}").unwrap();
+            }
+        }
+    }
+
     fn emit_struct(&self, out: &mut String, s: &Struct) {
         let name = type_name(&s.name);
         let full = s.full_name();
@@ -220,7 +262,12 @@ impl Emitter<'_> {
         for m in &s.members {
             writeln!(out, "            {}: m_{},", field_name(&m.name), m.name).unwrap();
         }
-        writeln!(out, "        }})\n    }}\n}}\n").unwrap();
+        writeln!(out, "        }})\n    }}\n").unwrap();
+        writeln!(out, "    fn decode_body_into(&mut self, {dec_var}: &mut ::lcm_codec::Decoder<'_>) -> ::core::result::Result<(), ::lcm_codec::DecodeError> {{").unwrap();
+        for m in &s.members {
+            self.decode_into_stmts(out, m, &format!("&mut self.{}", field_name(&m.name)), &m.dims, 0);
+        }
+        writeln!(out, "        Ok(())\n    }}\n}}\n").unwrap();
     }
 }
 
