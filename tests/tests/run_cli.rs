@@ -217,3 +217,40 @@ fn bad_command_line_values_are_refused_before_anything_runs() {
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(err.contains("--speed 3: bound's top command is 2.5 m/s ([planner] max_speed_mps)"), "{err}");
 }
+
+/// The whole demo (16 000 ticks over LCM in lockstep, up to 3 m/s) moves the robot
+/// exactly as the in-process loop does with the same scenario: a longer check than the
+/// 2 s ones above, where a divergence late in a run would hide.
+#[test]
+fn the_whole_demo_over_lcm_equals_the_in_process_run() {
+    let _machine = bound_tests::exclusive();
+    let dir = tempfile::tempdir().unwrap();
+    let inproc = dir.path().join("in.lcm");
+    // The demo's scenario (cli/src/demo_cmd.rs): 2 s standing, SLIP ramping at 0.25 m/s² to 3 m/s, 14 s.
+    run_ok(
+        bound()
+            .args([
+                "run",
+                "--template",
+                "slip",
+                "--speed",
+                "3",
+                "--ramp",
+                "0.25",
+                "--stand",
+                "2",
+                "--duration",
+                "14",
+                "--log",
+            ])
+            .arg(&inproc),
+    );
+    let out = dir.path().join("demo");
+    run_ok(bound().args(["demo", "--out"]).arg(&out));
+    for channel in ["SIM_TRUTH", "A1_STATE", "A1_COMMAND", "STATE_ESTIMATE"] {
+        let (a, b) = (payloads(&inproc, channel), payloads(&out.join("run.lcm"), channel));
+        assert_eq!(a.len(), 16_000, "{channel}: in process");
+        let first = a.iter().zip(&b).position(|(x, y)| x != y);
+        assert_eq!(first, None, "{channel}: the demo and the in-process run differ at message {first:?}");
+    }
+}
