@@ -10,6 +10,7 @@ mod demo_cmd;
 mod driver_cmd;
 mod experiment_cmd;
 mod fuzz_cmd;
+mod gait_gif;
 mod launch_cmd;
 mod log_cmd;
 mod model_cmd;

@@ -2,7 +2,8 @@
 //!
 //! Speed against command, pitch, hip height against the planner's reference
 //! (front and rear pairs), and the vertical ground force of each pair over
-//! the last strides, as PNG files. Times are the messages' own (simulated)
+//! the last strides, as PNG files, and `gait.gif`, the robot seen from the side
+//! over the last strides ([`crate::gait_gif`]). Times are the messages' own (simulated)
 //! time stamps, so a log recorded over LCM plots like one written in process.
 
 use anyhow::{Context, Result};
@@ -150,7 +151,9 @@ pub fn plots(log: &Path, out: &Path) -> Result<Vec<PathBuf>> {
         "N",
         &[("front pair", &gf, BLUE, false), ("rear pair", &gr, GREEN, false)],
     )?;
-    Ok(files.to_vec())
+    let gif = out.join("gait.gif");
+    crate::gait_gif::write(log, &gif)?;
+    Ok(files.into_iter().chain([gif]).collect())
 }
 
 pub fn run(args: ReportArgs) -> Result<()> {

@@ -144,6 +144,13 @@ impl LegChain {
         self.frames(q).1.translation.vector
     }
 
+    /// The leg drawn as a chain, body frame, m: the hip (abduction) joint, the thigh
+    /// joint, the knee (calf joint) and the foot.
+    pub fn joint_points(&self, q: [f64; 3]) -> [Vector3<f64>; 4] {
+        let ([f0, f1, f2], foot) = self.frames(q);
+        [f0.translation.vector, f1.translation.vector, f2.translation.vector, foot.translation.vector]
+    }
+
     /// The hip joint's position in the body frame, m.
     pub fn hip_position(&self) -> Vector3<f64> {
         self.segments[0].translation.vector

@@ -228,3 +228,17 @@ fn a1_urdf_passes_check_urdf() {
     let text = String::from_utf8_lossy(&out.stdout);
     assert!(out.status.success() && text.contains("root Link: trunk has 5 child(ren)"), "{text}");
 }
+
+#[test]
+fn a_legs_drawn_points_end_at_its_foot_and_its_hip() {
+    let robot = bound_model::Robot::a1();
+    for leg in bound_model::Leg::ALL {
+        let q = [0.1, 0.8, -1.6];
+        let p = robot.leg(leg).joint_points(q);
+        assert!((p[0] - robot.leg(leg).hip_position()).norm() < 1e-12);
+        assert!((p[3] - robot.foot_position(leg, q)).norm() < 1e-12);
+        // Thigh and calf lengths of the A1 (a1.md: 0.2 m each).
+        assert!(((p[2] - p[1]).norm() - 0.2).abs() < 1e-9, "{leg:?} thigh {}", (p[2] - p[1]).norm());
+        assert!(((p[3] - p[2]).norm() - 0.2).abs() < 1e-9, "{leg:?} calf {}", (p[3] - p[2]).norm());
+    }
+}

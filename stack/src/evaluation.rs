@@ -376,3 +376,59 @@ mod tests {
         assert_eq!(m[5].1, 4.0); // mean of 3, 4, 5
     }
 }
+
+/// One drawn instant of a run: the trunk's pose and the joint angles, with each
+/// foot's ground force and contact (SIM_TRUTH with the A1_STATE of its tick).
+#[derive(Debug, Clone)]
+pub struct GaitFrame {
+    pub t_s: f64,
+    pub p_world_m: Vector3<f64>,
+    pub rotation: UnitQuaternion<f64>,
+    /// Joint angles (FR, FL, RR, RL; hip, thigh, calf), rad.
+    pub q: [f64; 12],
+    pub f_foot_world_n: [Vector3<f64>; 4],
+    pub contact: [bool; 4],
+}
+
+/// Frames every `every_s` over the last `window_s` of the log's SIM_TRUTH.
+pub fn read_gait(log: &Path, window_s: f64, every_s: f64) -> Result<Vec<GaitFrame>, EvaluationError> {
+    let path = log.display().to_string();
+    let bad = |cause: std::io::Error| EvaluationError::Log { path: path.clone(), cause };
+    let mut q_by_tick = std::collections::HashMap::new();
+    let mut truths = Vec::new();
+    for ev in LogReader::open(log).map_err(bad)? {
+        let ev = ev.map_err(|e| bad(std::io::Error::other(e.to_string())))?;
+        match ev.channel.as_str() {
+            channels::A1_STATE => {
+                if let Ok(s) = A1State::decode(&ev.data) {
+                    q_by_tick.insert(s.tick, s.q);
+                }
+            }
+            channels::SIM_TRUTH => {
+                if let Ok(t) = SimTruth::decode(&ev.data) {
+                    truths.push(t);
+                }
+            }
+            _ => {}
+        }
+    }
+    let end = truths.last().ok_or_else(|| EvaluationError::NoTruth { path: path.clone() })?.utime;
+    let mut frames: Vec<GaitFrame> = Vec::new();
+    for t in truths.iter().filter(|t| secs(end - t.utime) <= window_s) {
+        let (Some(q), true) =
+            (q_by_tick.get(&t.tick), frames.last().is_none_or(|f| secs(t.utime) - f.t_s >= every_s - 1e-9))
+        else {
+            continue;
+        };
+        let [w, x, y, z] = t.quat;
+        frames.push(GaitFrame {
+            t_s: secs(t.utime),
+            p_world_m: Vector3::from(t.p_world_m),
+            rotation: UnitQuaternion::from_quaternion(Quaternion::new(w, x, y, z)),
+            q: q.map(f64::from),
+            f_foot_world_n: t.f_foot_world_n.map(|f| Vector3::new(f[0].into(), f[1].into(), f[2].into())),
+            contact: t.foot_contact,
+        });
+    }
+    Ok(frames)
+}

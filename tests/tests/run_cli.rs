@@ -152,6 +152,7 @@ fn the_demo_leaves_a_run_folder_with_log_summary_and_plots() {
         "pitch.png",
         "hip_height.png",
         "grf.png",
+        "gait.gif",
         "sim.log",
         "wbc.log",
         "planner.log",
@@ -165,6 +166,12 @@ fn the_demo_leaves_a_run_folder_with_log_summary_and_plots() {
     assert_eq!(v["fell"], false, "{v}");
     let png = std::fs::read(out.join("speed.png")).unwrap();
     assert_eq!(&png[..8], b"\x89PNG\r\n\x1a\n");
+    // The gait's animation: a GIF of 25 frames a second over the last 1.2 s (one graphic
+    // control block per frame).
+    let gif = std::fs::read(out.join("gait.gif")).unwrap();
+    assert_eq!(&gif[..6], b"GIF89a");
+    let frames = gif.windows(3).filter(|w| *w == [0x21, 0xf9, 0x04]).count();
+    assert!((25..=35).contains(&frames), "{frames} frames");
 }
 
 /// Bad values on the command line: a one-line error naming the flag, a non-zero exit, and no
