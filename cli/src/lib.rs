@@ -24,6 +24,7 @@ mod sim_cmd;
 mod spy;
 mod status_cmd;
 mod supervise;
+mod teleop;
 mod types_cmd;
 mod wbc_cmd;
 
@@ -92,6 +93,8 @@ enum Command {
     Arm(driver_cmd::ArmArgs),
     /// Each process's health, from the heartbeats on BOUND_STATUS.
     Status(status_cmd::StatusArgs),
+    /// Drive the robot from the keyboard (space: damping; s stand, b bound; 1 2 3 templates; up/down speed), with live telemetry.
+    Teleop,
     /// Start and supervise the processes of a launch file: sim, fake, hardware or FILE.toml.
     Launch(launch_cmd::LaunchArgs),
     /// Swap the state source of a running `bound launch` (sim or driver); wbc and planner keep running.
@@ -247,6 +250,12 @@ fn run(cli: Cli) -> Result<()> {
     match cli.command {
         Command::Types { extra } => types_cmd::run(&extra),
         Command::Spy(args) => spy::run(url, args),
+        Command::Teleop => {
+            let cfg = bound_config::Config::defaults();
+            let max: f64 = cfg.key("planner", "max_speed_mps")?;
+            let lcm = bound_bus::Lcm::from_env(url)?;
+            teleop::tui::run(&lcm, teleop::Teleop::new(max as f32))
+        }
         Command::Log { command } => log_cmd::run(url, command),
         Command::Send(args) => send_cmd::run(url, args),
         Command::Model(args) => model_cmd::run(args),

@@ -30,7 +30,7 @@ struct Seen {
     last: BTreeMap<(String, i32), (ProcessStatus, Instant)>,
 }
 
-fn state_name(s: i8) -> &'static str {
+pub(crate) fn state_name(s: i8) -> &'static str {
     match s {
         ProcessStatus::STARTING => "starting",
         ProcessStatus::RUNNING => "running",
