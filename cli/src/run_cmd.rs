@@ -137,6 +137,36 @@ fn free_udp_port() -> Result<u16> {
     Ok(std::net::UdpSocket::bind("127.0.0.1:0")?.local_addr()?.port())
 }
 
+/// Truths and estimates waiting for their partner of the same tick: either may come
+/// first (wbc can answer a state before the sim has sent the truth of its step).
+#[derive(Default)]
+struct Pairing {
+    truths: std::collections::BTreeMap<i64, SimTruth>,
+    estimates: std::collections::BTreeMap<i64, StateEstimate>,
+}
+
+impl Pairing {
+    /// The pairs complete now, in tick order; an estimate whose truth can no longer come
+    /// (a newer truth is here) is dropped, as are truths older than every estimate left.
+    fn ready(&mut self) -> Vec<(i64, SimTruth, StateEstimate)> {
+        let mut out = Vec::new();
+        while let Some((&k, _)) = self.estimates.first_key_value() {
+            if let Some(t) = self.truths.remove(&k) {
+                let e = self.estimates.remove(&k).expect("first key");
+                out.push((k, t, e));
+            } else if self.truths.last_key_value().is_some_and(|(&kt, _)| kt > k) {
+                self.estimates.remove(&k);
+            } else {
+                break;
+            }
+        }
+        if let Some((&k, _)) = self.estimates.first_key_value() {
+            self.truths.retain(|&kt, _| kt >= k);
+        }
+        out
+    }
+}
+
 /// A controller process a run over LCM leaves to someone else.
 #[derive(clap::ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
 pub enum External {
@@ -219,25 +249,23 @@ fn over_lcm(args: &RunArgs, sc: &Scenario, steps: u64, m: &mut Metrics) -> Resul
     }
     let stop = crate::stop_flag()?;
     let pb = progress(steps);
-    let mut pending_truth: std::collections::BTreeMap<i64, SimTruth> = Default::default();
+    let mut pending = Pairing::default();
     let mut failure = None;
     let mut observing = true;
     let (mut stepping, mut last_state): (Option<Instant>, Option<Instant>) = (None, None);
     // Takes in what has arrived: truths paired with the estimates of their tick, and the log.
-    let drain = |pending: &mut std::collections::BTreeMap<i64, SimTruth>,
+    let drain = |pending: &mut Pairing,
                  observing: &mut bool,
                  m: &mut Metrics,
                  log: &mut Option<LogWriter<std::io::BufWriter<std::fs::File>>>|
      -> Result<()> {
         lcm.pump();
-        for t in truths.try_iter() {
-            pending.insert(t.msg.tick, t.msg);
-        }
-        for e in estimates.try_iter() {
-            if let Some(t) = pending.remove(&e.msg.tick) {
-                if *observing && !m.observe(e.msg.tick as f64 * sc.dt, &t, &e.msg) {
-                    *observing = false;
-                }
+        pending.truths.extend(truths.try_iter().map(|t| (t.msg.tick, t.msg)));
+        pending.estimates.extend(estimates.try_iter().map(|e| (e.msg.tick, e.msg)));
+        // The ticks the in-process loop observes: the sim also publishes the state after its last step.
+        for (tick, t, e) in pending.ready().into_iter().filter(|(tick, ..)| (*tick as u64) < steps) {
+            if *observing && !m.observe(tick as f64 * sc.dt, &t, &e) {
+                *observing = false;
             }
         }
         if let (Some(log), Some(raw)) = (log.as_mut(), &raw) {
@@ -264,7 +292,7 @@ fn over_lcm(args: &RunArgs, sc: &Scenario, steps: u64, m: &mut Metrics) -> Resul
                 pb.set_position(s.msg.tick as u64);
             }
         }
-        drain(&mut pending_truth, &mut observing, m, &mut log)?;
+        drain(&mut pending, &mut observing, m, &mut log)?;
         let sim_done = children.last_mut().and_then(|c| c.child.try_wait().ok().flatten());
         if let Some(status) = sim_done {
             if !status.success() {
@@ -279,7 +307,7 @@ fn over_lcm(args: &RunArgs, sc: &Scenario, steps: u64, m: &mut Metrics) -> Resul
         }
     }
     std::thread::sleep(std::time::Duration::from_millis(200));
-    drain(&mut pending_truth, &mut observing, m, &mut log)?;
+    drain(&mut pending, &mut observing, m, &mut log)?;
     if let Some(log) = &mut log {
         log.flush()?;
     }

@@ -234,26 +234,19 @@ fn the_whole_demo_over_lcm_equals_the_in_process_run() {
     let dir = tempfile::tempdir().unwrap();
     let inproc = dir.path().join("in.lcm");
     // The demo's scenario (cli/src/demo_cmd.rs): 2 s standing, SLIP ramping at 0.25 m/s² to 3 m/s, 14 s.
-    run_ok(
-        bound()
-            .args([
-                "run",
-                "--template",
-                "slip",
-                "--speed",
-                "3",
-                "--ramp",
-                "0.25",
-                "--stand",
-                "2",
-                "--duration",
-                "14",
-                "--log",
-            ])
-            .arg(&inproc),
-    );
+    let json = dir.path().join("in.json");
+    let scenario = ["run", "--template", "slip", "--speed", "3", "--ramp", "0.25", "--stand", "2", "--duration", "14"];
+    run_ok(bound().args(scenario).arg("--log").arg(&inproc).arg("--json").arg(&json));
     let out = dir.path().join("demo");
     run_ok(bound().args(["demo", "--out"]).arg(&out));
+    // The summary too: the observer pairs every truth with its estimate, whichever came first.
+    let read = |p: &std::path::Path| -> serde_json::Value {
+        serde_json::from_str(&std::fs::read_to_string(p).unwrap()).unwrap()
+    };
+    let (a, b) = (read(&json), read(&out.join("summary.json")));
+    for key in ["mean_speed_mps", "peak_fz_n", "pitch_amp_rad", "estimator_vx_rmse_mps"] {
+        assert_eq!(a[key], b[key], "{key}: in process {}, the demo {}", a[key], b[key]);
+    }
     for channel in ["SIM_TRUTH", "A1_STATE", "A1_COMMAND", "STATE_ESTIMATE"] {
         let (a, b) = (payloads(&inproc, channel), payloads(&out.join("run.lcm"), channel));
         assert_eq!(a.len(), 16_000, "{channel}: in process");
