@@ -170,23 +170,24 @@ impl Emitter<'_> {
         }
     }
 
-    /// Statements that decode a value with `dims` left into the place `place` (a
-    /// `&mut` expression), reusing what it holds.
-    fn decode_into_stmts(&self, out: &mut String, m: &Member, place: &str, dims: &[Dim], depth: usize) {
+    /// Statements that decode a value with `dims` left into a place, reusing what it
+    /// holds. `call` names the place for method calls (`self.f`, `x0`), `lvalue` for
+    /// assignment (`self.f`, `*x0`).
+    fn decode_into_stmts(&self, out: &mut String, m: &Member, call: &str, lvalue: &str, dims: &[Dim], depth: usize) {
         let indent = "        ".to_string() + &"    ".repeat(depth);
         match dims.split_first() {
             None => {
                 let stmt = match &m.ty {
-                    TypeRef::Primitive(Primitive::String) => format!("dec.string_into({place})?;"),
-                    TypeRef::Primitive(p) => format!("*{place} = dec.{}()?;", put_suffix(*p)),
-                    TypeRef::Struct(_) => format!("::lcm_codec::Message::decode_body_into({place}, dec)?;"),
+                    TypeRef::Primitive(Primitive::String) => format!("dec.string_into(&mut {lvalue})?;"),
+                    TypeRef::Primitive(p) => format!("{lvalue} = dec.{}()?;", put_suffix(*p)),
+                    TypeRef::Struct(_) => format!("::lcm_codec::Message::decode_body_into(&mut {lvalue}, dec)?;"),
                 };
                 writeln!(out, "{indent}{stmt}").unwrap();
             }
             Some((Dim::Const { .. }, rest)) => {
                 let var = format!("x{depth}");
-                writeln!(out, "{indent}for {var} in ({place}).iter_mut() {{").unwrap();
-                self.decode_into_stmts(out, m, &var, rest, depth + 1);
+                writeln!(out, "{indent}for {var} in {call}.iter_mut() {{").unwrap();
+                self.decode_into_stmts(out, m, &var, &format!("*{var}"), rest, depth + 1);
                 writeln!(out, "{indent}}}").unwrap();
             }
             Some((Dim::Var { member }, rest)) => {
@@ -200,13 +201,13 @@ impl Emitter<'_> {
                 .unwrap();
                 writeln!(
                     out,
-                    "{indent}({place}).truncate(n{depth}); while ({place}).len() < n{depth} {{ ({place}).push({}); }}",
+                    "{indent}{call}.truncate(n{depth}); while {call}.len() < n{depth} {{ {call}.push({}); }}",
                     self.default_expr(&m.ty, rest)
                 )
                 .unwrap();
                 let var = format!("x{depth}");
-                writeln!(out, "{indent}for {var} in ({place}).iter_mut() {{").unwrap();
-                self.decode_into_stmts(out, m, &var, rest, depth + 1);
+                writeln!(out, "{indent}for {var} in {call}.iter_mut() {{").unwrap();
+                self.decode_into_stmts(out, m, &var, &format!("*{var}"), rest, depth + 1);
                 writeln!(out, "{indent}}}").unwrap();
             }
         }
@@ -265,7 +266,8 @@ impl Emitter<'_> {
         writeln!(out, "        }})\n    }}\n").unwrap();
         writeln!(out, "    fn decode_body_into(&mut self, {dec_var}: &mut ::lcm_codec::Decoder<'_>) -> ::core::result::Result<(), ::lcm_codec::DecodeError> {{").unwrap();
         for m in &s.members {
-            self.decode_into_stmts(out, m, &format!("&mut self.{}", field_name(&m.name)), &m.dims, 0);
+            let field = format!("self.{}", field_name(&m.name));
+            self.decode_into_stmts(out, m, &field, &field, &m.dims, 0);
         }
         writeln!(out, "        Ok(())\n    }}\n}}\n").unwrap();
     }
