@@ -280,23 +280,37 @@ fn over_lcm(args: &RunArgs, sc: &Scenario, steps: u64, m: &mut Metrics) -> Resul
             failure = Some("stopped by Ctrl-C".to_string());
             break;
         }
-        // A state lost on the way (injected faults) still moves the operator's clock on.
+        // A state lost on the way (injected faults) still moves the operator's clock on. The
+        // commands go out in tick order, whichever queue a tick came in: their order decides
+        // which of them the fault injector loses.
         if let Waited::Got(s) | Waited::Lost(s) =
             lcm.recv_until_or_lost(&states, &lost_states, std::time::Duration::from_millis(20), |_| true)
         {
-            lcm.publish(channels::USER_COMMAND, &sc.user(s.msg.tick + 1))?;
+            let mut ticks: Vec<i64> = std::iter::once(s.msg.tick)
+                .chain(states.try_iter().chain(lost_states.try_iter()).map(|r| r.msg.tick))
+                .collect();
+            ticks.sort_unstable();
+            for tick in ticks {
+                lcm.publish(channels::USER_COMMAND, &sc.user(tick + 1))?;
+                if tick % 200 == 0 {
+                    pb.set_position(tick as u64);
+                }
+            }
             let now = Instant::now();
             stepping.get_or_insert(now);
             last_state = Some(now);
-            if s.msg.tick % 200 == 0 {
-                pb.set_position(s.msg.tick as u64);
-            }
         }
         drain(&mut pending, &mut observing, m, &mut log)?;
         let sim_done = children.last_mut().and_then(|c| c.child.try_wait().ok().flatten());
         if let Some(status) = sim_done {
             if !status.success() {
                 failure = Some(format!("{} exited with {status}", children.last().expect("the source").name));
+            }
+            // The states still queued (the last ones the sim sent) get their operator
+            // commands too, so wbc does not wait out a lockstep timeout for them.
+            lcm.pump();
+            for s in states.try_iter().chain(lost_states.try_iter()) {
+                lcm.publish(channels::USER_COMMAND, &sc.user(s.msg.tick + 1))?;
             }
             break;
         }
