@@ -69,20 +69,7 @@ pub trait Message: Sized {
     /// Decodes a complete message into `self` (see [`Message::decode_body_into`]),
     /// rejecting a foreign fingerprint and leftover bytes as [`Message::decode`] does.
     fn decode_into(&mut self, bytes: &[u8]) -> Result<(), DecodeError> {
-        let mut input = Decoder::new(bytes);
-        let found = input.u64()?;
-        if found != Self::FINGERPRINT {
-            return Err(DecodeError::WrongFingerprint {
-                expected_type: Self::TYPE_NAME,
-                expected: Self::FINGERPRINT,
-                found,
-            });
-        }
-        self.decode_body_into(&mut input)?;
-        match input.remaining() {
-            0 => Ok(()),
-            extra => Err(DecodeError::TrailingBytes { type_name: Self::TYPE_NAME, extra }),
-        }
+        framed::<Self, _>(bytes, |input| self.decode_body_into(input))
     }
 
     /// Encodes a complete message into `buf` (cleared first), reusing its capacity:
@@ -105,20 +92,24 @@ pub trait Message: Sized {
 
     /// Decodes a complete message, rejecting a foreign fingerprint and leftover bytes.
     fn decode(bytes: &[u8]) -> Result<Self, DecodeError> {
-        let mut input = Decoder::new(bytes);
-        let found = input.u64()?;
-        if found != Self::FINGERPRINT {
-            return Err(DecodeError::WrongFingerprint {
-                expected_type: Self::TYPE_NAME,
-                expected: Self::FINGERPRINT,
-                found,
-            });
-        }
-        let msg = Self::decode_body(&mut input)?;
-        match input.remaining() {
-            0 => Ok(msg),
-            extra => Err(DecodeError::TrailingBytes { type_name: Self::TYPE_NAME, extra }),
-        }
+        framed::<Self, _>(bytes, Self::decode_body)
+    }
+}
+
+/// A complete message of `T`: its fingerprint, then `body`, then nothing left over.
+fn framed<T: Message, R>(
+    bytes: &[u8],
+    body: impl FnOnce(&mut Decoder<'_>) -> Result<R, DecodeError>,
+) -> Result<R, DecodeError> {
+    let mut input = Decoder::new(bytes);
+    let found = input.u64()?;
+    if found != T::FINGERPRINT {
+        return Err(DecodeError::WrongFingerprint { expected_type: T::TYPE_NAME, expected: T::FINGERPRINT, found });
+    }
+    let out = body(&mut input)?;
+    match input.remaining() {
+        0 => Ok(out),
+        extra => Err(DecodeError::TrailingBytes { type_name: T::TYPE_NAME, extra }),
     }
 }
 
@@ -261,20 +252,17 @@ impl<'a> Decoder<'a> {
     }
     /// Reads an LCM string (i32 length including NUL, bytes, NUL) as UTF-8.
     pub fn string(&mut self) -> Result<String, DecodeError> {
-        let offset = self.pos;
-        let len = self.i32()?;
-        if len < 1 {
-            return Err(DecodeError::BadString { offset, why: "length prefix is not positive" });
-        }
-        let bytes = self.take_slice(len as usize)?;
-        let (last, text) = bytes.split_last().expect("len >= 1");
-        if *last != 0 {
-            return Err(DecodeError::BadString { offset, why: "not NUL-terminated" });
-        }
-        String::from_utf8(text.to_vec()).map_err(|_| DecodeError::BadString { offset, why: "not valid UTF-8" })
+        self.str_slice().map(str::to_string)
     }
     /// A string into `out`, reusing its capacity (no allocation when it fits).
     pub fn string_into(&mut self, out: &mut String) -> Result<(), DecodeError> {
+        let text = self.str_slice()?;
+        out.clear();
+        out.push_str(text);
+        Ok(())
+    }
+    /// An LCM string's text, borrowed from the input.
+    fn str_slice(&mut self) -> Result<&'a str, DecodeError> {
         let offset = self.pos;
         let len = self.i32()?;
         if len < 1 {
@@ -285,10 +273,7 @@ impl<'a> Decoder<'a> {
         if *last != 0 {
             return Err(DecodeError::BadString { offset, why: "not NUL-terminated" });
         }
-        let text = std::str::from_utf8(text).map_err(|_| DecodeError::BadString { offset, why: "not valid UTF-8" })?;
-        out.clear();
-        out.push_str(text);
-        Ok(())
+        std::str::from_utf8(text).map_err(|_| DecodeError::BadString { offset, why: "not valid UTF-8" })
     }
     /// Validates a variable array length: non-negative and, with each element
     /// taking at least `min_elem_bytes`, no larger than what is left. This keeps
