@@ -19,6 +19,7 @@
 //! - [`isolation`]: private network namespaces, so multicast never leaves
 //!   a test or demo.
 
+pub mod alloc_count;
 pub mod faults;
 pub mod isolation;
 pub mod log;

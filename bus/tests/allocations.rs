@@ -3,39 +3,14 @@
 //! receiving one allocates only what the decoded message owns (its strings) and the
 //! channel name of its `Received`.
 
+use bound_bus::alloc_count::{allocations, Counting};
 use bound_bus::isolation::require_private_netns;
 use bound_bus::{Lcm, LcmUrl};
 use bound_types::bound::{A1Command, A1State, LegPlan};
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::cell::Cell;
 use std::time::Duration;
-
-struct Counting;
-
-thread_local! {
-    static ALLOCATIONS: Cell<u64> = const { Cell::new(0) };
-}
-
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        let _ = ALLOCATIONS.try_with(|n| n.set(n.get() + 1));
-        System.alloc(layout)
-    }
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        System.dealloc(ptr, layout)
-    }
-    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-        let _ = ALLOCATIONS.try_with(|n| n.set(n.get() + 1));
-        System.realloc(ptr, layout, new_size)
-    }
-}
 
 #[global_allocator]
 static GLOBAL: Counting = Counting;
-
-fn allocations() -> u64 {
-    ALLOCATIONS.with(Cell::get)
-}
 
 #[test]
 fn publishing_allocates_nothing_and_receiving_only_what_the_message_owns() {
@@ -78,5 +53,7 @@ fn publishing_allocates_nothing_and_receiving_only_what_the_message_owns() {
     // Per state: its `source` string and the `Received` channel name; per plan (no strings): the name.
     let per_pair = received as f64 / n as f64;
     eprintln!("receiving: {per_pair:.2} allocations per state and plan");
-    assert!(per_pair <= 3.0, "{received} allocations receiving {n} states and {n} plans");
+    // At most that many, and at least the states' own (the last plans may still be in
+    // flight when the states are all in): a counter that counted nothing fails here.
+    assert!((2 * n..=3 * n).contains(&received), "{received} allocations receiving {n} states and {n} plans");
 }

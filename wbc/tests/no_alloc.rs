@@ -2,39 +2,14 @@
 //! allocator (per thread, so the test harness's other threads do not count) around
 //! `Wbc::step` while standing and while bounding on plans from the planner.
 
+use bound_bus::alloc_count::{allocations, Counting};
 use bound_planner::{PlanSchedule, Planner};
 use bound_sim::Sim;
 use bound_types::bound::UserCommand;
 use bound_wbc::Wbc;
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::cell::Cell;
-
-struct Counting;
-
-thread_local! {
-    static ALLOCATIONS: Cell<u64> = const { Cell::new(0) };
-}
-
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        let _ = ALLOCATIONS.try_with(|n| n.set(n.get() + 1));
-        System.alloc(layout)
-    }
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        System.dealloc(ptr, layout)
-    }
-    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-        let _ = ALLOCATIONS.try_with(|n| n.set(n.get() + 1));
-        System.realloc(ptr, layout, new_size)
-    }
-}
 
 #[global_allocator]
 static GLOBAL: Counting = Counting;
-
-fn allocations() -> u64 {
-    ALLOCATIONS.with(Cell::get)
-}
 
 fn user(mode: i8, vx: f32) -> UserCommand {
     UserCommand { mode, template_id: UserCommand::TEMPLATE_SLIP, vx_mps: vx, ..Default::default() }
