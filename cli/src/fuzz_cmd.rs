@@ -10,7 +10,6 @@
 use anyhow::{bail, Context, Result};
 use bound_bus::faults::Coin;
 use bound_bus::wire::{self, Datagram, Reassembler};
-use lcm_codec::Message;
 use serde_json::json;
 use std::panic::{catch_unwind, AssertUnwindSafe};
 use std::path::PathBuf;
@@ -75,33 +74,6 @@ fn mutate_text(coin: &mut Coin, text: &str) -> String {
     s.into_iter().collect()
 }
 
-/// Valid messages of every type, to mutate.
-fn valid_messages() -> Vec<Vec<u8>> {
-    use bound_types::bound::*;
-    let status = ProcessStatus {
-        name: "wbc".into(),
-        n_counters: 2,
-        counter_names: vec!["a".into(), "bb".into()],
-        counter_values: vec![1, 2],
-        ..Default::default()
-    };
-    [
-        A1State::default().encode(),
-        A1Command::default().encode(),
-        StateEstimate::default().encode(),
-        LegPlan::default().encode(),
-        UserCommand::default().encode(),
-        SimTruth::default().encode(),
-        SimControl::default().encode(),
-        status.encode(),
-        DriverControl { origin: "bound arm".into(), ..Default::default() }.encode(),
-        LaunchControl { source: "driver".into(), ..Default::default() }.encode(),
-    ]
-    .into_iter()
-    .map(|m| m.expect("defaults encode"))
-    .collect()
-}
-
 /// Runs `case(coin)` `cases` times, each from its own seed; counts what it accepted and
 /// which seeds panicked.
 fn run_target(cases: u64, seed: u64, mut case: impl FnMut(&mut Coin) -> bool) -> Tally {
@@ -121,7 +93,7 @@ fn run_target(cases: u64, seed: u64, mut case: impl FnMut(&mut Coin) -> bool) ->
 }
 
 pub fn run(cases: u64, seed: u64, json_file: Option<PathBuf>) -> Result<()> {
-    let messages = valid_messages();
+    let messages = bound_types::example_messages();
     let types = bound_types::TYPES;
     let schema = bound_types::schema_with(&[])?;
     let low_state = bound_drivers::protocol::LowState::default().encode();

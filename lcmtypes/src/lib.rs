@@ -134,6 +134,34 @@ impl bound::ProcessStatus {
     }
 }
 
+/// A valid encoding of every type (defaults, with the variable arrays and strings
+/// filled where a type has them): the seeds that fuzzing mutates.
+pub fn example_messages() -> Vec<Vec<u8>> {
+    use bound::*;
+    let status = ProcessStatus {
+        name: "wbc".into(),
+        n_counters: 2,
+        counter_names: vec!["a".into(), "bb".into()],
+        counter_values: vec![1, 2],
+        ..Default::default()
+    };
+    [
+        A1State::default().encode(),
+        A1Command::default().encode(),
+        StateEstimate::default().encode(),
+        LegPlan::default().encode(),
+        UserCommand::default().encode(),
+        SimTruth::default().encode(),
+        SimControl::default().encode(),
+        status.encode(),
+        DriverControl { origin: "bound arm by op".into(), auth: [7; 32], ..Default::default() }.encode(),
+        LaunchControl { source: "driver".into(), ..Default::default() }.encode(),
+    ]
+    .into_iter()
+    .map(|m| m.expect("the examples encode"))
+    .collect()
+}
+
 /// The schema parsed at run time, for schema-driven tools (spy, log info),
 /// optionally with a user's own `.lcm` files added.
 pub fn schema_with(extra_files: &[std::path::PathBuf]) -> Result<lcm_gen_rs::Schema, lcm_gen_rs::SchemaError> {

@@ -3,31 +3,8 @@
 use bound_types::TYPES;
 use proptest::prelude::*;
 
-/// A valid encoding of every type: the default message (variable arrays empty)
-/// and, for the status type, one with filled variable arrays.
 fn valid_messages() -> Vec<Vec<u8>> {
-    use bound_types::bound::*;
-    use lcm_codec::Message;
-    vec![
-        A1State::default().encode().unwrap(),
-        A1Command::default().encode().unwrap(),
-        StateEstimate::default().encode().unwrap(),
-        LegPlan::default().encode().unwrap(),
-        UserCommand::default().encode().unwrap(),
-        SimTruth::default().encode().unwrap(),
-        SimControl::default().encode().unwrap(),
-        ProcessStatus {
-            name: "wbc".into(),
-            n_counters: 2,
-            counter_names: vec!["a".into(), "bb".into()],
-            counter_values: vec![1, 2],
-            ..Default::default()
-        }
-        .encode()
-        .unwrap(),
-        DriverControl { origin: "bound arm by op".into(), auth: [7; 32], ..Default::default() }.encode().unwrap(),
-        LaunchControl { source: "driver".into(), ..Default::default() }.encode().unwrap(),
-    ]
+    bound_types::example_messages()
 }
 
 #[test]
