@@ -93,7 +93,8 @@ fn the_wbc_process_tick_allocates_nothing_once_warm() {
             bound_sim::process::run(Sim::a1_default(), &lcm, &options, &stop)
         });
         let (mut counted, mut answered) = (0u64, 0u64);
-        while answered < 4400 {
+        // Every state the sim waits on an answer for (its 4500 steps), so it never times out.
+        while answered < 4500 {
             let before = allocations();
             let t = l.tick().unwrap();
             if answered >= 1000 {
@@ -108,6 +109,6 @@ fn the_wbc_process_tick_allocates_nothing_once_warm() {
         planner.join().unwrap().unwrap();
         assert_eq!(sim_report.lockstep_timeouts, 0);
         assert!(matches!(l.wbc().mode(), bound_wbc::Mode::Bounding { .. }), "bounding by then: {:?}", l.wbc().mode());
-        assert_eq!(counted, 0, "{counted} heap allocations in wbc's thread over 3400 ticks (standing, then bounding)");
+        assert_eq!(counted, 0, "{counted} heap allocations in wbc's thread over 3500 ticks (standing, then bounding)");
     });
 }
