@@ -93,8 +93,8 @@ enum Command {
     Arm(driver_cmd::ArmArgs),
     /// Each process's health, from the heartbeats on BOUND_STATUS.
     Status(status_cmd::StatusArgs),
-    /// Drive the robot from the keyboard (space: damping; s stand, b bound; 1 2 3 templates; up/down speed), with live telemetry.
-    Teleop,
+    /// Drive the robot from the keyboard or a gamepad (space: damping; s stand, b bound; 1 2 3 templates; arrows speed and turn), with live telemetry.
+    Teleop(TeleopArgs),
     /// Start and supervise the processes of a launch file: sim, fake, hardware or FILE.toml.
     Launch(launch_cmd::LaunchArgs),
     /// Swap the state source of a running `bound launch` (sim or driver); wbc and planner keep running.
@@ -191,6 +191,20 @@ pub(crate) fn with_engine(
     })
 }
 
+/// `bound teleop`'s options.
+#[derive(clap::Args, Debug, Clone)]
+pub(crate) struct TeleopArgs {
+    /// A gamepad: a Linux joystick device (layout in [teleop.gamepad]), or a pipe of its events.
+    #[arg(long, value_name = "DEVICE")]
+    gamepad: Option<PathBuf>,
+    /// Settings over config/bound.toml (only the keys you change).
+    #[arg(long, value_name = "FILE")]
+    config: Option<PathBuf>,
+    /// Use this URDF instead of the bundled model/a1.urdf.
+    #[arg(long, value_name = "FILE")]
+    urdf: Option<PathBuf>,
+}
+
 /// `--config` and `--urdf`, as every process of the stack takes them.
 #[derive(clap::Args, Debug, Clone)]
 pub(crate) struct Setup {
@@ -250,11 +264,12 @@ fn run(cli: Cli) -> Result<()> {
     match cli.command {
         Command::Types { extra } => types_cmd::run(&extra),
         Command::Spy(args) => spy::run(url, args),
-        Command::Teleop => {
-            let cfg = bound_config::Config::defaults();
-            let max: f64 = cfg.key("planner", "max_speed_mps")?;
+        Command::Teleop(args) => {
+            let cfg = bound_config::Config::load(args.config.as_deref())?;
+            let stand_height_m = load_robot(args.urdf.as_deref())?.stand_hip_height_m();
+            let t = teleop::Teleop::from_config(&cfg, stand_height_m)?;
             let lcm = bound_bus::Lcm::from_env(url)?;
-            teleop::tui::run(&lcm, teleop::Teleop::new(max as f32))
+            teleop::tui::run(&lcm, t, args.gamepad)
         }
         Command::Log { command } => log_cmd::run(url, command),
         Command::Send(args) => send_cmd::run(url, args),

@@ -239,6 +239,16 @@ impl Robot {
             .unwrap_or(0.0)
     }
 
+    /// The hips' height above flat ground in the stand pose ([`crate::STAND_Q_RAD`],
+    /// trunk level), m: the mean over the legs of hip above foot centre plus the foot's radius.
+    pub fn stand_hip_height_m(&self) -> f64 {
+        let height = |leg: Leg| {
+            let chain = self.leg(leg);
+            chain.hip_position().z - chain.foot_position(crate::STAND_Q_RAD).z + self.foot_radius_m(leg)
+        };
+        Leg::ALL.iter().map(|&l| height(l)).sum::<f64>() / Leg::ALL.len() as f64
+    }
+
     /// Joint limits of a leg, rad, `(lower, upper)` for hip, thigh, calf.
     pub fn leg_limits(&self, leg: Leg) -> [(f64, f64); 3] {
         self.leg(leg).joints.map(|j| (self.joints[j].lower_rad, self.joints[j].upper_rad))

@@ -59,11 +59,14 @@ impl CommandLimits {
         {
             return Err(Rejection::UnknownTemplate);
         }
-        let h = f64::from(cmd.body_height_m);
-        let in_range = f64::from(cmd.vx_mps).abs() <= self.max_speed_mps
-            && f64::from(cmd.vy_mps).abs() <= self.max_lateral_speed_mps
-            && f64::from(cmd.yaw_rate_radps).abs() <= self.max_yaw_rate_radps
-            && (h == 0.0 || (self.body_height_m[0]..=self.body_height_m[1]).contains(&h));
+        // Compared in the message's own precision: 0.36 as an f32 is a little above 0.36,
+        // and a command at the very limit is in range.
+        let h = cmd.body_height_m;
+        let [h_lo, h_hi] = self.body_height_m.map(|l| l as f32);
+        let in_range = cmd.vx_mps.abs() <= self.max_speed_mps as f32
+            && cmd.vy_mps.abs() <= self.max_lateral_speed_mps as f32
+            && cmd.yaw_rate_radps.abs() <= self.max_yaw_rate_radps as f32
+            && (h == 0.0 || (h_lo..=h_hi).contains(&h));
         if in_range {
             Ok(())
         } else {
@@ -130,6 +133,13 @@ mod tests {
             assert_eq!(gate.last_rejection, Some(*why));
             assert_eq!(gate.rejected, i as u64 + 1);
         }
+        let limits = gate.limits;
+        let at_limits = UserCommand {
+            body_height_m: limits.body_height_m[1] as f32,
+            yaw_rate_radps: -limits.max_yaw_rate_radps as f32,
+            ..stand.clone()
+        };
+        assert_eq!(gate.pass(&at_limits).body_height_m, at_limits.body_height_m, "a command at the limit passes");
         let bound = UserCommand { mode: UserCommand::MODE_BOUND, vx_mps: 2.0, ..stand.clone() };
         assert_eq!(gate.pass(&bound).vx_mps, 2.0, "a valid command passes again");
         assert_eq!(

@@ -13,6 +13,7 @@
 pub mod clock;
 pub mod command_gate;
 pub mod config;
+pub mod deadman;
 pub mod gait;
 mod planner;
 pub mod process;
@@ -24,5 +25,6 @@ pub mod templates;
 pub use clock::{FrozenClock, Stopwatch, WallClock};
 pub use command_gate::{CommandGate, CommandLimits, Rejection};
 pub use config::PlannerConfig;
+pub use deadman::{Deadman, Fallback};
 pub use planner::{BodyModel, Planner, PlannerStats};
 pub use schedule::PlanSchedule;

@@ -7,16 +7,19 @@
 //! the wall clock, the same estimates give the same plans, in real time or
 //! in lockstep. In lockstep an estimate announced lost (`STATE_ESTIMATE_LOST`,
 //! [`bound_bus::faults`]) gives no plan, as in real time, and the planner
-//! announces that plan lost so wbc goes on with the last one at once. A
+//! announces that plan lost so wbc goes on with the last one at once. In
+//! real time a command streamed with a deadman (`deadman_ms > 0`, `bound
+//! teleop`) that stops coming makes it plan standing ([`Deadman`]). A
 //! heartbeat goes to `BOUND_STATUS` twice a second.
 
-use crate::{PlanSchedule, Planner};
+use crate::{Deadman, Fallback, PlanSchedule, Planner};
 use bound_bus::stamped::Stamped;
-use bound_bus::{BusError, Lcm, Waited};
+use bound_bus::{BusError, Lcm, Received, Waited};
 use bound_types::bound::{LegPlan, ProcessStatus, StateEstimate, UserCommand};
 use bound_types::{channels, HeartbeatClock};
+use crossbeam_channel::Receiver;
 use std::sync::atomic::{AtomicBool, Ordering};
-use std::time::Duration;
+use std::time::{Duration, Instant};
 
 const QUEUE: usize = 256;
 /// How long the loop waits for an estimate before it looks at its stop flag again.
@@ -34,6 +37,16 @@ pub struct RunReport {
     pub lost_estimates: u64,
     /// Estimates not planned from because one of that time (or newer) already was.
     pub repeated_estimates: u64,
+    /// Real time: times the operator's streamed commands stopped for their `deadman_ms`.
+    pub deadman_trips: u64,
+}
+
+/// Real time: takes the commands that came into `cmd`, telling the deadman when.
+fn take_live(commands: &Receiver<Received<UserCommand>>, cmd: &mut UserCommand, deadman: &mut Deadman, now_us: i64) {
+    for c in commands.try_iter() {
+        *cmd = c.msg;
+        deadman.heard(cmd, now_us);
+    }
 }
 
 /// Plans on the bus until `stop` is set (or `max_plans` are sent). In
@@ -56,13 +69,13 @@ pub fn run(
     let mut report = RunReport::default();
     let mut recent = Stamped::new(|c: &UserCommand| c.utime);
     let mut heartbeat = HeartbeatClock::new();
+    let mut deadman = Deadman::new();
+    let started = Instant::now();
+    let now_us = || started.elapsed().as_micros() as i64;
     while !stop.load(Ordering::Relaxed) && max_plans.is_none_or(|m| report.plans < m) {
         if lockstep.is_none() {
             lcm.pump();
-            recent.take(&commands);
-            if let Some(c) = recent.latest() {
-                cmd = c.clone();
-            }
+            take_live(&commands, &mut cmd, &mut deadman, now_us());
         }
         let e = match lockstep {
             Some(_) => match lcm.recv_until_or_lost(&estimates, &lost_estimates, POLL, |_| true) {
@@ -99,14 +112,13 @@ pub fn run(
                             cmd = c;
                         }
                     }
-                    None => {
-                        recent.take(&commands);
-                        if let Some(c) = recent.latest() {
-                            cmd = c.clone();
-                        }
-                    }
+                    None => take_live(&commands, &mut cmd, &mut deadman, now_us()),
                 }
-                let plan = planner.step(&e.msg, &cmd);
+                let plan = if lockstep.is_none() && deadman.lapsed(now_us()) {
+                    planner.step(&e.msg, &Deadman::fallback(&cmd, Fallback::Stand))
+                } else {
+                    planner.step(&e.msg, &cmd)
+                };
                 lcm.publish(channels::LEG_PLAN, &plan)?;
                 report.plans += 1;
             }
@@ -121,6 +133,7 @@ pub fn run(
                 ("rejected_commands", s.rejected_commands as i64),
                 ("lost_estimates", report.lost_estimates as i64),
                 ("repeated_estimates", report.repeated_estimates as i64),
+                ("deadman_trips", deadman.trips as i64),
                 (
                     "estimate_decode_errors",
                     lcm.stats().channels.get(channels::STATE_ESTIMATE).map_or(0, |c| c.decode_errors as i64),
@@ -129,7 +142,7 @@ pub fn run(
             let status = ProcessStatus::heartbeat(
                 "planner",
                 if s.qp_failed > 0 { ProcessStatus::DEGRADED } else { ProcessStatus::RUNNING },
-                String::new(),
+                if deadman.is_lapsed() { "operator lost (deadman): standing".into() } else { String::new() },
                 hz,
                 0,
                 &counters,
@@ -137,6 +150,7 @@ pub fn run(
             lcm.publish(channels::BOUND_STATUS, &status)?;
         }
     }
+    report.deadman_trips = deadman.trips;
     report.qp_infeasible = planner.stats.qp_infeasible;
     report.qp_failed = planner.stats.qp_failed;
     Ok(report)

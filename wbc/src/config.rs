@@ -25,6 +25,7 @@ pub struct WbcConfig {
     pub stand_up_s: f64,
     pub stand_kp: f64,
     pub stand_kd: f64,
+    pub stand_height_rate_mps: f64,
     pub stance_kp: f64,
     pub stance_kd: f64,
     pub stance_joint_rates: bool,
@@ -54,6 +55,9 @@ pub struct WbcConfig {
     /// Contact threshold per state source, in the source's raw foot-force units.
     pub contact_force_raw: std::collections::BTreeMap<String, f64>,
     pub swap_damping_s: f64,
+    /// State sources (`A1_STATE.source`) on which a lost operator link stands the robot;
+    /// on any other it damps.
+    pub deadman_stand_sources: Vec<String>,
 }
 
 impl WbcConfig {

@@ -69,6 +69,8 @@ pub struct WbcStats {
     pub planner_losses: u64,
     /// Times no state came for `source_lost_ms` (wbc damped).
     pub source_losses: u64,
+    /// Times the operator's streamed commands stopped for their `deadman_ms` (wbc stood or damped).
+    pub operator_losses: u64,
 }
 
 /// A tick this much later than the previous one (or not after it) is a new
@@ -91,6 +93,9 @@ pub struct Wbc {
     estimator: Estimator,
     mode: Mode,
     stand_q: [f64; NUM_JOINTS],
+    /// The standing hip height held now, m: 0 for the stand pose itself, else moving
+    /// toward the operator's `body_height_m` at `stand_height_rate_mps`.
+    stand_height_m: f64,
     effort_nm: [f64; NUM_JOINTS],
     last_source: Option<String>,
     last_tick: Option<i64>,
@@ -136,6 +141,7 @@ impl Wbc {
             robot,
             mode: Mode::Damping,
             stand_q: bound_model::stand_q_all(),
+            stand_height_m: 0.0,
             effort_nm,
             last_source: None,
             last_tick: None,
@@ -215,6 +221,20 @@ impl Wbc {
         self.bound_latched = true;
     }
 
+    /// The operator's streamed commands stopped for their `deadman_ms`
+    /// ([`bound_planner::Deadman`], the process loop's clock): what to do instead
+    /// for a state from `source`, stand (`deadman_stand_sources`) or damp. Bounding
+    /// waits, as after a lost planner, until the operator asks anew.
+    pub fn operator_lost(&mut self, source: &str) -> bound_planner::Fallback {
+        self.stats.operator_losses += 1;
+        self.bound_latched = true;
+        if self.cfg.deadman_stand_sources.iter().any(|s| s == source) {
+            bound_planner::Fallback::Stand
+        } else {
+            bound_planner::Fallback::Damping
+        }
+    }
+
     /// Whether bounding waits for the operator to ask anew (after a lost planner or source).
     pub fn bound_latched(&self) -> bool {
         self.bound_latched
@@ -256,7 +276,10 @@ impl Wbc {
                 let q: [f64; NUM_JOINTS] = std::array::from_fn(|i| from[i] + smooth * (self.stand_q[i] - from[i]));
                 self.hold(s, &q)
             }
-            Mode::Standing => self.hold(s, &self.stand_q),
+            Mode::Standing => {
+                self.follow_height(cmd);
+                self.hold(s, &self.stand_pose())
+            }
             Mode::Bounding { start_utime } => {
                 let fresh = plan.filter(|p| (s.utime - p.utime) as f64 * 1e-3 <= self.cfg.plan_stale_ms);
                 match fresh {
@@ -309,6 +332,37 @@ impl Wbc {
             (Mode::Standing, UserCommand::MODE_BOUND) => Mode::Bounding { start_utime: s.utime },
             (m, _) => m.clone(),
         };
+    }
+
+    /// Moves the standing height toward the operator's, at `stand_height_rate_mps`
+    /// (0, the stand pose's own height, when the operator asks for none).
+    fn follow_height(&mut self, cmd: &UserCommand) {
+        let default = self.robot.stand_hip_height_m();
+        let want = if cmd.body_height_m > 0.0 { f64::from(cmd.body_height_m) } else { default };
+        let now = if self.stand_height_m > 0.0 { self.stand_height_m } else { default };
+        let step = self.cfg.stand_height_rate_mps * self.cfg.tick_s;
+        let next = now + (want - now).clamp(-step, step);
+        self.stand_height_m = if (next - default).abs() < 1e-9 { 0.0 } else { next };
+    }
+
+    /// The stand pose at the standing height held now: the feet where the stand pose
+    /// puts them horizontally, the hips `stand_height_m` above the ground.
+    fn stand_pose(&self) -> [f64; NUM_JOINTS] {
+        if self.stand_height_m == 0.0 {
+            return self.stand_q;
+        }
+        let mut q = self.stand_q;
+        for leg in Leg::ALL {
+            let i = leg.index() * 3;
+            let stand = [self.stand_q[i], self.stand_q[i + 1], self.stand_q[i + 2]];
+            let hip = self.robot.leg(leg).hip_position();
+            let mut foot = self.robot.foot_position(leg, stand);
+            foot.z = hip.z - (self.stand_height_m - self.robot.foot_radius_m(leg));
+            if let Ok(leg_q) = self.robot.inverse_kinematics(leg, &foot) {
+                q[i..i + 3].copy_from_slice(&leg_q);
+            }
+        }
+        q
     }
 
     /// Torques within the URDF effort limits, at the last step before the robot.

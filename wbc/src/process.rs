@@ -10,7 +10,9 @@
 //! [`bound_bus::faults`]) means there what it means in real time: a lost
 //! state is not answered (wbc announces its command and estimate lost), a
 //! lost plan or command leaves the last one in force. A duplicate or
-//! overtaken state is not answered twice.
+//! overtaken state is not answered twice. In real time, commands streamed
+//! with a deadman (`deadman_ms > 0`, `bound teleop`) that stop coming make wbc
+//! stand, or damp on a real robot ([`Wbc::operator_lost`]).
 //!
 //! Once warm, a tick allocates nothing: the state and the plan arrive in
 //! [`Slot`]s (decoded in place), the operator's commands in a queue of
@@ -111,6 +113,11 @@ pub struct WbcLoop<'a> {
     plan: Option<LegPlan>,
     user: UserCommand,
     recent: Stamped<UserCommand>,
+    /// Real time: the operator's link, on the loop's clock (`started`).
+    deadman: bound_planner::Deadman,
+    started: Instant,
+    /// While the link is lapsed: the command acted on instead.
+    fallback: Option<UserCommand>,
     /// Lockstep: the newest plan tick announced lost (the plan before it stays in force).
     lost_plan_tick: i64,
     pub report: RunReport,
@@ -145,6 +152,9 @@ impl<'a> WbcLoop<'a> {
             // Until the operator is heard: damping.
             user: UserCommand { mode: UserCommand::MODE_DAMPING, ..Default::default() },
             recent: Stamped::new(|c: &UserCommand| c.utime),
+            deadman: bound_planner::Deadman::new(),
+            started: Instant::now(),
+            fallback: None,
             lost_plan_tick: i64::MIN,
             report: RunReport::default(),
             heartbeat: HeartbeatClock::new(),
@@ -187,18 +197,37 @@ impl<'a> WbcLoop<'a> {
             self.lockstep_inputs();
         } else {
             self.lcm.pump();
-            while let Some(c) = self.inputs.commands.try_recv() {
-                self.user = c;
-            }
+            self.take_live_commands();
             self.take_plan();
         }
-        let (command, estimate) = self.wbc.step(&self.state, self.plan.as_ref(), &self.user);
+        let user = self.fallback.as_ref().unwrap_or(&self.user);
+        let (command, estimate) = self.wbc.step(&self.state, self.plan.as_ref(), user);
         self.lcm.publish(channels::A1_COMMAND, &command)?;
         self.lcm.publish(channels::STATE_ESTIMATE, &estimate)?;
         if let Some(loop_hz) = self.heartbeat.due(self.report.states) {
             self.publish_status(loop_hz)?;
         }
         Ok(Tick::Answered)
+    }
+
+    /// Real time: the operator's commands that came, and whether the link lapsed.
+    fn take_live_commands(&mut self) {
+        let now_us = self.started.elapsed().as_micros() as i64;
+        while let Some(c) = self.inputs.commands.try_recv() {
+            self.user = c;
+            self.deadman.heard(&self.user, now_us);
+            self.fallback = None;
+        }
+        let was_lapsed = self.deadman.is_lapsed();
+        if self.deadman.lapsed(now_us) && !was_lapsed {
+            let to = self.wbc.operator_lost(&self.state.source);
+            self.fallback = Some(bound_planner::Deadman::fallback(&self.user, to));
+            eprintln!(
+                "wbc: no USER_COMMAND for {} ms (deadman): {}; bounding again needs a new request",
+                self.user.deadman_ms,
+                if to == bound_planner::Fallback::Stand { "standing" } else { "damping" }
+            );
+        }
     }
 
     /// Takes the next state into `self.state`; false when there is none to answer.
@@ -315,6 +344,7 @@ impl<'a> WbcLoop<'a> {
             st.source_changes as i64,
             st.missed_states as i64,
             st.rejected_commands as i64,
+            st.operator_losses as i64,
             std::mem::take(&mut self.max_gap_us),
         ];
         let status = &mut self.status;
@@ -325,6 +355,8 @@ impl<'a> WbcLoop<'a> {
         status.detail.push_str(self.wbc.mode().name());
         if self.source_silent {
             status.detail.push_str("; no A1_STATE");
+        } else if self.fallback.is_some() {
+            status.detail.push_str("; operator lost (deadman)");
         } else if self.wbc.bound_latched() {
             status.detail.push_str("; bound again on a new request");
         }
@@ -334,7 +366,7 @@ impl<'a> WbcLoop<'a> {
 }
 
 /// The heartbeat's counters, in order.
-const COUNTERS: [&str; 14] = [
+const COUNTERS: [&str; 15] = [
     "states",
     "lockstep_timeouts",
     "skipped_states",
@@ -348,6 +380,7 @@ const COUNTERS: [&str; 14] = [
     "source_changes",
     "missed_states",
     "rejected_commands",
+    "operator_losses",
     "max_state_gap_us",
 ];
 
