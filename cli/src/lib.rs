@@ -26,6 +26,7 @@ mod status_cmd;
 mod supervise;
 mod teleop;
 mod types_cmd;
+mod view;
 mod wbc_cmd;
 
 use anyhow::Result;
@@ -95,6 +96,8 @@ enum Command {
     Status(status_cmd::StatusArgs),
     /// Drive the robot from the keyboard or a gamepad (space: damping; s stand, b bound; 1 2 3 templates; arrows speed and turn), with live telemetry.
     Teleop(TeleopArgs),
+    /// The robot in the browser, live from the bus or replayed from a LOG (play, pause, seek).
+    View(view::ViewArgs),
     /// Start and supervise the processes of a launch file: sim, fake, hardware or FILE.toml.
     Launch(launch_cmd::LaunchArgs),
     /// Swap the state source of a running `bound launch` (sim or driver); wbc and planner keep running.
@@ -272,6 +275,7 @@ fn run(cli: Cli) -> Result<()> {
             teleop::tui::run(&lcm, t, args.gamepad)
         }
         Command::Log { command } => log_cmd::run(url, command),
+        Command::View(args) => view::run(url, args),
         Command::Send(args) => send_cmd::run(url, args),
         Command::Model(args) => model_cmd::run(args),
         Command::Sim(args) => sim_cmd::run(url, args),

@@ -239,6 +239,14 @@ impl Robot {
             .unwrap_or(0.0)
     }
 
+    /// The trunk's collision box (length, width, height), m, if the URDF gives it one.
+    pub fn trunk_box_m(&self) -> Option<Vector3<f64>> {
+        self.links[self.root].collisions.iter().find_map(|c| match c.shape {
+            Shape::Box { size_m } => Some(size_m),
+            _ => None,
+        })
+    }
+
     /// The hips' height above flat ground in the stand pose ([`crate::STAND_Q_RAD`],
     /// trunk level), m: the mean over the legs of hip above foot centre plus the foot's radius.
     pub fn stand_hip_height_m(&self) -> f64 {

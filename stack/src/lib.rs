@@ -14,6 +14,7 @@ mod metrics;
 pub mod push;
 mod record;
 mod scenario;
+pub mod scene;
 mod stack;
 
 pub use loss::{Loss, NotInProcess};
