@@ -61,6 +61,9 @@ struct ProcessSpec {
     max_restarts: u32,
     #[serde(default)]
     start_delay_s: f64,
+    /// A process the robot does not need (the view): its failure is said, and the rest run on.
+    #[serde(default)]
+    optional: bool,
 }
 
 #[derive(Debug, Clone, Deserialize)]
@@ -257,6 +260,11 @@ impl Supervisor {
             } else if status.success() && !again {
                 eprintln!("launch: {} finished ({status})", r.spec.name);
                 finished.push(i);
+            } else if r.spec.optional {
+                let event = format!("{} exited ({status}); optional, the rest run on", r.spec.name);
+                eprintln!("launch: {event}; its output is in {}", r.child.log.display());
+                self.last_event = Some(event);
+                finished.push(i);
             } else {
                 bail!("{} exited with {status}; its output is in {}", r.spec.name, r.child.log.display());
             }
@@ -277,6 +285,19 @@ impl Supervisor {
             [("processes", names.len() as i64), ("swaps", self.swaps as i64), ("restarts", self.restarts as i64)];
         ProcessStatus::heartbeat(NAME, ProcessStatus::RUNNING, detail, 0.0, 0, &counters)
     }
+}
+
+/// Where to look and how to drive: the view's address if the file starts one, and teleop.
+fn say_how_to_use(file: &LaunchFile) {
+    let view = file.process.iter().find(|p| p.program.is_none() && p.command.first().is_some_and(|c| c == "view"));
+    if let Some(v) = view {
+        let addr = v.command.iter().position(|a| a == "--addr").and_then(|i| v.command.get(i + 1));
+        eprintln!(
+            "launch: watch it at http://{}/ (bound view)",
+            addr.map_or(crate::view::DEFAULT_ADDR, |a| a.as_str())
+        );
+    }
+    eprintln!("launch: drive it with `bound teleop` (s stand, b bound, up/down speed, space e-stop)");
 }
 
 pub fn run(url: Option<&str>, args: LaunchArgs) -> Result<()> {
@@ -317,6 +338,9 @@ pub fn run(url: Option<&str>, args: LaunchArgs) -> Result<()> {
     };
     eprintln!("launch: {} in {} (Ctrl-C stops all)", args.which, dir.display());
     let mut outcome = sup.start_group(source.as_deref(), true);
+    if outcome.is_ok() {
+        say_how_to_use(&sup.file);
+    }
     let mut heartbeat = HeartbeatClock::due_now();
     while outcome.is_ok() && !stop.load(std::sync::atomic::Ordering::Relaxed) {
         if let Some(r) = lcm.recv_timeout(&requests, Duration::from_millis(50)) {

@@ -22,6 +22,8 @@ use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
 const PAGE: &str = include_str!("page.html");
+/// Where the view is served unless `--addr` says otherwise.
+pub const DEFAULT_ADDR: &str = "127.0.0.1:8077";
 /// Live scenes kept for pages that poll late.
 const KEPT_SCENES: usize = 256;
 /// Request threads: a few pages and the operator's curl at once.
@@ -34,7 +36,7 @@ pub struct ViewArgs {
     /// Replay this log (play, pause and seek in the page) instead of the live bus.
     log: Option<PathBuf>,
     /// Where to serve the page: 127.0.0.1 keeps it on this machine (port 0 picks a free one).
-    #[arg(long, default_value = "127.0.0.1:8077", value_name = "ADDR:PORT")]
+    #[arg(long, default_value = DEFAULT_ADDR, value_name = "ADDR:PORT")]
     addr: String,
     /// Settings over config/bound.toml ([view]).
     #[arg(long, value_name = "FILE")]
