@@ -69,5 +69,10 @@ pub fn run(args: DemoArgs) -> Result<()> {
         dir.display(),
         plots.len()
     );
+    eprintln!("demo: watch it again in the browser: ./bound view {}", log.display());
+    eprintln!(
+        "demo: drive it yourself: ./bound launch sim (watch at http://{}/), then ./bound teleop",
+        crate::view::DEFAULT_ADDR
+    );
     Ok(())
 }
