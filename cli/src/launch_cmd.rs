@@ -439,9 +439,11 @@ mod tests {
     fn the_bundled_launch_files_parse_and_run_the_loops_real_time() {
         for (name, text) in BUNDLED {
             let f = LaunchFile::parse(text, name).unwrap_or_else(|e| panic!("{name}: {e:#}"));
-            for p in f.process.iter().filter(|p| p.name != "logger") {
+            // The loops and the robot's side; not the logger, nor what the robot does not need (the view).
+            for p in f.process.iter().filter(|p| p.name != "logger" && !p.optional) {
                 assert!(p.command.iter().any(|a| a == "--realtime"), "{name}: {} runs without --realtime", p.name);
             }
+            assert!(f.process.iter().any(|p| p.name == "view" && p.optional), "{name} starts the view, optional");
         }
     }
 }
