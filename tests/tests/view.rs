@@ -67,6 +67,23 @@ fn screenshot(url: &str, png: &Path, budget_ms: u32) {
     assert!(png.exists(), "chromium wrote no screenshot: {}", String::from_utf8_lossy(&out.stderr));
 }
 
+/// A headless Chromium showing `url` until dropped, as a page in front of its user (not
+/// slowed down as a tab in the background).
+fn browse(url: &str) -> (Proc, tempfile::TempDir) {
+    let profile = tempfile::tempdir().unwrap();
+    let child = Command::new(CHROMIUM)
+        .args(HEADLESS)
+        .arg(format!("--user-data-dir={}", profile.path().display()))
+        .arg("--window-size=1300,700")
+        .args(["--disable-background-timer-throttling", "--disable-renderer-backgrounding"])
+        .arg(url)
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    (Proc(child), profile)
+}
+
 /// Pixels of each colour in a PNG.
 fn count_colours(png: &Path, colours: &[[u8; 3]]) -> Vec<usize> {
     let decoder = png::Decoder::new(std::fs::File::open(png).unwrap());
@@ -112,6 +129,19 @@ fn a_log_replays_in_a_headless_browser() {
     assert!(page["frames"].as_u64().unwrap() >= 1, "{stats}");
     assert!(page["painted"].as_u64().unwrap() > 5000, "the side view was drawn: {stats}");
     assert!((page["t_s"].as_f64().unwrap() - 2.5).abs() < 0.03, "opened at ?t=2.5: {stats}");
+    // Opened without ?t it plays from the start at 1x: 2.5 s later it has drawn about 2 s
+    // of the run (it reports every 10th frame).
+    let browser = browse(&url);
+    std::thread::sleep(Duration::from_millis(2500));
+    let stats = get_json(&url, "/api/stats");
+    drop(browser);
+    let first_t = get_json(&url, "/api/log")["scenes"][0]["t_s"].as_f64().unwrap();
+    let seeker = page["page"].clone();
+    let pages = stats["pages"].as_array().unwrap();
+    let played = pages.iter().find(|p| p["page"] != seeker).map(|p| p["t_s"].as_f64().unwrap()).expect("a second page");
+    let first_t = get_json(&url, "/api/log")["scenes"][0]["t_s"].as_f64().unwrap();
+    eprintln!("playing: from {first_t:.2} s, the page reported drawing {played:.2} s: {stats}");
+    assert!(played - first_t > 1.0 && played - first_t < 3.0, "it played: {stats}");
     if let Ok(keep) = std::env::var("BOUND_VIEW_SCREENSHOT") {
         std::fs::copy(&png, keep).unwrap();
     }
@@ -137,20 +167,7 @@ fn the_live_view_keeps_up_with_the_bus() {
         assert!(t0.elapsed() < Duration::from_secs(10), "the launch's view never listened");
         std::thread::sleep(Duration::from_millis(100));
     }
-    let profile = tempfile::tempdir().unwrap();
-    let browser = Proc(
-        Command::new(CHROMIUM)
-            .args(HEADLESS)
-            .arg(format!("--user-data-dir={}", profile.path().display()))
-            .arg("--window-size=1300,700")
-            // As a page in front of its user: not slowed down as a tab in the background.
-            .args(["--disable-background-timer-throttling", "--disable-renderer-backgrounding"])
-            .arg(format!("{base}/"))
-            .stdout(Stdio::null())
-            .stderr(Stdio::null())
-            .spawn()
-            .unwrap(),
-    );
+    let browser = browse(&format!("{base}/"));
     let stand = || {
         let end = Instant::now() + Duration::from_secs(3);
         while Instant::now() < end {
