@@ -45,6 +45,7 @@ fn view(cmd: &mut Command) -> (Proc, String) {
 fn get_json(base: &str, path: &str) -> serde_json::Value {
     let host = base.strip_prefix("http://").unwrap();
     let mut s = std::net::TcpStream::connect(host).unwrap();
+    s.set_read_timeout(Some(Duration::from_secs(10))).unwrap();
     write!(s, "GET {path} HTTP/1.0\r\nHost: {host}\r\n\r\n").unwrap();
     let mut reply = String::new();
     s.read_to_string(&mut reply).unwrap();
@@ -53,17 +54,26 @@ fn get_json(base: &str, path: &str) -> serde_json::Value {
     serde_json::from_str(body).unwrap_or_else(|e| panic!("{path}: {e}: {body}"))
 }
 
-/// A screenshot of `url` after `budget_ms` of the page's time.
-fn screenshot(url: &str, png: &Path, budget_ms: u32) {
+/// How a screenshot waits for the page to draw.
+enum Wait {
+    /// This much of the page's own (virtual) time: for a log, which loads once.
+    Virtual(u32),
+}
+
+/// A screenshot of `url`, within 60 s or the test fails.
+fn screenshot(url: &str, png: &Path, wait: Wait) {
     let profile = tempfile::tempdir().unwrap();
-    let out = Command::new(CHROMIUM)
-        .args(HEADLESS)
-        .arg(format!("--user-data-dir={}", profile.path().display()))
-        .args(["--window-size=1300,700", &format!("--virtual-time-budget={budget_ms}")])
-        .arg(format!("--screenshot={}", png.display()))
-        .arg(url)
-        .output()
-        .unwrap();
+    let Wait::Virtual(ms) = wait;
+    let waiting = format!("--virtual-time-budget={ms}");
+    let out = bound_tests::output_within(
+        Command::new(CHROMIUM)
+            .args(HEADLESS)
+            .arg(format!("--user-data-dir={}", profile.path().display()))
+            .args(["--window-size=1300,700", &waiting])
+            .arg(format!("--screenshot={}", png.display()))
+            .arg(url),
+        Duration::from_secs(60),
+    );
     assert!(png.exists(), "chromium wrote no screenshot: {}", String::from_utf8_lossy(&out.stderr));
 }
 
@@ -118,7 +128,7 @@ fn a_log_replays_in_a_headless_browser() {
     // 3 s of run at one scene per 20 ms ([view] log_scene_period_s).
     assert!((140..=152).contains(&scenes), "{scenes} scenes");
     let png = dir.path().join("log.png");
-    screenshot(&format!("{url}/?t=2.5"), &png, 3000);
+    screenshot(&format!("{url}/?t=2.5"), &png, Wait::Virtual(3000));
     let [trunk, legs] = count_colours(&png, &[TRUNK_RGB, NEAR_LEG_RGB])[..] else { unreachable!() };
     let stats = get_json(&url, "/api/stats");
     let page = &stats["pages"][0];
@@ -204,7 +214,9 @@ fn the_live_view_keeps_up_with_the_bus() {
     assert!(detail.contains("http://127.0.0.1:8077/ (1 watching)"), "{detail}");
     drop(browser);
     let png = dir.path().join("live.png");
-    screenshot(&format!("{base}/"), &png, 2000);
+    // A live page polls for ever, and virtual time can stall behind it (seen once in CI):
+    // ?frames=N has it stop after N frames, a still.
+    screenshot(&format!("{base}/?frames=15"), &png, Wait::Virtual(5000));
     let [trunk, _] = count_colours(&png, &[TRUNK_RGB, NEAR_LEG_RGB])[..] else { unreachable!() };
     eprintln!("live screenshot: {trunk} trunk pixels");
     assert!(trunk > 8000, "the live page drew the trunk: {trunk} px");
