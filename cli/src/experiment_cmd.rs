@@ -238,7 +238,7 @@ fn paper_in(args: &PaperArgs, cfg: &bound_config::Config, dir: &Path) -> Result<
 /// The engines side by side: one row per template and engine, then each engine's summary.
 fn engines_md(both: &Value) -> String {
     let mut md = String::from("# The paper's experiment in two engines\n\n");
-    md += "| template | engine | top tracked m/s (command) | highest m/s | fell at s | pitch amplitude rad | fastest joint rad/s | joint speed p99.9 rad/s | leg contact steps | CoT |\n|---|---|---|---|---|---|---|---|---|---|\n";
+    md += "| template | engine | top tracked m/s (command) | highest m/s | fell at s | pitch amplitude rad | fastest joint rad/s | joint speed p99.9 rad/s | which, and p99.9 swing / stance | leg contact steps | CoT |\n|---|---|---|---|---|---|---|---|---|---|---|\n";
     let engines = both["engines"].as_object().cloned().unwrap_or_default();
     for (name, _, _) in PAPER {
         for (engine, s) in &engines {
@@ -251,12 +251,13 @@ fn engines_md(both: &Value) -> String {
                 _ => "none".to_string(),
             };
             md += &format!(
-                "| {name} | {engine} | {tracked} | {} | {} | {} | {} | {} | {} | {} |\n",
+                "| {name} | {engine} | {tracked} | {} | {} | {} | {} | {} | {} | {} | {} |\n",
                 fmt(&t["reached_mps"], 2),
                 fmt(&t["fell_at_s"], 1),
                 fmt(&t["pitch_amp_rad"], 3),
                 fmt(&t["max_joint_speed_radps"], 1),
                 fmt(&t["joint_speed_p999_radps"], 1),
+                fastest_joint_note(t),
                 t["leg_contact_steps"],
                 fmt(&t["cot"], 2),
             );
@@ -297,6 +298,11 @@ fn summary_json(
                 "top_command_mps": f.top_command_mps,
                 "max_joint_speed_radps": f.max_joint_speed_radps,
                 "joint_speed_p999_radps": f.joint_speed_p999_radps,
+                "joint_speed_p999_swing_radps": f.joint_speed_p999_swing_radps,
+                "joint_speed_p999_stance_radps": f.joint_speed_p999_stance_radps,
+                "fastest_joint": f.fastest_joint.as_ref().map(|j| json!({
+                    "joint": j.joint, "leg_in": j.leg_in, "t_s": j.t_s, "speed_radps": j.speed_radps,
+                })),
                 "leg_contact_steps": r.leg_contact_steps,
                 "cot": f.cot,
                 "hip_rmse_front_m": f.hip_rmse_front_m,
@@ -361,6 +367,16 @@ fn command_text(args: &PaperArgs) -> String {
     }
 }
 
+/// "RR_thigh in swing at 71.2 s; 27.1 / 18.0": which joint was fastest, and the p99.9 by phase.
+fn fastest_joint_note(t: &serde_json::Value) -> String {
+    let j = &t["fastest_joint"];
+    let which = match j["joint"].as_str() {
+        Some(name) => format!("{name} in {} at {} s", j["leg_in"].as_str().unwrap_or("?"), fmt(&j["t_s"], 1)),
+        None => "-".to_string(),
+    };
+    format!("{which}; {} / {}", fmt(&t["joint_speed_p999_swing_radps"], 1), fmt(&t["joint_speed_p999_stance_radps"], 1))
+}
+
 fn fmt(v: &Value, digits: usize) -> String {
     v.as_f64().map_or("-".into(), |x| format!("{x:.digits$}"))
 }
@@ -395,14 +411,14 @@ fn summary_md(s: &Value) -> String {
         set["command"].as_str().unwrap_or(""),
         set["tracking"].as_str().unwrap_or("")
     );
-    md += "| template | top tracked speed m/s (command) | paper (Gazebo) | highest speed m/s | fell at s | pitch amplitude rad | pitch mean rad | paper pitch | peak Fz front / rear N (10 ms mean) | fastest joint rad/s (p99.9) | leg contact steps | CoT |\n|---|---|---|---|---|---|---|---|---|---|---|---|\n";
+    md += "| template | top tracked speed m/s (command) | paper (Gazebo) | highest speed m/s | fell at s | pitch amplitude rad | pitch mean rad | paper pitch | peak Fz front / rear N (10 ms mean) | fastest joint rad/s (p99.9) | which, and p99.9 swing / stance | leg contact steps | CoT |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|\n";
     for (name, paper_speed, paper_pitch) in PAPER {
         let t = &s["templates"][name];
         if t.is_null() {
             continue;
         }
         md += &format!(
-            "| {name} | {} ({}) | {paper_speed} | {} | {} | {} | {} | {paper_pitch} | {} / {} ({} / {}) | {} ({}) | {} | {} |\n",
+            "| {name} | {} ({}) | {paper_speed} | {} | {} | {} | {} | {paper_pitch} | {} / {} ({} / {}) | {} ({}) | {} | {} | {} |\n",
             fmt(&t["top_speed_mps"], 2),
             fmt(&t["top_command_mps"], 2),
             fmt(&t["reached_mps"], 2),
@@ -415,6 +431,7 @@ fn summary_md(s: &Value) -> String {
             fmt(&t["peak_fz_rear_10ms_n"], 0),
             fmt(&t["max_joint_speed_radps"], 1),
             fmt(&t["joint_speed_p999_radps"], 1),
+            fastest_joint_note(t),
             t["leg_contact_steps"],
             fmt(&t["cot"], 2),
         );
@@ -514,5 +531,55 @@ fn draw(dir: &Path, runs: &[(TemplateRun, Series, Figures)]) -> Result<()> {
     let grf_panels: Vec<(&str, &str, &[Line])> =
         grf.iter().zip(&grf_lines).map(|((t, _, _), l)| (t.as_str(), "vertical GRF (N)", l.as_slice())).collect();
     report_cmd::panels(&dir.join("fig5_grf.png"), (960, 900), &grf_panels)?;
-    Ok(())
+    draw_joint_speeds(dir, runs)
+}
+
+/// Bins of forward speed for the joint-speed figure, m/s, and the samples a bin needs.
+const SPEED_BIN_MPS: f64 = 0.25;
+const MIN_BIN_SAMPLES: usize = 200;
+
+/// `fig6_joint_speed.png`: per template, the 99.9th percentile of the fastest joint among
+/// the legs in swing and among those in stance, against the stride-averaged speed, beside
+/// the joints' velocity limit (URDF).
+fn draw_joint_speeds(dir: &Path, runs: &[(TemplateRun, Series, Figures)]) -> Result<()> {
+    let robot = bound_model::Robot::a1();
+    let limit =
+        bound_model::Leg::ALL.iter().flat_map(|&l| robot.leg_limits_velocity_radps(l)).fold(f64::INFINITY, f64::min);
+    let rows: Vec<(String, [Vec<(f64, f64)>; 3])> = runs
+        .iter()
+        .map(|(r, s, f)| {
+            let by = |series: &[(f64, f64)]| {
+                bound_stack::evaluation::quantile_by_speed(
+                    series,
+                    &f.stride_speed,
+                    0.0,
+                    SPEED_BIN_MPS,
+                    0.999,
+                    MIN_BIN_SAMPLES,
+                )
+            };
+            let (swing, stance) = (by(&s.joint_speed_swing), by(&s.joint_speed_stance));
+            let ends = [swing.first(), swing.last()].map(|p| p.map_or(0.0, |p| p.0));
+            let title = format!("{}: fastest joint, 99.9th percentile per {SPEED_BIN_MPS} m/s of speed", r.name);
+            (title, [swing, stance, vec![(ends[0], limit), (ends[1], limit)]])
+        })
+        .collect();
+    let lines: Vec<[Line; 3]> = rows
+        .iter()
+        .map(|(_, [sw, st, lim])| {
+            [
+                ("legs in swing", sw.as_slice(), BLUE, false),
+                ("legs in stance", st.as_slice(), GREEN, false),
+                ("velocity limit (URDF)", lim.as_slice(), RED, false),
+            ]
+        })
+        .collect();
+    let panels: Vec<(&str, &str, &[Line])> =
+        rows.iter().zip(&lines).map(|((t, _), l)| (t.as_str(), "|dq| (rad/s)", l.as_slice())).collect();
+    report_cmd::panels_against(
+        &dir.join("fig6_joint_speed.png"),
+        (960, 900),
+        "stride-averaged forward speed (m/s)",
+        &panels,
+    )
 }

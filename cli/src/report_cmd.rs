@@ -60,14 +60,20 @@ fn plot(path: &Path, title: &str, y_label: &str, lines: &[Line]) -> Result<()> {
     panels(path, SIZE, &[(title, y_label, lines)])
 }
 
-/// One PNG of `size` with panels stacked top to bottom, each `(title, y label, lines)`.
+/// One PNG of `size` with panels stacked top to bottom, each `(title, y label, lines)`,
+/// against time.
 pub fn panels(path: &Path, size: (u32, u32), panels: &[(&str, &str, &[Line])]) -> Result<()> {
+    panels_against(path, size, "time (s)", panels)
+}
+
+/// [`panels`] against `x_label` instead of time.
+pub fn panels_against(path: &Path, size: (u32, u32), x_label: &str, panels: &[(&str, &str, &[Line])]) -> Result<()> {
     register_font()?;
     let root = BitMapBackend::new(path, size).into_drawing_area();
     root.fill(&WHITE)?;
     let areas = root.split_evenly((panels.len(), 1));
     for (area, (title, y_label, lines)) in areas.iter().zip(panels) {
-        panel(area, title, y_label, lines)?;
+        panel(area, title, x_label, y_label, lines)?;
     }
     root.present().with_context(|| format!("cannot write {}", path.display()))?;
     Ok(())
@@ -76,6 +82,7 @@ pub fn panels(path: &Path, size: (u32, u32), panels: &[(&str, &str, &[Line])]) -
 fn panel<DB: DrawingBackend>(
     area: &DrawingArea<DB, plotters::coord::Shift>,
     title: &str,
+    x_label: &str,
     y_label: &str,
     lines: &[Line],
 ) -> Result<()>
@@ -93,7 +100,7 @@ where
         .x_label_area_size(40)
         .y_label_area_size(60)
         .build_cartesian_2d(x0..x1, y0..y1)?;
-    chart.configure_mesh().x_desc("time (s)").y_desc(y_label).label_style(("sans-serif", 14)).draw()?;
+    chart.configure_mesh().x_desc(x_label).y_desc(y_label).label_style(("sans-serif", 14)).draw()?;
     for (name, data, color, dots) in lines {
         let style = ShapeStyle::from(color).stroke_width(2);
         if *dots {

@@ -257,6 +257,11 @@ impl Robot {
         Leg::ALL.iter().map(|&l| height(l)).sum::<f64>() / Leg::ALL.len() as f64
     }
 
+    /// Velocity limits of a leg's joints (URDF), rad/s: hip, thigh, calf.
+    pub fn leg_limits_velocity_radps(&self, leg: Leg) -> [f64; 3] {
+        self.leg(leg).joints.map(|j| self.joints[j].velocity_radps)
+    }
+
     /// Joint limits of a leg, rad, `(lower, upper)` for hip, thigh, calf.
     pub fn leg_limits(&self, leg: Leg) -> [(f64, f64); 3] {
         self.leg(leg).joints.map(|j| (self.joints[j].lower_rad, self.joints[j].upper_rad))

@@ -102,6 +102,9 @@ pub struct PlannerConfig {
     pub inertia: InertiaSource,
     pub infeasible_force_fraction: f64,
     pub swing_height_m: f64,
+    pub swing_ramp: f64,
+    pub swing_within_joint_limits: bool,
+    pub swing_joint_speed_margin: f64,
     pub raibert_kx_front: f64,
     pub raibert_kx_rear: f64,
     pub raibert_ky: f64,
@@ -127,6 +130,12 @@ impl PlannerConfig {
         }
         if !(p.max_speed_mps.is_finite() && p.max_speed_mps > 0.0) {
             return Err(bad("max_speed_mps must be a finite number > 0"));
+        }
+        if !(p.swing_joint_speed_margin > 0.0 && p.swing_joint_speed_margin <= 1.5) {
+            return Err(bad("swing_joint_speed_margin must be in (0, 1.5]"));
+        }
+        if !(0.05..=0.5).contains(&p.swing_ramp) {
+            return Err(bad("swing_ramp must be in [0.05, 0.5] (0.5: the cycloid)"));
         }
         if p.max_normal_force_n > 0.0 && p.max_normal_force_n < p.min_normal_force_n {
             return Err(bad("max_normal_force_n is below min_normal_force_n"));

@@ -59,6 +59,8 @@ pub struct PlannerStats {
     pub resets: u64,
     /// USER_COMMANDs rejected (non-finite, unknown, out of range); the last valid one stayed.
     pub rejected_commands: u64,
+    /// Swings whose every profile was predicted past the joints' velocity limits.
+    pub swings_past_joint_limits: u64,
 }
 
 /// An estimate this little older than the last one planned from (or of its
@@ -83,6 +85,10 @@ pub struct Planner {
     /// When each pair last touched down (estimate clock), s.
     touchdown_t: [f64; 2],
     swing_start: [Option<Vector3<f64>>; 4],
+    /// Each swing's speed profile, chosen at its lift-off ([`crate::joint_speed`]).
+    swing_ramp: [Option<f64>; 4],
+    /// The robot, for the joint rates a swing asks for.
+    robot: Robot,
     f_prev: [Vector3<f64>; 4],
     yaw_des: Option<f64>,
     last_utime: Option<i64>,
@@ -181,6 +187,8 @@ impl Planner {
             front_touchdown_t: 0.0,
             touchdown_t: [0.0; 2],
             swing_start: [None; 4],
+            swing_ramp: [None; 4],
+            robot: robot.clone(),
             f_prev: [Vector3::zeros(); 4],
             yaw_des: None,
             last_utime: None,
@@ -322,6 +330,7 @@ impl Planner {
         for i in 0..4 {
             if self.prev_stance[i] && !stance[i] || self.swing_start[i].is_none() {
                 self.swing_start[i] = Some(feet[i]);
+                self.swing_ramp[i] = None;
             }
         }
         self.prev_stance = stance;
@@ -402,8 +411,54 @@ impl Planner {
             put(&mut plan.swing_start_world_m[i], &start);
             put(&mut plan.swing_end_world_m[i], &end);
             plan.swing_height_m[i] = self.cfg.swing_height_m as f32;
+            let ramp = match self.swing_ramp[i] {
+                Some(r) => r,
+                None => {
+                    let hip_v = v + w.cross(&(r * self.model.hips_body_m[i]));
+                    let t_s = 1.0 / phases[i].rate_hz.max(1e-3);
+                    let chosen = self.choose_ramp(leg, &p, &r, &hip_v, &start, &end, t_s);
+                    *self.swing_ramp[i].insert(chosen)
+                }
+            };
+            plan.swing_ramp[i] = ramp as f32;
         }
         plan
+    }
+
+    /// The speed profile of a swing starting now: the cycloid's ramp (`swing_ramp`), or
+    /// with `swing_within_joint_limits` the smoothest that keeps the predicted joint rates
+    /// within the URDF's velocity limits (times `swing_joint_speed_margin`).
+    #[allow(clippy::too_many_arguments)]
+    fn choose_ramp(
+        &mut self,
+        leg: Leg,
+        p: &Vector3<f64>,
+        r: &Rotation3<f64>,
+        hip_v: &Vector3<f64>,
+        start: &Vector3<f64>,
+        end: &Vector3<f64>,
+        duration_s: f64,
+    ) -> f64 {
+        if !self.cfg.swing_within_joint_limits {
+            return self.cfg.swing_ramp;
+        }
+        let limit = self.robot.leg_limits_velocity_radps(leg).into_iter().fold(f64::INFINITY, f64::min);
+        let swing = crate::joint_speed::Swing {
+            robot: &self.robot,
+            leg,
+            p_base_m: *p,
+            r_base: *r,
+            v_hip_mps: *hip_v,
+            start_m: *start,
+            end_m: *end,
+            height_m: self.cfg.swing_height_m,
+            duration_s,
+        };
+        let (ramp, peak) = swing.ramp_within(self.cfg.swing_ramp, limit * self.cfg.swing_joint_speed_margin);
+        if peak > limit * self.cfg.swing_joint_speed_margin {
+            self.stats.swings_past_joint_limits += 1;
+        }
+        ramp
     }
 
     fn pair_hip_world(&self, p: &Vector3<f64>, r: &Rotation3<f64>, pair: &[usize; 2]) -> Vector3<f64> {

@@ -2,25 +2,64 @@
 
 use crate::config::PlannerConfig;
 use nalgebra::Vector3;
-use std::f64::consts::TAU;
+use std::f64::consts::{PI, TAU};
+
+/// Progress along the swing, 0 to 1, and its derivative, at swing phase `s`:
+/// the speed rises over the first `ramp` of the swing, holds, and falls over
+/// the last `ramp`, each ramp a raised cosine (so the acceleration is
+/// continuous and zero at lift-off and touchdown). `ramp = 0.5` is the
+/// cycloid, 2πs - sin 2πs over 2π, whose peak speed is twice the mean;
+/// smaller ramps lower the peak to 1/(1 - ramp) of the mean (ramp 0.25: 1.33),
+/// for the same start, end and time. The authors' swing is the cycloid
+/// (control.md); a foot that moves at the speed it needs for longer turns the
+/// joints slower (issue 15: at 4 m/s the cycloid's peak needs 32 rad/s, an A1 gives 21).
+pub fn progress(s: f64, ramp: f64) -> (f64, f64) {
+    let s = s.clamp(0.0, 1.0);
+    let a = ramp.clamp(MIN_RAMP, 0.5);
+    // Peak speed (of progress per unit phase): the profile's area is 1.
+    let peak = 1.0 / (1.0 - a);
+    // Progress over one ramp of length a that rises as a raised cosine: a peak / 2.
+    let ramp_up = |t: f64| peak * (t - a / PI * (PI * t / a).sin()) / 2.0;
+    let speed_up = |t: f64| peak * (1.0 - (PI * t / a).cos()) / 2.0;
+    if s < a {
+        (ramp_up(s), speed_up(s))
+    } else if s <= 1.0 - a {
+        (ramp_up(a) + peak * (s - a), peak)
+    } else {
+        let left = 1.0 - s;
+        (1.0 - ramp_up(left), speed_up(left))
+    }
+}
+
+/// Ramps shorter than this are taken as this (a step in speed would need unbounded force).
+const MIN_RAMP: f64 = 0.05;
 
 /// Foot position and its derivative with respect to the swing phase `s`
-/// (multiply by the phase rate for a velocity) on a cycloid from `start` to
-/// `end` with apex `height_m`: xy = start + D (2πs - sin 2πs)/2π,
-/// z = start_z + Dz s + h (1 - cos 2πs)/2.
-pub fn cycloid(start: &Vector3<f64>, end: &Vector3<f64>, height_m: f64, s: f64) -> (Vector3<f64>, Vector3<f64>) {
+/// (multiply by the phase rate for a velocity) from `start` to `end`, with
+/// apex `height_m`: along the line by [`progress`] with `ramp`, and
+/// z = start_z + Dz u + h (1 - cos 2πs)/2 on top.
+pub fn swing_curve(
+    start: &Vector3<f64>,
+    end: &Vector3<f64>,
+    height_m: f64,
+    ramp: f64,
+    s: f64,
+) -> (Vector3<f64>, Vector3<f64>) {
     let s = s.clamp(0.0, 1.0);
     let d = end - start;
-    let u = (TAU * s - (TAU * s).sin()) / TAU;
-    let du = 1.0 - (TAU * s).cos();
-    let p = Vector3::new(
-        start.x + d.x * u,
-        start.y + d.y * u,
-        start.z + d.z * u + height_m * (1.0 - (TAU * s).cos()) / 2.0,
-    );
-    let v = Vector3::new(d.x * du, d.y * du, d.z * du + height_m * TAU * (TAU * s).sin() / 2.0);
-    (p, v)
+    let (u, du) = progress(s, ramp);
+    let lift = height_m * (1.0 - (TAU * s).cos()) / 2.0;
+    let dlift = height_m * TAU * (TAU * s).sin() / 2.0;
+    (start + d * u + Vector3::new(0.0, 0.0, lift), d * du + Vector3::new(0.0, 0.0, dlift))
 }
+
+/// The authors' cycloid: [`swing_curve`] with ramps of half the swing.
+pub fn cycloid(start: &Vector3<f64>, end: &Vector3<f64>, height_m: f64, s: f64) -> (Vector3<f64>, Vector3<f64>) {
+    swing_curve(start, end, height_m, CYCLOID_RAMP, s)
+}
+
+/// The ramp fraction at which [`progress`] is the cycloid.
+pub const CYCLOID_RAMP: f64 = 0.5;
 
 /// The Raibert foothold offset from the hip along one axis, unitree_guide form:
 /// v (1 - phase) T_sw + v T_st / 2 + k (v - v_des).
@@ -57,6 +96,33 @@ mod tests {
             let h = 1e-6;
             let fd = (cycloid(&a, &b, 0.08, s + h).0 - cycloid(&a, &b, 0.08, s - h).0) / (2.0 * h);
             assert!((cycloid(&a, &b, 0.08, s).1 - fd).norm() < 1e-6);
+        }
+    }
+
+    #[test]
+    fn a_half_ramp_is_the_cycloid_and_shorter_ramps_lower_the_peak() {
+        for i in 0..=200 {
+            let s = i as f64 / 200.0;
+            let (u, du) = progress(s, CYCLOID_RAMP);
+            let cyc = (TAU * s - (TAU * s).sin()) / TAU;
+            assert!((u - cyc).abs() < 1e-12 && (du - (1.0 - (TAU * s).cos())).abs() < 1e-12, "s {s}");
+        }
+        for ramp in [0.1, 0.25, 0.4] {
+            let (u0, d0) = progress(0.0, ramp);
+            let (u1, d1) = progress(1.0, ramp);
+            assert!(u0.abs() < 1e-12 && (u1 - 1.0).abs() < 1e-12 && d0.abs() < 1e-12 && d1.abs() < 1e-12);
+            let peak = (0..=1000).map(|i| progress(i as f64 / 1000.0, ramp).1).fold(0.0, f64::max);
+            assert!((peak - 1.0 / (1.0 - ramp)).abs() < 1e-9, "ramp {ramp}: peak {peak}");
+            let mut last = 0.0;
+            for i in 1..1000 {
+                let s = i as f64 / 1000.0;
+                let (u, du) = progress(s, ramp);
+                assert!(u >= last, "progress never goes back");
+                last = u;
+                let h = 1e-6;
+                let fd = (progress(s + h, ramp).0 - progress(s - h, ramp).0) / (2.0 * h);
+                assert!((du - fd).abs() < 1e-5, "ramp {ramp} s {s}: {du} vs {fd}");
+            }
         }
     }
 

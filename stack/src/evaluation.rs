@@ -58,6 +58,28 @@ pub struct Series {
     pub height: Vec<(f64, f64)>,
     /// The fastest joint's |dq| (A1_STATE), rad/s.
     pub joint_speed: Vec<(f64, f64)>,
+    /// Beside each `joint_speed` sample: which joint (A1_STATE order), and whether its leg
+    /// was in stance in the plan in force.
+    pub fastest_joint: Vec<(usize, bool)>,
+    /// The fastest joint's |dq| among the legs in swing, and among those in stance, rad/s.
+    pub joint_speed_swing: Vec<(f64, f64)>,
+    pub joint_speed_stance: Vec<(f64, f64)>,
+}
+
+/// The joints in A1_STATE order (legs FR, FL, RR, RL; hip, thigh, calf).
+pub const JOINT_NAMES: [&str; 12] = [
+    "FR_hip", "FR_thigh", "FR_calf", "FL_hip", "FL_thigh", "FL_calf", "RR_hip", "RR_thigh", "RR_calf", "RL_hip",
+    "RL_thigh", "RL_calf",
+];
+
+/// What the fastest joint was doing at its fastest.
+#[derive(Debug, Clone, PartialEq)]
+pub struct FastestJoint {
+    pub joint: &'static str,
+    /// "stance" or "swing", by the plan in force.
+    pub leg_in: &'static str,
+    pub t_s: f64,
+    pub speed_radps: f64,
 }
 
 fn secs(utime: i64) -> f64 {
@@ -70,6 +92,7 @@ pub fn read_series(log: &Path) -> Result<Series, EvaluationError> {
     let hips: Vec<Vector3<f64>> = bound_model::Leg::ALL.iter().map(|&l| robot.leg(l).hip_position()).collect();
     let (front_hip, rear_hip) = ((hips[0] + hips[1]) / 2.0, (hips[2] + hips[3]) / 2.0);
     let mut s = Series::default();
+    let mut stance = [true; 4];
     let path = log.display().to_string();
     let reader = LogReader::open(log).map_err(|cause| EvaluationError::Log { path: path.clone(), cause })?;
     for ev in reader {
@@ -87,8 +110,20 @@ pub fn read_series(log: &Path) -> Result<Series, EvaluationError> {
                 if let Ok(a) = A1State::decode(&ev.data) {
                     let w: f32 = a.tau_est.iter().zip(&a.dq).map(|(t, d)| (t * d).abs()).sum();
                     s.power.push((secs(a.utime), w.into()));
-                    let fastest = a.dq.iter().fold(0.0f32, |m, d| m.max(d.abs()));
-                    s.joint_speed.push((secs(a.utime), fastest.into()));
+                    let t = secs(a.utime);
+                    let (mut joint, mut fastest) = (0, 0.0f32);
+                    let (mut in_swing, mut in_stance) = (0.0f32, 0.0f32);
+                    for (j, d) in a.dq.iter().map(|d| d.abs()).enumerate() {
+                        if d > fastest {
+                            (joint, fastest) = (j, d);
+                        }
+                        let slot = if stance[j / 3] { &mut in_stance } else { &mut in_swing };
+                        *slot = slot.max(d);
+                    }
+                    s.joint_speed.push((t, fastest.into()));
+                    s.fastest_joint.push((joint, stance[joint / 3]));
+                    s.joint_speed_swing.push((t, in_swing.into()));
+                    s.joint_speed_stance.push((t, in_stance.into()));
                 }
             }
             channels::SIM_TRUTH => {
@@ -106,6 +141,7 @@ pub fn read_series(log: &Path) -> Result<Series, EvaluationError> {
             }
             channels::LEG_PLAN => {
                 let Ok(p) = LegPlan::decode(&ev.data) else { continue };
+                stance = p.stance;
                 let x = secs(p.utime);
                 if p.stance[0] && p.stance[1] {
                     s.hip_ref_front.push((x, f64::from(p.p_hip_des_world_m[0][2] + p.p_hip_des_world_m[1][2]) / 2.0));
@@ -154,6 +190,11 @@ pub struct Figures {
     pub max_joint_speed_radps: f64,
     /// 99.9th percentile of the fastest joint's |dq| over the window, rad/s.
     pub joint_speed_p999_radps: f64,
+    /// The same among the legs in swing, and among those in stance, rad/s.
+    pub joint_speed_p999_swing_radps: f64,
+    pub joint_speed_p999_stance_radps: f64,
+    /// Which joint was fastest in the window, when, and in which phase its leg was.
+    pub fastest_joint: Option<FastestJoint>,
     pub cot: f64,
     /// The highest stride-averaged speed, m/s.
     pub reached_mps: f64,
@@ -184,6 +225,29 @@ pub fn trailing_mean(series: &[(f64, f64)], window_s: f64) -> Vec<(f64, f64)> {
 pub fn at(series: &[(f64, f64)], t: f64) -> Option<f64> {
     let i = series.partition_point(|p| p.0 <= t);
     (i > 0).then(|| series[i - 1].1)
+}
+
+/// The `q` quantile of `series` binned by the speed in force at each sample (`speed`, in
+/// time order), bins `bin_mps` wide from `from_s` on: `(bin centre, quantile)` for each bin
+/// with at least `min_samples`, in speed order.
+pub fn quantile_by_speed(
+    series: &[(f64, f64)],
+    speed: &[(f64, f64)],
+    from_s: f64,
+    bin_mps: f64,
+    q: f64,
+    min_samples: usize,
+) -> Vec<(f64, f64)> {
+    let mut bins: std::collections::BTreeMap<i64, Vec<f64>> = Default::default();
+    for &(t, y) in series.iter().filter(|p| p.0 >= from_s) {
+        if let Some(v) = at(speed, t).filter(|v| *v >= 0.0) {
+            bins.entry((v / bin_mps).floor() as i64).or_default().push(y);
+        }
+    }
+    bins.into_iter()
+        .filter(|(_, ys)| ys.len() >= min_samples)
+        .map(|(k, ys)| ((k as f64 + 0.5) * bin_mps, quantile(ys, q)))
+        .collect()
 }
 
 pub fn in_window(series: &[(f64, f64)], w: (f64, f64)) -> impl Iterator<Item = f64> + '_ {
@@ -225,6 +289,23 @@ pub fn top_tracked(speed: &[(f64, f64)], command: &[(f64, f64)]) -> (f64, (f64, 
     best
 }
 
+/// The fastest joint sample in `w`.
+fn fastest_joint(s: &Series, w: (f64, f64)) -> Option<FastestJoint> {
+    let (i, &(t, speed)) = s
+        .joint_speed
+        .iter()
+        .enumerate()
+        .filter(|(_, p)| p.0 >= w.0 && p.0 <= w.1)
+        .max_by(|a, b| a.1 .1.total_cmp(&b.1 .1))?;
+    let (joint, stance) = *s.fastest_joint.get(i)?;
+    Some(FastestJoint {
+        joint: JOINT_NAMES[joint],
+        leg_in: if stance { "stance" } else { "swing" },
+        t_s: t,
+        speed_radps: speed,
+    })
+}
+
 /// The figures of a run from its series.
 pub fn figures(s: &Series, fell_at: Option<f64>, stand_s: f64, period_s: f64, gravity_mps2: f64) -> Figures {
     let speed = trailing_mean(&s.speed, period_s);
@@ -259,6 +340,9 @@ pub fn figures(s: &Series, fell_at: Option<f64>, stand_s: f64, period_s: f64, gr
         top_command_mps: if top > 0.0 { at(&s.t_cmd, w.1).unwrap_or(0.0) } else { 0.0 },
         max_joint_speed_radps: in_window(&s.joint_speed, w).fold(0.0, f64::max),
         joint_speed_p999_radps: quantile(in_window(&s.joint_speed, w).collect(), 0.999),
+        joint_speed_p999_swing_radps: quantile(in_window(&s.joint_speed_swing, w).collect(), 0.999),
+        joint_speed_p999_stance_radps: quantile(in_window(&s.joint_speed_stance, w).collect(), 0.999),
+        fastest_joint: fastest_joint(s, w),
         // Not defined for a robot that is not moving forward.
         cot: if v >= MIN_TRACKED_MPS { mean(in_window(&s.power, w)) / (mass_kg * gravity_mps2 * v) } else { f64::NAN },
         reached_mps: speed.iter().map(|p| p.1).fold(0.0, f64::max),
@@ -325,6 +409,16 @@ pub fn peak_in(s: &Series, w: (f64, f64)) -> (f64, f64) {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn quantiles_are_binned_by_the_speed_in_force() {
+        // 1 kHz samples: the speed is 0.6 m/s for 1 s, then 1.2 m/s; the value is 10 then 20.
+        let speed: Vec<(f64, f64)> = (0..2000).map(|i| (i as f64 * 1e-3, if i < 1000 { 0.6 } else { 1.2 })).collect();
+        let y: Vec<(f64, f64)> = speed.iter().map(|&(t, v)| (t, if v < 1.0 { 10.0 } else { 20.0 })).collect();
+        let by = quantile_by_speed(&y, &speed, 0.0, 0.5, 0.999, 100);
+        assert_eq!(by, vec![(0.75, 10.0), (1.25, 20.0)]);
+        assert!(quantile_by_speed(&y, &speed, 0.0, 0.5, 0.999, 5000).is_empty(), "too few samples: no bin");
+    }
 
     #[test]
     fn top_tracked_speed_is_the_best_2_s_window_within_10_percent() {

@@ -5,7 +5,7 @@
 //! Modes, driven by `USER_COMMAND`: damping; stand up (a smooth joint
 //! interpolation from wherever the legs are to the stand pose, then hold);
 //! bound (track the planner: stance legs push with `-Jᵀ f` plus the eq 7
-//! compensation, swing legs follow the plan's cycloid with the eq 8 foot PD).
+//! compensation, swing legs follow the plan's swing curve (the authors' cycloid by default) with the eq 8 foot PD).
 //! Safety before everything: a non-finite or absurd state means damping; a
 //! plan older than `plan_stale_ms` is never tracked (the robot stands); a
 //! new state source or a jump in ticks (a live swap) resets the estimator and
@@ -22,7 +22,7 @@ pub mod process;
 pub use config::WbcConfig;
 
 use bound_model::{Leg, Robot, NUM_JOINTS};
-use bound_planner::swing::cycloid;
+use bound_planner::swing::swing_curve;
 use bound_types::bound::{A1Command, A1State, LegPlan, StateEstimate, UserCommand};
 use estimator::{leg_q, orientation, Estimator};
 use nalgebra::{Matrix3, Vector3};
@@ -436,10 +436,11 @@ impl Wbc {
                 self.stance_ticks[i] = 0;
                 let rate = f64::from(plan.phase_rate_hz[i]);
                 let phase = (f64::from(plan.phase[i]) + rate * since_plan_s).clamp(0.0, 1.0);
-                let (pd, dpd) = cycloid(
+                let (pd, dpd) = swing_curve(
                     &v3(&plan.swing_start_world_m[i]),
                     &v3(&plan.swing_end_world_m[i]),
                     plan.swing_height_m[i].into(),
+                    plan.swing_ramp[i].into(),
                     phase,
                 );
                 let vd = dpd * rate;
