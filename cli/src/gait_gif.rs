@@ -19,8 +19,6 @@ const SIZE: (u32, u32) = (640, 320);
 const SCALE_PX_PER_M: f64 = 400.0;
 /// The ground's height in the picture, px from the top.
 const GROUND_PX: i32 = 280;
-/// The trunk as drawn, its URDF collision box seen from the side (length, height), m.
-const TRUNK_M: (f64, f64) = (0.267, 0.114);
 /// Ground-force arrows: metres per newton.
 const FORCE_M_PER_N: f64 = 0.0004;
 const FOOT_RADIUS_PX: i32 = 5;
@@ -76,7 +74,8 @@ where
     for leg in [Leg::FL, Leg::RL] {
         draw_leg(root, robot, f, leg, far, &world, cx)?;
     }
-    let (l, h) = (TRUNK_M.0 / 2.0, TRUNK_M.1 / 2.0);
+    let trunk = bound_stack::scene::trunk_size_m(robot);
+    let (l, h) = (trunk.x / 2.0, trunk.z / 2.0);
     let corners: Vec<(i32, i32)> =
         [(l, h), (l, -h), (-l, -h), (-l, h)].iter().map(|&(x, z)| to_px(cx, &world(Vector3::new(x, 0.0, z)))).collect();
     root.draw(&Polygon::new(corners.clone(), RGBColor(230, 230, 230).filled()))?;
@@ -115,7 +114,7 @@ where
     let points = robot.leg(leg).joint_points(q).map(|p| world(p));
     let px: Vec<(i32, i32)> = points[1..].iter().map(|p| to_px(cx, p)).collect();
     // The hip's housing: the trunk's end to the thigh joint, then the thigh and the calf.
-    let x_end = TRUNK_M.0 / 2.0 * robot.leg(leg).hip_position().x.signum();
+    let x_end = bound_stack::scene::trunk_size_m(robot).x / 2.0 * robot.leg(leg).hip_position().x.signum();
     let trunk_end = to_px(cx, &world(Vector3::new(x_end, 0.0, 0.0)));
     root.draw(&PathElement::new(vec![trunk_end, px[0]], BLACK.stroke_width(3)))?;
     root.draw(&Circle::new(px[0], 5, BLACK.filled()))?;

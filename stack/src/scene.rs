@@ -66,12 +66,18 @@ pub struct SceneBuilder {
 
 /// The A1's trunk box (URDF) for a model without one, m.
 const FALLBACK_TRUNK_M: [f64; 3] = [0.267, 0.194, 0.114];
+
+/// The trunk as drawn (the view, gait.gif): the URDF's collision box (length, width,
+/// height), or the A1's for a model without one, m.
+pub fn trunk_size_m(robot: &Robot) -> Vector3<f64> {
+    robot.trunk_box_m().unwrap_or(Vector3::from(FALLBACK_TRUNK_M))
+}
 /// An estimate's contact at least this counts as a foot on the ground.
 const CONTACT_AT: f32 = 0.5;
 
 impl SceneBuilder {
     pub fn new(robot: Robot) -> SceneBuilder {
-        let size = robot.trunk_box_m().unwrap_or(Vector3::from(FALLBACK_TRUNK_M));
+        let size = trunk_size_m(&robot);
         SceneBuilder { robot, half_box_m: size / 2.0, state: None, truth: None, estimate: None, plan: None, user: None }
     }
 
