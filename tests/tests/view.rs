@@ -29,7 +29,7 @@ const TRUNK_RGB: [u8; 3] = [0x34, 0x49, 0x5e];
 const NEAR_LEG_RGB: [u8; 3] = [0x1f, 0x3c, 0x96];
 
 fn require_chromium() {
-    assert!(Path::new(CHROMIUM).exists(), "{CHROMIUM} is missing: ./bound installs Debian's chromium");
+    assert!(Path::new(CHROMIUM).exists(), "{CHROMIUM} is missing: ./bound test installs Debian's chromium");
 }
 
 /// `bound view ARGS --addr 127.0.0.1:0`, and the address it serves on (its first line).
