@@ -231,6 +231,7 @@ fn paper_in(args: &PaperArgs, cfg: &bound_config::Config, dir: &Path) -> Result<
     let md = summary_md(&summary);
     std::fs::write(dir.join("summary.md"), &md)?;
     draw(dir, &analysed)?;
+    draw_torque_speed(dir, &analysed, bound_sim::SimConfig::from_config(cfg)?.actuator)?;
     print!("{md}");
     Ok(summary)
 }
@@ -532,6 +533,42 @@ fn draw(dir: &Path, runs: &[(TemplateRun, Series, Figures)]) -> Result<()> {
         grf.iter().zip(&grf_lines).map(|((t, _, _), l)| (t.as_str(), "vertical GRF (N)", l.as_slice())).collect();
     report_cmd::panels(&dir.join("fig5_grf.png"), (960, 900), &grf_panels)?;
     draw_joint_speeds(dir, runs)
+}
+
+/// `fig7_torque_speed.png`: per template, each joint sample that drove in the top speed's
+/// window, |τ| against |dq|, beside the motor's driving limit in these conditions
+/// (`[sim] actuator`, bound_sim::actuator).
+fn draw_torque_speed(
+    dir: &Path,
+    runs: &[(TemplateRun, Series, Figures)],
+    model: bound_sim::actuator::ActuatorModel,
+) -> Result<()> {
+    let robot = bound_model::Robot::a1();
+    let joint = &robot.joints[robot.leg(bound_model::Leg::FR).joints[2]];
+    let (effort, velocity) = (joint.effort_nm, joint.velocity_radps);
+    let curve: Vec<(f64, f64)> = (0..=60)
+        .map(|i| {
+            let dq = i as f64 * velocity * 1.5 / 60.0;
+            (dq, bound_sim::actuator::driving_limit_nm(model, dq, effort, velocity))
+        })
+        .collect();
+    let rows: Vec<(String, Vec<(f64, f64)>)> = runs
+        .iter()
+        .map(|(r, s, f)| {
+            let (w0, w1) = f.top_window_s;
+            let points = s.driving.iter().filter(|p| p.0 >= w0 && p.0 <= w1).map(|p| (f64::from(p.1), f64::from(p.2)));
+            let title = format!("{}: driving torque against joint speed, {w0:.0}-{w1:.0} s (its window)", r.name);
+            (title, points.collect())
+        })
+        .collect();
+    let label = format!("motor limit ({model:?})");
+    let lines: Vec<[Line; 2]> = rows
+        .iter()
+        .map(|(_, pts)| [("joint samples", pts.as_slice(), BLUE, true), (label.as_str(), curve.as_slice(), RED, false)])
+        .collect();
+    let panels: Vec<(&str, &str, &[Line])> =
+        rows.iter().zip(&lines).map(|((t, _), l)| (t.as_str(), "|torque| (N m)", l.as_slice())).collect();
+    report_cmd::panels_against(&dir.join("fig7_torque_speed.png"), (960, 900), "|joint speed| (rad/s)", &panels)
 }
 
 /// Bins of forward speed for the joint-speed figure, m/s, and the samples a bin needs.

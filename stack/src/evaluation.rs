@@ -64,6 +64,9 @@ pub struct Series {
     /// The fastest joint's |dq| among the legs in swing, and among those in stance, rad/s.
     pub joint_speed_swing: Vec<(f64, f64)>,
     pub joint_speed_stance: Vec<(f64, f64)>,
+    /// Every joint sample that drove (τ·dq > 0): (time s, |dq| rad/s, |τ| N m), for the
+    /// torque against the motor's curve.
+    pub driving: Vec<(f64, f32, f32)>,
 }
 
 /// The joints in A1_STATE order (legs FR, FL, RR, RL; hip, thigh, calf).
@@ -122,6 +125,8 @@ pub fn read_series(log: &Path) -> Result<Series, EvaluationError> {
                     }
                     s.joint_speed.push((t, fastest.into()));
                     s.fastest_joint.push((joint, stance[joint / 3]));
+                    let driving = a.tau_est.iter().zip(&a.dq).filter(|(tau, dq)| *tau * *dq > 0.0);
+                    s.driving.extend(driving.map(|(tau, dq)| (t, dq.abs(), tau.abs())));
                     s.joint_speed_swing.push((t, in_swing.into()));
                     s.joint_speed_stance.push((t, in_stance.into()));
                 }
