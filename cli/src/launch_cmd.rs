@@ -290,14 +290,25 @@ impl Supervisor {
 /// Where to look and how to drive: the view's address if the file starts one, and teleop.
 fn say_how_to_use(file: &LaunchFile) {
     let view = file.process.iter().find(|p| p.program.is_none() && p.command.first().is_some_and(|c| c == "view"));
+    let isolated = std::env::var_os(bound_bus::isolation::ISOLATED_ENV).is_some();
+    let pid = std::process::id();
     if let Some(v) = view {
         let addr = v.command.iter().position(|a| a == "--addr").and_then(|i| v.command.get(i + 1));
-        eprintln!(
-            "launch: watch it at http://{}/ (bound view)",
-            addr.map_or(crate::view::DEFAULT_ADDR, |a| a.as_str())
-        );
+        let addr = addr.map_or(crate::view::DEFAULT_ADDR, |a| a.as_str());
+        eprintln!("launch: watch it at http://{addr}/ (bound view)");
+        if isolated {
+            eprintln!(
+                "launch: isolated, so the view serves inside this namespace only: open it with \
+                 sudo nsenter -t {pid} -n <browser> http://{addr}/, or launch without --isolated \
+                 (the bus's ttl=0 keeps multicast on this machine)"
+            );
+        }
     }
-    eprintln!("launch: drive it with `bound teleop` (s stand, b bound, up/down speed, space e-stop)");
+    if isolated {
+        eprintln!("launch: drive it with `sudo nsenter -t {pid} -n ./bound teleop` (s stand, b bound, up/down speed, space e-stop)");
+    } else {
+        eprintln!("launch: drive it with `bound teleop` (s stand, b bound, up/down speed, space e-stop)");
+    }
 }
 
 pub fn run(url: Option<&str>, args: LaunchArgs) -> Result<()> {

@@ -171,6 +171,7 @@ fn the_live_view_keeps_up_with_the_bus() {
     let said = dir.path().join("launch.err");
     let launch_err = std::fs::File::create(&said).unwrap();
     let launch = start(bound_on(url).args(["launch", "sim", "--run-dir"]).arg(dir.path()).stderr(launch_err));
+    let launch_pid = launch.0.id();
     let base = "http://127.0.0.1:8077";
     let t0 = Instant::now();
     while std::net::TcpStream::connect("127.0.0.1:8077").is_err() {
@@ -222,7 +223,11 @@ fn the_live_view_keeps_up_with_the_bus() {
     assert!(trunk > 8000, "the live page drew the trunk: {trunk} px");
     drop(launch);
     let said = std::fs::read_to_string(&said).unwrap();
-    for line in ["launch: watch it at http://127.0.0.1:8077/ (bound view)", "launch: drive it with `bound teleop`"] {
+    // The suite runs isolated (BOUND_ISOLATED): the launch says how to reach the view and the bus.
+    let pid = launch_pid;
+    let reach = format!("sudo nsenter -t {pid} -n <browser> http://127.0.0.1:8077/");
+    let drive = format!("launch: drive it with `sudo nsenter -t {pid} -n ./bound teleop`");
+    for line in ["launch: watch it at http://127.0.0.1:8077/ (bound view)", reach.as_str(), drive.as_str()] {
         assert!(said.contains(line), "the launch says {line:?}:\n{said}");
     }
 }
