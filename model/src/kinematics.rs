@@ -20,6 +20,19 @@ const LIMIT_SLACK_RAD: f64 = 1e-9;
 const SHAPE_EPS: f64 = 1e-12;
 const NUMERIC_IK_ITERATIONS: usize = 100;
 
+/// Below this |det J| a leg's foot Jacobian is taken as singular (the leg stretched), m³.
+pub const MIN_FOOT_JACOBIAN_DET: f64 = 1e-5;
+
+/// The inverse of a foot Jacobian (body frame), or `None` near a singular leg
+/// (|det J| at most [`MIN_FOOT_JACOBIAN_DET`]): foot velocities to joint rates.
+pub fn foot_jacobian_inverse(jac: &Matrix3<f64>) -> Option<Matrix3<f64>> {
+    if jac.determinant().abs() > MIN_FOOT_JACOBIAN_DET {
+        jac.try_inverse()
+    } else {
+        None
+    }
+}
+
 /// The chain of one leg, from the body frame to the foot.
 #[derive(Debug, Clone)]
 pub struct LegChain {

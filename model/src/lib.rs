@@ -28,7 +28,7 @@ mod mass;
 mod robot;
 
 pub use error::{IkError, ModelError};
-pub use kinematics::LegChain;
+pub use kinematics::{foot_jacobian_inverse, LegChain, MIN_FOOT_JACOBIAN_DET};
 pub use leg::{Leg, JOINTS_PER_LEG, NUM_JOINTS};
 pub use mass::MassProperties;
 pub use robot::{Collision, Joint, JointKind, Link, Robot, Shape};

@@ -20,8 +20,6 @@ pub const RAMPS: [f64; 5] = [0.5, 0.4, 0.3, 0.2, 0.1];
 /// Swing phases at which the joint rates are predicted (the profile's fastest stretch
 /// lies between its ramps; the lift is fastest at a quarter and three quarters).
 const SAMPLES: [f64; 7] = [0.1, 0.2, 0.3, 0.5, 0.7, 0.8, 0.9];
-/// Below this |det J| a pose is taken as singular and not predicted from, m³.
-const MIN_JACOBIAN_DET: f64 = 1e-5;
 
 /// One planned swing, world frame.
 #[derive(Debug, Clone, Copy)]
@@ -51,11 +49,9 @@ impl Swing<'_> {
                 let foot_body = rt * (p - base);
                 let v_rel_body = rt * (dp / self.duration_s - self.v_hip_mps);
                 let q = self.robot.inverse_kinematics(self.leg, &foot_body).ok()?;
+                // A singular (stretched) pose is not predicted from.
                 let j = self.robot.foot_jacobian(self.leg, q);
-                if j.determinant().abs() < MIN_JACOBIAN_DET {
-                    return None;
-                }
-                let dq = j.try_inverse()? * v_rel_body;
+                let dq = bound_model::foot_jacobian_inverse(&j)? * v_rel_body;
                 Some(dq.amax())
             })
             .fold(0.0, f64::max)

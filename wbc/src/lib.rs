@@ -96,6 +96,8 @@ pub struct Wbc {
     /// The standing hip height held now, m: 0 for the stand pose itself, else moving
     /// toward the operator's `body_height_m` at `stand_height_rate_mps`.
     stand_height_m: f64,
+    /// The stand pose's own hip height (the model's), m.
+    stand_pose_height_m: f64,
     effort_nm: [f64; NUM_JOINTS],
     last_source: Option<String>,
     last_tick: Option<i64>,
@@ -121,11 +123,8 @@ fn joint_rates(
     foot_body: &Vector3<f64>,
 ) -> Vector3<f64> {
     let f_dot = v_rel_body - w_body.cross(foot_body);
-    jac.try_inverse().filter(|_| jac.determinant().abs() > MIN_JACOBIAN_DET).map_or(Vector3::zeros(), |inv| inv * f_dot)
+    bound_model::foot_jacobian_inverse(jac).map_or(Vector3::zeros(), |inv| inv * f_dot)
 }
-
-/// Below this |det J| a leg is taken as singular (stretched), m³.
-const MIN_JACOBIAN_DET: f64 = 1e-5;
 
 fn v3(a: &[f32; 3]) -> Vector3<f64> {
     Vector3::new(a[0].into(), a[1].into(), a[2].into())
@@ -134,6 +133,7 @@ fn v3(a: &[f32; 3]) -> Vector3<f64> {
 impl Wbc {
     pub fn new(cfg: WbcConfig, robot: Robot) -> Wbc {
         let effort_nm = std::array::from_fn(|i| robot.leg_effort_nm(Leg::ALL[i / 3])[i % 3]);
+        let stand_pose_height_m = robot.stand_hip_height_m();
         Wbc {
             estimator: Estimator::new(cfg.clone()),
             gate: bound_planner::CommandGate::new(cfg.command_limits),
@@ -142,6 +142,7 @@ impl Wbc {
             mode: Mode::Damping,
             stand_q: bound_model::stand_q_all(),
             stand_height_m: 0.0,
+            stand_pose_height_m,
             effort_nm,
             last_source: None,
             last_tick: None,
@@ -337,7 +338,7 @@ impl Wbc {
     /// Moves the standing height toward the operator's, at `stand_height_rate_mps`
     /// (0, the stand pose's own height, when the operator asks for none).
     fn follow_height(&mut self, cmd: &UserCommand) {
-        let default = self.robot.stand_hip_height_m();
+        let default = self.stand_pose_height_m;
         let want = if cmd.body_height_m > 0.0 { f64::from(cmd.body_height_m) } else { default };
         let now = if self.stand_height_m > 0.0 { self.stand_height_m } else { default };
         let step = self.cfg.stand_height_rate_mps * self.cfg.tick_s;

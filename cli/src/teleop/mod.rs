@@ -26,6 +26,7 @@ use std::time::Duration;
 
 /// `[teleop]` of config/bound.toml (its gamepad layout aside).
 #[derive(Debug, Clone, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
 pub struct TeleopConfig {
     pub send_period_ms: u64,
     pub deadman_ms: i32,
