@@ -55,9 +55,13 @@ pub struct PlannerConfig {
     pub period_s: f64,
     pub duty: f64,
     pub offsets: [f64; 4],
+    pub stance_sweep_max_m: f64,
+    pub stance_min_s: f64,
+    pub gait_speed_rate_mps2: f64,
     pub early_touchdown_phase: f64,
     pub contact_threshold: f64,
     pub late_touchdown_phase: f64,
+    pub flight_feedforward: bool,
     pub com_hip_height_m: f64,
     pub lip_k: f64,
     pub lip_variant: LipVariant,
@@ -124,6 +128,9 @@ impl PlannerConfig {
         let bad = |m: &str| bound_config::ConfigError::Section { section: "planner".into(), message: m.into() };
         if !(p.period_s > 0.0 && p.duty > 0.0 && p.duty < 1.0) {
             return Err(bad("period_s must be > 0 and duty in (0, 1)"));
+        }
+        if !(p.stance_sweep_max_m >= 0.0 && p.stance_min_s > 0.0 && p.gait_speed_rate_mps2 > 0.0) {
+            return Err(bad("stance_sweep_max_m must be >= 0 (0: off), stance_min_s and gait_speed_rate_mps2 > 0"));
         }
         if p.mu <= 0.0 || p.rate_hz <= 0.0 {
             return Err(bad("mu and rate_hz must be > 0"));

@@ -2,14 +2,33 @@
 
 use crate::config::PlannerConfig;
 
-/// A periodic gait.
+/// A periodic gait whose stance may shorten with speed.
+///
+/// The stride period and the phase offsets are fixed; the stance lasts
+/// `period_s * duty` until the hip's travel over the stance foot at the gait's
+/// speed, `v * stance`, would pass `stance_sweep_max_m`. Above that speed the
+/// stance lasts `stance_sweep_max_m / v` (not under `stance_min_s`), the swing
+/// the rest of the period, and the two flights grow: still a bound with two
+/// flight phases per stride. The legs turn in stance at about `v / h` (hip) and,
+/// at touchdown and lift-off, as fast as the leg's length changes, `v² T_st / 2L`
+/// (knee): a shorter stance slows the knee, and the longer swing every joint.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Gait {
     pub period_s: f64,
-    /// Fraction of the period each leg is in stance.
+    /// Fraction of the period each leg is in stance at low speed.
     pub duty: f64,
     /// Phase offset of each leg, FR, FL, RR, RL.
     pub offsets: [f64; 4],
+    /// The longest hip travel over a stance foot, m; 0: the stance never shortens.
+    pub stance_sweep_max_m: f64,
+    /// The shortest stance, s.
+    pub stance_min_s: f64,
+    /// How fast the gait's speed follows the command, m/s².
+    pub speed_rate_mps2: f64,
+    /// The forward speed the stance is timed for, m/s (>= 0): the measured one, followed at
+    /// `speed_rate_mps2` (the hip's travel over the foot is the robot's speed, not the
+    /// command's; a robot that lags its command keeps its stance).
+    speed_mps: f64,
 }
 
 /// Where one leg is.
@@ -25,27 +44,73 @@ pub struct LegPhase {
 impl Gait {
     /// The bounding gait of the configuration (control.md: T 0.26 s, duty 0.4, offsets 0, 0, 0.5, 0.5).
     pub fn bounding(cfg: &PlannerConfig) -> Gait {
-        Gait { period_s: cfg.period_s, duty: cfg.duty, offsets: cfg.offsets }
+        Gait {
+            period_s: cfg.period_s,
+            duty: cfg.duty,
+            offsets: cfg.offsets,
+            stance_sweep_max_m: cfg.stance_sweep_max_m,
+            stance_min_s: cfg.stance_min_s,
+            speed_rate_mps2: cfg.gait_speed_rate_mps2,
+            speed_mps: 0.0,
+        }
     }
 
+    /// Times the stance for `speed_mps` from now on: at once (`dt_s` None, a gait
+    /// starting), else moving toward it at `speed_rate_mps2`, so that a step in
+    /// the command does not cut a stance short mid-way.
+    pub fn follow_speed(&mut self, speed_mps: f64, dt_s: Option<f64>) {
+        let target = if speed_mps.is_finite() { speed_mps.abs() } else { self.speed_mps };
+        self.speed_mps = match dt_s {
+            None => target,
+            Some(dt) => {
+                let step = self.speed_rate_mps2 * dt.max(0.0);
+                self.speed_mps + (target - self.speed_mps).clamp(-step, step)
+            }
+        };
+    }
+
+    /// The speed the stance is timed for, m/s.
+    pub fn speed_mps(&self) -> f64 {
+        self.speed_mps
+    }
+
+    /// The stance duration at `speed_mps`, s.
+    pub fn stance_s_at(&self, speed_mps: f64) -> f64 {
+        let nominal = self.period_s * self.duty;
+        let v = speed_mps.abs();
+        if self.stance_sweep_max_m > 0.0 && v * nominal > self.stance_sweep_max_m {
+            (self.stance_sweep_max_m / v).clamp(self.stance_min_s.min(nominal), nominal)
+        } else {
+            nominal
+        }
+    }
+
+    /// The stance duration now, s.
     pub fn stance_s(&self) -> f64 {
-        self.period_s * self.duty
+        self.stance_s_at(self.speed_mps)
     }
 
+    /// The swing duration now, s.
     pub fn swing_s(&self) -> f64 {
-        self.period_s * (1.0 - self.duty)
+        self.period_s - self.stance_s()
+    }
+
+    /// The stance fraction now.
+    pub fn duty_now(&self) -> f64 {
+        self.stance_s() / self.period_s
     }
 
     /// The schedule at time `t_s` since the gait started:
     /// p = ((t + T - T·offset) mod T) / T; stance while p < duty.
     pub fn at(&self, t_s: f64) -> [LegPhase; 4] {
         let t = self.period_s;
+        let duty = self.duty_now();
         self.offsets.map(|off| {
             let p = (t_s + t - t * off).rem_euclid(t) / t;
-            if p < self.duty {
-                LegPhase { stance: true, phase: p / self.duty, rate_hz: 1.0 / self.stance_s() }
+            if p < duty {
+                LegPhase { stance: true, phase: p / duty, rate_hz: 1.0 / self.stance_s() }
             } else {
-                LegPhase { stance: false, phase: (p - self.duty) / (1.0 - self.duty), rate_hz: 1.0 / self.swing_s() }
+                LegPhase { stance: false, phase: (p - duty) / (1.0 - duty), rate_hz: 1.0 / self.swing_s() }
             }
         })
     }
@@ -116,5 +181,65 @@ mod tests {
         assert!(out[0].stance, "landed early: stance");
         assert!(!out[1].stance, "not landed yet: no force");
         assert!(!out[2].stance && out[3].stance, "schedule kept where contact agrees");
+    }
+
+    /// The gait's stance and flight durations, sampled (s): front stance, rear stance, flights.
+    fn sampled(g: &Gait) -> (f64, f64, f64, usize) {
+        let dt = 1e-5;
+        let n = (g.period_s / dt).round() as usize;
+        let (mut front, mut rear, mut flight, mut flights, mut in_flight) = (0usize, 0usize, 0usize, 0, false);
+        for k in 0..n {
+            let legs = g.at(k as f64 * dt);
+            front += usize::from(legs[0].stance);
+            rear += usize::from(legs[2].stance);
+            let air = legs.iter().all(|l| !l.stance);
+            flight += usize::from(air);
+            flights += usize::from(air && !in_flight);
+            in_flight = air;
+        }
+        (front as f64 * dt, rear as f64 * dt, flight as f64 * dt, flights)
+    }
+
+    #[test]
+    fn at_speed_the_stance_shortens_to_its_sweep_and_the_flights_take_the_rest() {
+        let cfg = PlannerConfig { stance_sweep_max_m: 0.3, ..PlannerConfig::defaults() };
+        let mut g = Gait::bounding(&cfg);
+        // Below 0.3 / 0.104 = 2.88 m/s: the authors' stance.
+        for v in [0.0, 1.0, 2.8, -2.8] {
+            assert!((g.stance_s_at(v) - 0.104).abs() < 1e-12, "{v}: {}", g.stance_s_at(v));
+        }
+        // Above: the hip travels 0.3 m over the foot, down to the shortest stance.
+        assert!((g.stance_s_at(4.0) - 0.075).abs() < 1e-12);
+        assert!((g.stance_s_at(-4.0) - 0.075).abs() < 1e-12, "backwards too");
+        assert!((g.stance_s_at(6.0) - 0.06).abs() < 1e-12, "stance_min_s");
+        g.follow_speed(4.0, None);
+        let (front, rear, flight, flights) = sampled(&g);
+        assert!((front - 0.075).abs() < 1e-4 && (rear - 0.075).abs() < 1e-4, "{front} {rear}");
+        assert_eq!(flights, 2, "still a bound with two flights");
+        assert!((flight - (0.26 - 2.0 * 0.075)).abs() < 1e-4, "{flight}");
+        let l = g.at(0.03)[0];
+        assert!(l.stance && (l.phase - 0.4).abs() < 1e-9 && (l.rate_hz - 1.0 / 0.075).abs() < 1e-9);
+        assert!((g.swing_s() - 0.185).abs() < 1e-12);
+        // Off (the default): the authors' stance at any speed.
+        let authors = Gait::bounding(&PlannerConfig::defaults());
+        assert_eq!(authors.stance_s_at(4.0), authors.stance_s_at(0.0));
+        assert!((authors.stance_s_at(4.0) - 0.104).abs() < 1e-12);
+    }
+
+    #[test]
+    fn the_gait_speed_follows_at_its_rate_from_where_it_starts() {
+        let cfg = PlannerConfig { stance_sweep_max_m: 0.3, gait_speed_rate_mps2: 1.0, ..PlannerConfig::defaults() };
+        let mut g = Gait::bounding(&cfg);
+        g.follow_speed(3.0, None);
+        assert_eq!(g.speed_mps(), 3.0, "a gait starting takes the speed at once");
+        // A step to 4 m/s: 1 m/s² over 2 ms ticks.
+        for _ in 0..100 {
+            g.follow_speed(4.0, Some(0.002));
+        }
+        assert!((g.speed_mps() - 3.2).abs() < 1e-9, "{}", g.speed_mps());
+        // Backwards counts by its size; a non-finite speed changes nothing.
+        g.follow_speed(-3.2, None);
+        g.follow_speed(f64::NAN, Some(0.002));
+        assert_eq!(g.speed_mps(), 3.2);
     }
 }

@@ -77,6 +77,78 @@ impl Swing<'_> {
     }
 }
 
+/// Stance phases at which an ideal stance's joint rates are computed.
+const STANCE_SAMPLES: usize = 21;
+
+/// An ideal stance: the trunk level and at a constant hip height, moving at a
+/// constant forward speed over a foot that stays put, the foot's travel
+/// relative to the hip centred under it. No real stance is slower than its
+/// ideal at the same speed, height and sweep (pitching the trunk with the leg
+/// slows the thigh joint: `pitch_rate_radps` > 0 turns the trunk nose down,
+/// the way a stance leg sweeps back).
+#[derive(Debug, Clone, Copy)]
+pub struct IdealStance<'a> {
+    pub robot: &'a Robot,
+    pub leg: Leg,
+    pub speed_mps: f64,
+    /// The hip's height above the foot's contact point, m.
+    pub hip_height_m: f64,
+    /// The hip's travel over the foot, m (speed × stance time).
+    pub sweep_m: f64,
+    pub pitch_rate_radps: f64,
+}
+
+impl IdealStance<'_> {
+    /// The fastest joint rate over the stance, rad/s; `None` where the legs
+    /// cannot reach (past a joint limit, or stretched straight).
+    pub fn peak_joint_speed(&self) -> Option<f64> {
+        let leg = self.robot.leg(self.leg);
+        let hip = leg.hip_position();
+        let nominal = leg.foot_position(bound_model::STAND_Q_RAD);
+        let foot_radius = self.robot.foot_radius_m(self.leg);
+        let omega_body = Vector3::new(0.0, self.pitch_rate_radps, 0.0);
+        let mut peak = 0.0f64;
+        for k in 0..STANCE_SAMPLES {
+            let s = k as f64 / (STANCE_SAMPLES - 1) as f64;
+            // Foot ahead of the hip at touchdown, behind it at lift-off.
+            let x = self.sweep_m * (0.5 - s);
+            let foot_body = Vector3::new(hip.x + x, nominal.y, hip.z - self.hip_height_m + foot_radius);
+            let q = self.robot.inverse_kinematics(self.leg, &foot_body).ok()?;
+            // The foot at rest in the world: relative to the body it moves back at the
+            // trunk's speed, and against the trunk's turning.
+            let v_rel_body = Vector3::new(-self.speed_mps, 0.0, 0.0) - omega_body.cross(&foot_body);
+            let j = self.robot.foot_jacobian(self.leg, q);
+            let dq = bound_model::foot_jacobian_inverse(&j)? * v_rel_body;
+            peak = peak.max(dq.amax());
+        }
+        Some(peak)
+    }
+}
+
+/// The slowest ideal stance of `leg` at `speed_mps` over the given hip heights
+/// and sweeps: (hip height m, sweep m, peak joint rate rad/s), or `None` if no
+/// pair of them can be reached.
+pub fn slowest_stance(
+    robot: &Robot,
+    leg: Leg,
+    speed_mps: f64,
+    heights_m: &[f64],
+    sweeps_m: &[f64],
+) -> Option<(f64, f64, f64)> {
+    let mut best: Option<(f64, f64, f64)> = None;
+    for &hip_height_m in heights_m {
+        for &sweep_m in sweeps_m {
+            let st = IdealStance { robot, leg, speed_mps, hip_height_m, sweep_m, pitch_rate_radps: 0.0 };
+            if let Some(peak) = st.peak_joint_speed() {
+                if best.is_none_or(|b| peak < b.2) {
+                    best = Some((hip_height_m, sweep_m, peak));
+                }
+            }
+        }
+    }
+    best
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -123,4 +195,53 @@ mod tests {
         let (ramp, peak) = swing_at(&robot, 1.0).ramp_within(0.5, 21.0);
         assert_eq!(ramp, 0.5, "within the limit already ({peak:.1} rad/s)");
     }
+
+    fn grid(from: f64, to: f64, step: f64) -> Vec<f64> {
+        let n = ((to - from) / step).round() as usize;
+        (0..=n).map(|k| from + step * k as f64).collect()
+    }
+
+    #[test]
+    fn an_ideal_stance_turns_the_thigh_at_speed_over_height_at_mid_stance() {
+        let robot = Robot::a1();
+        // A vanishing sweep: the leg at mid-stance only, where the foot moves straight back
+        // under the hip and the whole leg turns about the hip at v / h.
+        let st = IdealStance {
+            robot: &robot,
+            leg: Leg::RR,
+            speed_mps: 2.0,
+            hip_height_m: 0.28,
+            sweep_m: 1e-4,
+            pitch_rate_radps: 0.0,
+        };
+        let peak = st.peak_joint_speed().expect("reachable");
+        // The thigh turns the leg about the hip, and the knee bends as the leg's length
+        // changes (not at all here): v / h at least, and not much more.
+        assert!(peak >= 2.0 / 0.28 * 0.99 && peak < 2.0 / 0.28 * 1.3, "{peak:.2} rad/s");
+        // Pitching nose-down with the sweep slows it; nose-up speeds it.
+        let down = IdealStance { pitch_rate_radps: 3.0, ..st }.peak_joint_speed().unwrap();
+        let up = IdealStance { pitch_rate_radps: -3.0, ..st }.peak_joint_speed().unwrap();
+        assert!(down < peak - 2.0 && up > peak + 2.0, "{down:.1} {peak:.1} {up:.1}");
+        // A longer sweep bends and stretches the knee too: faster.
+        let long = IdealStance { sweep_m: 0.3, ..st }.peak_joint_speed().unwrap();
+        assert!(long > peak, "{long:.1} vs {peak:.1}");
+        // Too long a sweep for the leg: unreachable.
+        assert!(IdealStance { sweep_m: 0.8, ..st }.peak_joint_speed().is_none());
+    }
+
+    #[test]
+    fn the_slowest_level_stance_grows_with_speed() {
+        let robot = Robot::a1();
+        let (heights, sweeps) = (grid(0.2, 0.36, 0.01), grid(0.05, 0.45, 0.01));
+        let mut last = 0.0;
+        for v in [1.0, 2.0, 3.0, 4.0] {
+            let (h, s, peak) = slowest_stance(&robot, Leg::RR, v, &heights, &sweeps).expect("reachable");
+            eprintln!("{v} m/s: slowest level stance {peak:.1} rad/s at hip height {h:.2} m, sweep {s:.2} m");
+            assert!(peak > last, "{v} m/s: {peak:.1} after {last:.1}");
+            // Never below v over the tallest reachable hip.
+            assert!(peak >= v / 0.36, "{v}: {peak:.1}");
+            last = peak;
+        }
+    }
 }
+

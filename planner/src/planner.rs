@@ -171,6 +171,8 @@ struct BodyTarget {
     kd_pos: [f64; 3],
     kp_rot: [f64; 3],
     kd_rot: [f64; 3],
+    /// Feed-forward acceleration of the CoM beside the PD, world frame, m/s².
+    a_ff_world_mps2: Vector3<f64>,
 }
 
 impl Planner {
@@ -298,7 +300,10 @@ impl Planner {
         plan.template_id = template.id();
 
         let bounding = cmd.mode == UserCommand::MODE_BOUND;
+        let vx_cmd = f64::from(cmd.vx_mps).clamp(-self.cfg.max_speed_mps, self.cfg.max_speed_mps);
         let phases: [LegPhase; 4] = if bounding {
+            let forward_mps = v_com.x * yaw.cos() + v_com.y * yaw.sin();
+            self.gait.follow_speed(forward_mps, self.bound_start_utime.map(|_| dt));
             let start = *self.bound_start_utime.get_or_insert(est.utime);
             let t = (est.utime - start) as f64 * 1e-6;
             gait::with_contacts(&self.cfg, self.gait.at(t), &est.contact)
@@ -308,7 +313,6 @@ impl Planner {
         };
         let stance = phases.map(|l| l.stance);
         let heading = Rotation3::from_axis_angle(&Vector3::z_axis(), yaw);
-        let vx_cmd = f64::from(cmd.vx_mps).clamp(-self.cfg.max_speed_mps, self.cfg.max_speed_mps);
         let v_cmd_world = heading * Vector3::new(vx_cmd, f64::from(cmd.vy_mps), 0.0);
         let t_now = est.utime as f64 * 1e-6;
 
@@ -491,6 +495,7 @@ impl Planner {
             kd_pos: c.kd_pos_stand,
             kp_rot: c.kp_rot_stand,
             kd_rot: c.kd_rot_stand,
+            a_ff_world_mps2: Vector3::zeros(),
         })
     }
 
@@ -518,7 +523,7 @@ impl Planner {
         let c = &self.cfg;
         let since_touchdown_s =
             if self.touchdown[pi].is_some() { (t_now - self.touchdown_t[pi]).max(0.0) } else { t_s };
-        let when = StanceTime { since_touchdown_s, scheduled_s: t_s };
+        let when = StanceTime { since_touchdown_s, scheduled_s: t_s, stance_s: self.gait.stance_s() };
         let href = templates::hip_reference(c, template, &td, when, v_cmd.x, v_com.x, hip_now.x, self.gravity);
         let hip_des =
             Vector3::new(href.x_m, hip_now.y + (v_cmd.y * t_s).clamp(-c.lateral_clamp_m, c.lateral_clamp_m), href.z_m);
@@ -554,7 +559,23 @@ impl Planner {
             kp_rot[1] = 0.0;
             kd_rot[1] = 0.0;
         }
-        Some(BodyTarget { pitch_free, p_com, v_com: v_des, rot, attach, kp_pos, kd_pos, kp_rot, kd_rot })
+        let a_ff_world_mps2 = if com_driving || !c.flight_feedforward {
+            Vector3::zeros()
+        } else {
+            Vector3::new(0.0, 0.0, templates::flight_feedforward_mps2(self.gravity, self.gait.period_s, self.gait.stance_s()))
+        };
+        Some(BodyTarget {
+            pitch_free,
+            p_com,
+            v_com: v_des,
+            rot,
+            attach,
+            kp_pos,
+            kd_pos,
+            kp_rot,
+            kd_rot,
+            a_ff_world_mps2,
+        })
     }
 
     /// Desired linear and angular accelerations, clamped (control.md).
@@ -566,7 +587,7 @@ impl Planner {
         rot: &UnitQuaternion<f64>,
         w: &Vector3<f64>,
     ) -> (Vector3<f64>, Vector3<f64>) {
-        let a = mul3(&t.kp_pos, &(t.p_com - com)) + mul3(&t.kd_pos, &(t.v_com - v_com));
+        let a = mul3(&t.kp_pos, &(t.p_com - com)) + mul3(&t.kd_pos, &(t.v_com - v_com)) + t.a_ff_world_mps2;
         // Rotation error log(R_d Rᵀ), world frame; the gains act in body axes.
         let err = (t.rot * rot.inverse()).scaled_axis();
         let err_body = rot.inverse() * err;

@@ -77,11 +77,21 @@ pub fn lip_velocity_for_command(td: &Touchdown, v_cmd_mps: f64, stance_s: f64, k
     w * (v_cmd_mps * stance_s - dx * ((w * stance_s).cosh() - 1.0)) / (w * stance_s).sinh()
 }
 
-/// SLIP hip height, eq 3: z(t_s) = -(a0 + a1 v) sin(pi t_s / (T duty)) + (z0 + z1 v), with its rate.
-pub fn slip_height(cfg: &PlannerConfig, v_mps: f64, t_s: f64) -> (f64, f64) {
+/// SLIP hip height, eq 3: z(t_s) = -(a0 + a1 v) sin(pi t_s / T_st) + (z0 + z1 v), with its rate;
+/// `stance_s` is the stance's length T_st (the paper's T duty).
+pub fn slip_height(cfg: &PlannerConfig, v_mps: f64, t_s: f64, stance_s: f64) -> (f64, f64) {
     let amp = cfg.slip_amp_m + cfg.slip_amp_per_mps * v_mps;
-    let w = std::f64::consts::PI / (cfg.period_s * cfg.duty);
+    let w = std::f64::consts::PI / stance_s;
     (-amp * (w * t_s).sin() + cfg.slip_z0_m + cfg.slip_z0_per_mps * v_mps, -amp * w * (w * t_s).cos())
+}
+
+/// The vertical acceleration beside the body PD that carries the trunk through the flights,
+/// m/s²: in a bound each pair's stance must give the impulse of half a stride's weight,
+/// m g T / 2, in T_st, so its mean force is m g T / (2 T_st), not m g. Without it the PD
+/// makes up the difference from a height error, (T / (2 T_st) - 1) g / kp_z: 3.5 cm at the
+/// authors' gait and kp_z 70, more when the stance shortens with speed (gait.rs).
+pub fn flight_feedforward_mps2(g_mps2: f64, period_s: f64, stance_s: f64) -> f64 {
+    g_mps2 * (period_s / (2.0 * stance_s) - 1.0).max(0.0)
 }
 
 /// Where a stance pair is in time.
@@ -93,6 +103,8 @@ pub struct StanceTime {
     pub since_touchdown_s: f64,
     /// Into the scheduled stance, s: eq 3's t_s, the SLIP height profile over the stance.
     pub scheduled_s: f64,
+    /// The scheduled stance's length, s (`period_s * duty`, or shorter at speed: gait.rs).
+    pub stance_s: f64,
 }
 
 /// The hip reference of `template` at `t` into stance.
@@ -123,8 +135,7 @@ pub fn hip_reference(
         Template::Lip => match cfg.lip_variant {
             LipVariant::Paper => lip(td, t.since_touchdown_s, cfg.lip_k, g, cfg.lip_height_m),
             LipVariant::Command => {
-                let stance_s = cfg.period_s * cfg.duty;
-                let v0 = lip_velocity_for_command(td, v_cmd_mps, stance_s, cfg.lip_k, g, cfg.lip_height_m);
+                let v0 = lip_velocity_for_command(td, v_cmd_mps, t.stance_s, cfg.lip_k, g, cfg.lip_height_m);
                 let r = lip(&Touchdown { hip_vx_mps: v0, ..*td }, t.since_touchdown_s, cfg.lip_k, g, cfg.lip_height_m);
                 let clamp = cfg.hip_clamp_m;
                 HipRef { x_m: r.x_m.clamp(hip_x_now_m - clamp, hip_x_now_m + clamp), ..r }
@@ -136,7 +147,7 @@ pub fn hip_reference(
         },
         Template::Slip => {
             let (x, vx) = integrate(cfg.hip_clamp_m + cfg.slip_clamp_per_mps * v_com_mps.abs());
-            let (z, vz) = slip_height(cfg, v_com_mps, t.scheduled_s);
+            let (z, vz) = slip_height(cfg, v_com_mps, t.scheduled_s, t.stance_s);
             HipRef { x_m: x, vx_mps: vx, z_m: z, vz_mps: vz }
         }
     }
@@ -189,7 +200,7 @@ mod tests {
         for (foot_ahead_m, v_cmd) in [(0.05, 1.0), (0.1, 3.0), (-0.02, 0.5)] {
             let td = Touchdown { hip_x_m: 0.0, hip_vx_mps: 0.3, foot_x_m: foot_ahead_m };
             let at_t = |t_s: f64| {
-                let when = StanceTime { since_touchdown_s: t_s, scheduled_s: t_s };
+                let when = StanceTime { since_touchdown_s: t_s, scheduled_s: t_s, stance_s: cfg.period_s * cfg.duty };
                 hip_reference(&cfg, Template::Lip, &td, when, v_cmd, v_cmd, 0.0, 9.81)
             };
             let end = at_t(stance_s);
@@ -203,26 +214,47 @@ mod tests {
     }
 
     #[test]
+    fn the_flight_feedforward_balances_half_a_strides_weight_over_the_stance() {
+        // Authors' gait: 0.104 s stance per 0.13 s half stride: a quarter of g more.
+        assert!((flight_feedforward_mps2(9.81, 0.26, 0.104) - 0.25 * 9.81).abs() < 1e-12);
+        // Impulse over the stance equals the weight over half the stride, whatever the stance.
+        for stance_s in [0.06, 0.075, 0.104, 0.13] {
+            let impulse = (9.81 + flight_feedforward_mps2(9.81, 0.26, stance_s)) * stance_s;
+            assert!((impulse - 9.81 * 0.13).abs() < 1e-12, "{stance_s}");
+        }
+        // A stance as long as half the stride (no flight) needs none, nor does a longer one.
+        assert_eq!(flight_feedforward_mps2(9.81, 0.26, 0.13), 0.0);
+        assert_eq!(flight_feedforward_mps2(9.81, 0.26, 0.2), 0.0);
+    }
+
+    #[test]
     fn slip_height_is_eq_3() {
         let cfg = PlannerConfig::defaults();
         for v in [0.0, 1.0, 2.5, 4.0] {
             for i in 0..=10 {
                 let t = 0.104 * i as f64 / 10.0;
-                let (z, vz) = slip_height(&cfg, v, t);
+                let (z, vz) = slip_height(&cfg, v, t, STANCE_S);
                 let eq3 = -(0.01 + 0.0025 * v) * (std::f64::consts::PI / (0.26 * 0.4) * t).sin() + (0.3 - 0.01 * v);
                 assert!((z - eq3).abs() < 1e-12);
                 let h = 1e-6;
-                let fd = (slip_height(&cfg, v, t + h).0 - slip_height(&cfg, v, t - h).0) / (2.0 * h);
+                let fd = (slip_height(&cfg, v, t + h, STANCE_S).0 - slip_height(&cfg, v, t - h, STANCE_S).0) / (2.0 * h);
                 assert!((vz - fd).abs() < 1e-6);
             }
             // The hip dips at mid-stance and returns at lift-off.
-            assert!(slip_height(&cfg, v, 0.052).0 < slip_height(&cfg, v, 0.0).0);
-            assert!((slip_height(&cfg, v, 0.104).0 - slip_height(&cfg, v, 0.0).0).abs() < 1e-12);
+            let z = |t: f64, st: f64| slip_height(&cfg, v, t, st).0;
+            assert!(z(0.052, STANCE_S) < z(0.0, STANCE_S));
+            assert!((z(0.104, STANCE_S) - z(0.0, STANCE_S)).abs() < 1e-12);
+            // A shorter stance (gait.rs, at speed) runs the same dip in its own time.
+            assert!((z(0.035, 0.07) - z(0.052, STANCE_S)).abs() < 1e-12);
+            assert!((z(0.07, 0.07) - z(0.0, STANCE_S)).abs() < 1e-12);
         }
     }
 
+    /// The authors' stance, 0.104 s.
+    const STANCE_S: f64 = 0.26 * 0.4;
+
     fn at(t_s: f64) -> StanceTime {
-        StanceTime { since_touchdown_s: t_s, scheduled_s: t_s }
+        StanceTime { since_touchdown_s: t_s, scheduled_s: t_s, stance_s: STANCE_S }
     }
 
     #[test]
@@ -230,10 +262,10 @@ mod tests {
         let cfg = PlannerConfig::defaults();
         let td = Touchdown { hip_x_m: 1.0, hip_vx_mps: 1.0, foot_x_m: 1.0 };
         // Landed 30 ms late: 30 ms into the scheduled stance, 0 since contact.
-        let late = StanceTime { since_touchdown_s: 0.0, scheduled_s: 0.03 };
+        let late = StanceTime { since_touchdown_s: 0.0, scheduled_s: 0.03, stance_s: STANCE_S };
         let r = hip_reference(&cfg, Template::Slip, &td, late, 2.0, 2.0, 1.0, 9.81);
         assert_eq!(r.x_m, 1.0, "the target starts at the touchdown hip");
-        assert_eq!(r.z_m, slip_height(&cfg, 2.0, 0.03).0, "the height profile keeps the schedule");
+        assert_eq!(r.z_m, slip_height(&cfg, 2.0, 0.03, STANCE_S).0, "the height profile keeps the schedule");
     }
 
     #[test]
