@@ -231,6 +231,7 @@ fn paper_in(args: &PaperArgs, cfg: &bound_config::Config, dir: &Path) -> Result<
     let md = summary_md(&summary);
     std::fs::write(dir.join("summary.md"), &md)?;
     draw(dir, &analysed)?;
+    draw_joint_speeds(dir, &analysed, &planner_cfg)?;
     draw_torque_speed(dir, &analysed, bound_sim::SimConfig::from_config(cfg)?.actuator)?;
     print!("{md}");
     Ok(summary)
@@ -531,8 +532,7 @@ fn draw(dir: &Path, runs: &[(TemplateRun, Series, Figures)]) -> Result<()> {
         .collect();
     let grf_panels: Vec<(&str, &str, &[Line])> =
         grf.iter().zip(&grf_lines).map(|((t, _, _), l)| (t.as_str(), "vertical GRF (N)", l.as_slice())).collect();
-    report_cmd::panels(&dir.join("fig5_grf.png"), (960, 900), &grf_panels)?;
-    draw_joint_speeds(dir, runs)
+    report_cmd::panels(&dir.join("fig5_grf.png"), (960, 900), &grf_panels)
 }
 
 /// `fig7_torque_speed.png`: per template, each joint sample that drove in the top speed's
@@ -577,12 +577,18 @@ const MIN_BIN_SAMPLES: usize = 200;
 
 /// `fig6_joint_speed.png`: per template, the 99.9th percentile of the fastest joint among
 /// the legs in swing and among those in stance, against the stride-averaged speed, beside
-/// the joints' velocity limit (URDF).
-fn draw_joint_speeds(dir: &Path, runs: &[(TemplateRun, Series, Figures)]) -> Result<()> {
+/// the joints' velocity limit (URDF), and the slowest an ideal level stance of the gait's
+/// stance time can turn them (bound_planner::joint_speed, `bound model stance`).
+fn draw_joint_speeds(
+    dir: &Path,
+    runs: &[(TemplateRun, Series, Figures)],
+    planner: &bound_planner::PlannerConfig,
+) -> Result<()> {
     let robot = bound_model::Robot::a1();
+    let gait = bound_planner::gait::Gait::bounding(planner);
     let limit =
         bound_model::Leg::ALL.iter().flat_map(|&l| robot.leg_limits_velocity_radps(l)).fold(f64::INFINITY, f64::min);
-    let rows: Vec<(String, [Vec<(f64, f64)>; 3])> = runs
+    let rows: Vec<(String, [Vec<(f64, f64)>; 4])> = runs
         .iter()
         .map(|(r, s, f)| {
             let by = |series: &[(f64, f64)]| {
@@ -597,17 +603,32 @@ fn draw_joint_speeds(dir: &Path, runs: &[(TemplateRun, Series, Figures)]) -> Res
             };
             let (swing, stance) = (by(&s.joint_speed_swing), by(&s.joint_speed_stance));
             let ends = [swing.first(), swing.last()].map(|p| p.map_or(0.0, |p| p.0));
+            let ideal: Vec<(f64, f64)> = stance
+                .iter()
+                .filter_map(|&(v, _)| {
+                    let leg = bound_model::Leg::RR;
+                    bound_planner::joint_speed::slowest_level_stance(
+                        &robot,
+                        leg,
+                        v,
+                        gait.stance_s_at(v),
+                        planner.body_height_range_m,
+                    )
+                    .map(|(_, peak)| (v, peak))
+                })
+                .collect();
             let title = format!("{}: fastest joint, 99.9th percentile per {SPEED_BIN_MPS} m/s of speed", r.name);
-            (title, [swing, stance, vec![(ends[0], limit), (ends[1], limit)]])
+            (title, [swing, stance, vec![(ends[0], limit), (ends[1], limit)], ideal])
         })
         .collect();
-    let lines: Vec<[Line; 3]> = rows
+    let lines: Vec<[Line; 4]> = rows
         .iter()
-        .map(|(_, [sw, st, lim])| {
+        .map(|(_, [sw, st, lim, ideal])| {
             [
                 ("legs in swing", sw.as_slice(), BLUE, false),
                 ("legs in stance", st.as_slice(), GREEN, false),
                 ("velocity limit (URDF)", lim.as_slice(), RED, false),
+                ("slowest ideal level stance (bound model stance)", ideal.as_slice(), MAGENTA, false),
             ]
         })
         .collect();

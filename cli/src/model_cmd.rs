@@ -42,6 +42,58 @@ enum ModelAction {
         #[arg(long)]
         json: bool,
     },
+    /// The slowest an ideal stance can turn the joints: trunk level, hips at a constant
+    /// height, the foot still, the stance centred under the hip (bound_planner::joint_speed).
+    /// For each forward speed and stance time, the hip height (within `[planner]
+    /// body_height_range_m`, 0.20-0.36 m) whose stance turns
+    /// the fastest joint slowest, against the URDF's velocity limit.
+    Stance {
+        #[arg(long, default_value = "RR")]
+        leg: Leg,
+        /// Forward speeds, m/s.
+        #[arg(long, num_args = 1.., default_values_t = [2.0, 3.0, 3.3, 3.6, 4.0], value_parser = crate::arg_checks::finite)]
+        speed: Vec<f64>,
+        /// Stance times, s (the authors' 0.104).
+        #[arg(long, num_args = 1.., default_values_t = [0.06, 0.075, 0.09, 0.104], value_parser = crate::arg_checks::finite)]
+        stance_s: Vec<f64>,
+        #[arg(long)]
+        json: bool,
+    },
+}
+
+fn stance_table(robot: &Robot, leg: Leg, speeds: &[f64], stances: &[f64], json_out: bool) -> Result<()> {
+    // Hip heights tried: the planner's range for the trunk's height.
+    let heights = bound_planner::PlannerConfig::defaults().body_height_range_m;
+    let limit = robot.leg_limits_velocity_radps(leg).into_iter().fold(f64::INFINITY, f64::min);
+    let mut rows = Vec::new();
+    if !json_out {
+        println!("{leg}: slowest ideal level stance (velocity limit {limit:.1} rad/s, URDF)");
+        println!("  speed m/s  stance s  sweep m  best hip height m  fastest joint rad/s");
+    }
+    for &v in speeds {
+        for &t in stances {
+            let sweep = v.abs() * t;
+            let best = bound_planner::joint_speed::slowest_level_stance(robot, leg, v, t, heights);
+            if json_out {
+                rows.push(json!({
+                    "speed_mps": v, "stance_s": t, "sweep_m": sweep,
+                    "hip_height_m": best.map(|b| b.0), "peak_joint_speed_radps": best.map(|b| b.1),
+                }));
+            } else {
+                match best {
+                    Some((h, peak)) => println!(
+                        "  {v:9.2}  {t:8.3}  {sweep:7.3}  {h:17.2}  {peak:8.1}{}",
+                        if peak > limit { "  past the limit" } else { "" }
+                    ),
+                    None => println!("  {v:9.2}  {t:8.3}  {sweep:7.3}  out of the leg's reach at every height"),
+                }
+            }
+        }
+    }
+    if json_out {
+        println!("{}", json!({ "leg": leg.to_string(), "velocity_limit_radps": limit, "stances": rows }));
+    }
+    Ok(())
 }
 
 fn v3(v: &Vector3<f64>) -> Value {
@@ -102,6 +154,12 @@ pub fn run(args: ModelArgs) -> Result<()> {
             } else {
                 println!("{leg} foot {:+.6} {:+.6} {:+.6} m (body frame)", p.x, p.y, p.z);
             }
+        }
+        Some(ModelAction::Stance { leg, speed, stance_s, json }) => {
+            if let Some(bad) = stance_s.iter().find(|&&t| t <= 0.0) {
+                anyhow::bail!("--stance-s {bad}: a stance time must be > 0 s");
+            }
+            stance_table(&robot, leg, &speed, &stance_s, json)?;
         }
         Some(ModelAction::Ik { leg, p, json }) => {
             let q = robot.inverse_kinematics(leg, &Vector3::new(p[0], p[1], p[2]))?;

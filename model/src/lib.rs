@@ -25,6 +25,7 @@ mod error;
 mod kinematics;
 mod leg;
 mod mass;
+pub mod motor;
 mod robot;
 
 pub use error::{IkError, ModelError};

@@ -41,6 +41,19 @@ pub enum InertiaSource {
     UnitreeGuide,
 }
 
+/// Which motor curve bounds the QP's joint torques (`[planner] qp_torque_curve`).
+#[derive(Debug, Clone, Copy, Deserialize, PartialEq, Eq)]
+#[serde(rename_all = "lowercase")]
+pub enum TorqueCurve {
+    /// No torque rows (the authors' QP).
+    Off,
+    /// The simulated motors' curve, `[sim] actuator`.
+    Sim,
+    Gazebo,
+    Linear,
+    None,
+}
+
 #[derive(Debug, Clone, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct PlannerConfig {
@@ -61,6 +74,8 @@ pub struct PlannerConfig {
     pub early_touchdown_phase: f64,
     pub contact_threshold: f64,
     pub late_touchdown_phase: f64,
+    pub late_touchdown_reach_mps: f64,
+    pub late_touchdown_reach_max_m: f64,
     pub flight_feedforward: bool,
     pub com_hip_height_m: f64,
     pub lip_k: f64,
@@ -105,6 +120,11 @@ pub struct PlannerConfig {
     pub max_normal_force_n: f64,
     pub inertia: InertiaSource,
     pub infeasible_force_fraction: f64,
+    pub qp_torque_curve: TorqueCurve,
+    pub qp_torque_fraction: f64,
+    /// `qp_torque_curve` resolved ("sim": `[sim] actuator`); `None`: no torque rows.
+    #[serde(skip)]
+    pub qp_motor: Option<bound_model::motor::ActuatorModel>,
     pub swing_height_m: f64,
     pub swing_ramp: f64,
     pub swing_within_joint_limits: bool,
@@ -115,6 +135,7 @@ pub struct PlannerConfig {
     pub foothold_extend_from_mps: f64,
     pub foothold_extend_per_mps: f64,
     pub foothold_extend_max_m: f64,
+    pub touchdown_leg_length_m: f64,
     pub feet_spread_from_mps: f64,
     pub feet_spread_full_mps: f64,
     pub front_inward_max_m: f64,
@@ -128,6 +149,17 @@ impl PlannerConfig {
         let bad = |m: &str| bound_config::ConfigError::Section { section: "planner".into(), message: m.into() };
         if !(p.period_s > 0.0 && p.duty > 0.0 && p.duty < 1.0) {
             return Err(bad("period_s must be > 0 and duty in (0, 1)"));
+        }
+        use bound_model::motor::ActuatorModel;
+        p.qp_motor = match p.qp_torque_curve {
+            TorqueCurve::Off => None,
+            TorqueCurve::Sim => Some(c.key::<ActuatorModel>("sim", "actuator")?),
+            TorqueCurve::Gazebo => Some(ActuatorModel::Gazebo),
+            TorqueCurve::Linear => Some(ActuatorModel::Linear),
+            TorqueCurve::None => Some(ActuatorModel::None),
+        };
+        if !(p.qp_torque_fraction > 0.0 && p.qp_torque_fraction <= 1.0) {
+            return Err(bad("qp_torque_fraction must be in (0, 1]"));
         }
         if !(p.stance_sweep_max_m >= 0.0 && p.stance_min_s > 0.0 && p.gait_speed_rate_mps2 > 0.0) {
             return Err(bad("stance_sweep_max_m must be >= 0 (0: off), stance_min_s and gait_speed_rate_mps2 > 0"));

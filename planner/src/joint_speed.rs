@@ -149,6 +149,24 @@ pub fn slowest_stance(
     best
 }
 
+/// Hip heights are tried this far apart, m.
+pub const STANCE_HEIGHT_STEP_M: f64 = 0.01;
+
+/// The slowest ideal level stance of `leg` at `speed_mps` lasting `stance_s`, over hip
+/// heights from `heights_m[0]` to `heights_m[1]` (every [`STANCE_HEIGHT_STEP_M`]):
+/// (hip height m, peak joint rate rad/s).
+pub fn slowest_level_stance(
+    robot: &Robot,
+    leg: Leg,
+    speed_mps: f64,
+    stance_s: f64,
+    heights_m: [f64; 2],
+) -> Option<(f64, f64)> {
+    let n = ((heights_m[1] - heights_m[0]) / STANCE_HEIGHT_STEP_M).round().max(0.0) as usize;
+    let heights: Vec<f64> = (0..=n).map(|k| heights_m[0] + STANCE_HEIGHT_STEP_M * k as f64).collect();
+    slowest_stance(robot, leg, speed_mps, &heights, &[speed_mps.abs() * stance_s]).map(|(h, _, peak)| (h, peak))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -2,7 +2,7 @@
 
 use crate::config::{InertiaSource, PitchReference, PlannerConfig, StanceGains};
 use crate::gait::{self, Gait, LegPhase};
-use crate::qp::{ForceRequest, Qp, QpOutcome, QpSolver, QpWeights};
+use crate::qp::{FootTorques, ForceRequest, Qp, QpOutcome, QpSolver, QpWeights};
 use crate::swing;
 use crate::templates::{self, StanceTime, Template, Touchdown};
 use bound_model::{stand_q_all, Leg, Robot};
@@ -301,15 +301,16 @@ impl Planner {
 
         let bounding = cmd.mode == UserCommand::MODE_BOUND;
         let vx_cmd = f64::from(cmd.vx_mps).clamp(-self.cfg.max_speed_mps, self.cfg.max_speed_mps);
-        let phases: [LegPhase; 4] = if bounding {
+        let (scheduled, phases): ([LegPhase; 4], [LegPhase; 4]) = if bounding {
             let forward_mps = v_com.x * yaw.cos() + v_com.y * yaw.sin();
             self.gait.follow_speed(forward_mps, self.bound_start_utime.map(|_| dt));
             let start = *self.bound_start_utime.get_or_insert(est.utime);
             let t = (est.utime - start) as f64 * 1e-6;
-            gait::with_contacts(&self.cfg, self.gait.at(t), &est.contact)
+            let scheduled = self.gait.at(t);
+            (scheduled, gait::with_contacts(&self.cfg, scheduled, &est.contact))
         } else {
             self.bound_start_utime = None;
-            gait::standing()
+            (gait::standing(), gait::standing())
         };
         let stance = phases.map(|l| l.stance);
         let heading = Rotation3::from_axis_angle(&Vector3::z_axis(), yaw);
@@ -359,6 +360,7 @@ impl Planner {
                 r_foot_m: feet.map(|f| f - com),
                 wrench: [force.x, force.y, force.z, torque.x, torque.y, torque.z],
                 f_prev: self.f_prev,
+                torques: self.joint_torques(&stance, est, &r),
             };
             let mut weights = self.weights();
             if t.pitch_free {
@@ -411,7 +413,12 @@ impl Planner {
                 continue;
             }
             let start = self.swing_start[i].unwrap_or(feet[i]);
-            let end = self.foothold(leg, phases[i].phase, &p, &r, yaw, &v_com, &v_cmd_world, speed);
+            let mut end = self.foothold(leg, phases[i].phase, &p, &r, yaw, &v_com, &v_cmd_world, speed);
+            if scheduled[i].stance {
+                // Landing late: reach on down below where the ground was expected.
+                let late_s = scheduled[i].phase * self.gait.stance_s();
+                end.z -= (late_s * self.cfg.late_touchdown_reach_mps).min(self.cfg.late_touchdown_reach_max_m);
+            }
             put(&mut plan.swing_start_world_m[i], &start);
             put(&mut plan.swing_end_world_m[i], &end);
             plan.swing_height_m[i] = self.cfg.swing_height_m as f32;
@@ -596,6 +603,27 @@ impl Planner {
         (clamp3(a, &self.cfg.acc_limit_lin), clamp3(rot * alpha_body, &self.cfg.acc_limit_ang))
     }
 
+    /// The torque rows of the QP: each stance foot's force through its leg's Jacobian, and what
+    /// the joints' motors give at their measured speeds (`[planner] qp_torque_curve`), times
+    /// `qp_torque_fraction` (room for wbc's joint PD and its height compensation).
+    fn joint_torques(&self, stance: &[bool; 4], est: &StateEstimate, r: &Rotation3<f64>) -> [Option<FootTorques>; 4] {
+        let Some(motor) = self.cfg.qp_motor else { return [None; 4] };
+        std::array::from_fn(|i| {
+            if !stance[i] {
+                return None;
+            }
+            let leg = Leg::ALL[i];
+            let q: [f64; 3] = std::array::from_fn(|j| f64::from(est.q[3 * i + j]));
+            let jac = self.robot.foot_jacobian(leg, q);
+            let (effort, velocity) = (self.robot.leg_effort_nm(leg), self.robot.leg_limits_velocity_radps(leg));
+            let range_nm = std::array::from_fn(|j| {
+                let dq = f64::from(est.dq[3 * i + j]);
+                bound_model::motor::torque_range_nm(motor, dq, effort[j] * self.cfg.qp_torque_fraction, velocity[j])
+            });
+            Some(FootTorques { tau_per_f: -(jac.transpose() * r.transpose()), range_nm })
+        })
+    }
+
     fn gravity_compensation(&self, stance: &[bool; 4]) -> [Vector3<f64>; 4] {
         let n = stance.iter().filter(|&&s| s).count().max(1) as f64;
         let mut fz = self.model.mass_kg * self.gravity / n;
@@ -644,6 +672,17 @@ impl Planner {
         let extra = heading * Vector3::new(forward, side * toward_centre, 0.0);
         let mut target = hip + nominal + step + extra;
         target.z = self.model.foot_radius_m[i];
+        if c.touchdown_leg_length_m > 0.0 {
+            // Within the leg's reach at touchdown: no farther ahead of the hip, as it will be
+            // then, than a leg of touchdown_leg_length_m reaches from the hip's height now.
+            let hip_td = hip + Vector3::new(v.x, v.y, 0.0) * ((1.0 - swing_phase) * tsw);
+            let ahead_max = swing::reach_ahead_m(c.touchdown_leg_length_m, hip.z - target.z);
+            let forward = heading * Vector3::x();
+            let ahead = (target - hip_td).dot(&forward);
+            if ahead > ahead_max {
+                target -= forward * (ahead - ahead_max);
+            }
+        }
         target
     }
 }

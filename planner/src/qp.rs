@@ -3,7 +3,9 @@
 //! minimise (A f - b)ᵀ S (A f - b) + α fᵀ W f + β (f - f_prev)ᵀ U (f - f_prev)
 //! over the forces of the stance feet only (a swing foot's force is zero, so
 //! its variables are eliminated, not constrained), subject to the friction
-//! pyramid |fx|, |fy| <= mu fz and the normal-force bounds.
+//! pyramid |fx|, |fy| <= mu fz and the normal-force bounds, and, where the
+//! request gives them, each stance joint's torque within what its motor gives
+//! at its current speed (`bound_model::motor`): lo <= (-Jᵀ Rᵀ f)_j <= hi.
 //! A = [I ...; [r_i]x ...] with r_i the foot minus the CoM (world),
 //! b = [m (a_des - g); R I_b Rᵀ alpha_des].
 
@@ -21,6 +23,18 @@ pub struct ForceRequest {
     pub wrench: [f64; 6],
     /// Forces of the previous solution, for the smoothing term.
     pub f_prev: [Vector3<f64>; 4],
+    /// Per foot, the joint torques its force makes and what the joints can give; `None`:
+    /// no torque rows for that foot.
+    pub torques: [Option<FootTorques>; 4],
+}
+
+/// The joint torques of one foot's force, τ = M f (f the ground's force on the foot,
+/// world frame, N; τ hip, thigh, calf, N·m: M = -Jᵀ Rᵀ), and each joint's range.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FootTorques {
+    pub tau_per_f: Matrix3<f64>,
+    /// (lowest, highest) torque of each joint, N·m.
+    pub range_nm: [(f64, f64); 3],
 }
 
 /// Weights and bounds (from `[planner]`).
@@ -91,11 +105,14 @@ impl Qp {
         let q = -2.0 * (&ast * b + f_prev * (wt.beta * wt.u));
         // |fx| <= mu fz already implies fz >= 0: the row is only needed for a positive minimum.
         let min_row = wt.min_fz_n > 0.0;
-        let rows_per_foot = 4 + usize::from(min_row) + usize::from(wt.max_fz_n > 0.0);
-        let mut g = DMatrix::zeros(rows_per_foot * feet.len(), n);
-        let mut h = DVector::zeros(rows_per_foot * feet.len());
-        for k in 0..feet.len() {
-            let (r, c) = (rows_per_foot * k, 3 * k);
+        let force_rows = 4 + usize::from(min_row) + usize::from(wt.max_fz_n > 0.0);
+        let rows = |i: usize| force_rows + if req.torques[i].is_some() { 6 } else { 0 };
+        let total: usize = feet.iter().map(|&i| rows(i)).sum();
+        let mut g = DMatrix::zeros(total, n);
+        let mut h = DVector::zeros(total);
+        let mut r = 0;
+        for (k, &i) in feet.iter().enumerate() {
+            let c = 3 * k;
             for (j, (ax, sign)) in [(0, 1.0), (0, -1.0), (1, 1.0), (1, -1.0)].into_iter().enumerate() {
                 g[(r + j, c + ax)] = sign;
                 g[(r + j, c + 2)] = -wt.mu;
@@ -109,8 +126,24 @@ impl Qp {
             if wt.max_fz_n > 0.0 {
                 g[(row, c + 2)] = 1.0;
                 h[row] = wt.max_fz_n;
+                row += 1;
             }
+            if let Some(t) = &req.torques[i] {
+                for j in 0..3 {
+                    let m = t.tau_per_f.row(j);
+                    let (lo, hi) = t.range_nm[j];
+                    for ax in 0..3 {
+                        g[(row, c + ax)] = m[ax];
+                        g[(row + 1, c + ax)] = -m[ax];
+                    }
+                    h[row] = hi;
+                    h[row + 1] = -lo;
+                    row += 2;
+                }
+            }
+            r = row;
         }
+        debug_assert_eq!(r, total);
         Qp { feet, p, q, g, h }
     }
 
@@ -185,12 +218,26 @@ fn settings() -> clarabel::solver::DefaultSettings<f64> {
         .expect("valid settings")
 }
 
-/// Solvers kept per stance set and constraint set: the problem's structure
-/// only changes with them, so a solve updates P and q in place instead of
+/// Solvers kept per stance set and constraint pattern: the problem's structure
+/// only changes with them, so a solve updates P, q, G and h in place instead of
 /// setting a solver up again.
 #[derive(Default)]
 pub struct QpSolver {
-    cache: Vec<(Vec<usize>, DVector<f64>, DMatrix<f64>, DefaultSolver<f64>)>,
+    cache: Vec<CachedSolver>,
+}
+
+/// At most this many solvers are kept (a stance set has one pattern without
+/// torque rows and, with them, one unless a row's entry is exactly zero).
+const MAX_CACHED_SOLVERS: usize = 32;
+
+struct CachedSolver {
+    feet: Vec<usize>,
+    /// G's sparsity pattern (CSC column pointers and row indices) and values.
+    colptr: Vec<usize>,
+    rowval: Vec<usize>,
+    nzval: Vec<f64>,
+    h: DVector<f64>,
+    solver: DefaultSolver<f64>,
 }
 
 impl QpSolver {
@@ -199,21 +246,40 @@ impl QpSolver {
             return s;
         }
         let upper = upper_values(&qp.p);
-        let slot = self.cache.iter().position(|(feet, h, g, _)| *feet == qp.feet && *h == qp.h && *g == qp.g);
-        let solver = match slot {
+        let g = csc(&qp.g, false);
+        let slot = self.cache.iter().position(|c| c.feet == qp.feet && c.colptr == g.colptr && c.rowval == g.rowval);
+        let cached = match slot {
             Some(i) => {
-                let solver = &mut self.cache[i].3;
-                solver.update_P(&upper).expect("presolve is off, the pattern is fixed");
-                solver.update_q(&qp.q.as_slice().to_vec()).expect("presolve is off");
-                solver
+                let c = &mut self.cache[i];
+                c.solver.update_P(&upper).expect("presolve is off, the pattern is fixed");
+                c.solver.update_q(&qp.q.as_slice().to_vec()).expect("presolve is off");
+                if c.nzval != g.nzval {
+                    c.solver.update_A(&g.nzval).expect("presolve is off, the pattern is the same");
+                    c.nzval.clone_from(&g.nzval);
+                }
+                if c.h != qp.h {
+                    c.solver.update_b(&qp.h.as_slice().to_vec()).expect("presolve is off");
+                    c.h.clone_from(&qp.h);
+                }
+                c
             }
             None => {
-                self.cache.push((qp.feet.clone(), qp.h.clone(), qp.g.clone(), qp.new_solver()));
-                &mut self.cache.last_mut().expect("just pushed").3
+                if self.cache.len() >= MAX_CACHED_SOLVERS {
+                    self.cache.remove(0);
+                }
+                self.cache.push(CachedSolver {
+                    feet: qp.feet.clone(),
+                    colptr: g.colptr.clone(),
+                    rowval: g.rowval.clone(),
+                    nzval: g.nzval.clone(),
+                    h: qp.h.clone(),
+                    solver: qp.new_solver(),
+                });
+                self.cache.last_mut().expect("just pushed")
             }
         };
-        solver.solve();
-        qp.read(solver)
+        cached.solver.solve();
+        qp.read(&cached.solver)
     }
 }
 
@@ -314,7 +380,13 @@ pub mod instances {
                 Vector3::zeros()
             }
         });
-        ForceRequest { stance, r_foot_m, wrench: [force.x, force.y, force.z, torque.x, torque.y, torque.z], f_prev }
+        ForceRequest {
+            stance,
+            r_foot_m,
+            wrench: [force.x, force.y, force.z, torque.x, torque.y, torque.z],
+            f_prev,
+            torques: [None; 4],
+        }
     }
 }
 

@@ -67,6 +67,12 @@ pub fn raibert_step(v: f64, v_des: f64, swing_phase: f64, t_swing: f64, t_stance
     v * (1.0 - swing_phase) * t_swing + v * t_stance / 2.0 + k * (v - v_des)
 }
 
+/// How far ahead of a hip `height_m` above a foot's centre a leg of `leg_length_m`
+/// (hip to foot centre) reaches, m: √(L² − h²), 0 when it cannot reach down at all.
+pub fn reach_ahead_m(leg_length_m: f64, height_m: f64) -> f64 {
+    (leg_length_m.powi(2) - height_m.powi(2)).max(0.0).sqrt()
+}
+
 /// The authors' high-speed foothold offsets: (forward extension, lateral
 /// move toward the body centre line; negative moves outward) for a front or rear foot.
 pub fn high_speed_offsets(cfg: &PlannerConfig, v_mps: f64, front: bool) -> (f64, f64) {
@@ -134,5 +140,13 @@ mod tests {
         assert!((fwd - 0.05).abs() < 1e-12 && (inward - 0.025).abs() < 1e-12);
         assert!((high_speed_offsets(&cfg, 6.0, false).0 - 0.1).abs() < 1e-12, "extension capped at 0.1 m");
         assert!((high_speed_offsets(&cfg, 4.0, false).1 + 0.03).abs() < 1e-12, "rear feet outward");
+    }
+
+    #[test]
+    fn a_leg_reaches_ahead_as_far_as_its_length_allows() {
+        assert!((reach_ahead_m(0.32, 0.28) - (0.32f64 * 0.32 - 0.28 * 0.28).sqrt()).abs() < 1e-15);
+        assert_eq!(reach_ahead_m(0.32, 0.32), 0.0, "straight down: nothing ahead");
+        assert_eq!(reach_ahead_m(0.32, 0.40), 0.0, "a hip too high reaches nowhere");
+        assert!((reach_ahead_m(0.5, 0.3) - 0.4).abs() < 1e-12);
     }
 }

@@ -223,3 +223,51 @@ fn com_driving_has_its_own_velocity_clamp() {
     let (a, b) = (forward_force(UserCommand::TEMPLATE_SLIP, 0.2), forward_force(UserCommand::TEMPLATE_SLIP, 1.9));
     assert_eq!(a, b, "SLIP ignores CoM driving's clamp");
 }
+
+#[test]
+fn footholds_stay_within_the_legs_reach_and_a_late_leg_reaches_on_down() {
+    let mut planner = Planner::a1_default();
+    let cfg = planner.config().clone();
+    assert!(cfg.touchdown_leg_length_m > 0.0 && cfg.late_touchdown_reach_mps > 0.0, "on by default");
+    let (h, v): (f64, f64) = (0.30, 3.0);
+    let cmd =
+        UserCommand { mode: UserCommand::MODE_BOUND, template_id: UserCommand::TEMPLATE_SLIP, vx_mps: v as f32, ..Default::default() };
+    let radius: f64 = 0.02;
+    let reach = (cfg.touchdown_leg_length_m.powi(2) - (h - radius).powi(2)).sqrt();
+    let (mut checked, mut late_seen, mut deepest) = (0, 0, 0.0f64);
+    for k in 0..260 {
+        let tick = 2 * k;
+        let mut e = estimate(&planner, tick, h, v);
+        let sched = planner.gait().at(tick as f64 * 1e-3);
+        for i in 0..4 {
+            // The front feet never find the ground; the rear ones land on time.
+            e.contact[i] = if sched[i].stance && i >= 2 { 1.0 } else { 0.0 };
+        }
+        let plan = planner.step(&e, &cmd);
+        for i in 0..4 {
+            if plan.stance[i] {
+                continue;
+            }
+            let end = plan.swing_end_world_m[i];
+            let hip_x = f64::from(e.p_world_m[0]) + planner.model().hips_body_m[i].x;
+            let to_touchdown_s = (1.0 - f64::from(plan.phase[i])) * planner.gait().swing_s();
+            let ahead = f64::from(end[0]) - (hip_x + v * to_touchdown_s);
+            assert!(ahead <= reach + 1e-4, "leg {i}: {ahead:.3} m ahead, reach {reach:.3} m");
+            checked += 1;
+            if sched[i].stance {
+                // Late: below the ground by 0.5 m/s since the scheduled touchdown, at most 4 cm.
+                let late_s = sched[i].phase * planner.gait().stance_s();
+                let want = radius - (late_s * cfg.late_touchdown_reach_mps).min(cfg.late_touchdown_reach_max_m);
+                assert!((f64::from(end[2]) - want).abs() < 1e-5, "leg {i}: end z {} want {want}", end[2]);
+                late_seen += 1;
+                deepest = deepest.max(radius - f64::from(end[2]));
+            } else {
+                assert!((f64::from(end[2]) - radius).abs() < 1e-6, "an on-time swing ends on the ground");
+            }
+        }
+    }
+    assert!(checked > 200 && late_seen > 50, "{checked} swings, {late_seen} late");
+    // A leg is late until late_touchdown_phase of its stance; then it stands, found or not.
+    let latest = cfg.late_touchdown_phase * planner.gait().stance_s() * cfg.late_touchdown_reach_mps;
+    assert!(deepest > 0.8 * latest && deepest <= latest + 1e-6, "reached {deepest:.4} m below, at most {latest:.4}");
+}

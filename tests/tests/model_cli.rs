@@ -67,3 +67,26 @@ fn bad_arguments_say_what_to_use() {
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(err.contains("no joint named 'FR_hip_joint'"), "{err}");
 }
+
+#[test]
+fn stance_prints_the_slowest_ideal_stance_per_speed_and_stance_time() {
+    let v = json_of(&["model", "stance", "--speed", "2", "4", "--stance-s", "0.075", "0.104", "--json"]);
+    assert_eq!(v["velocity_limit_radps"].as_f64(), Some(21.0), "the URDF's limit");
+    let rows = v["stances"].as_array().unwrap();
+    assert_eq!(rows.len(), 4, "two speeds by two stance times");
+    let peak = |i: usize| rows[i]["peak_joint_speed_radps"].as_f64().unwrap();
+    for (i, row) in rows.iter().enumerate() {
+        let (speed, stance) = (row["speed_mps"].as_f64().unwrap(), row["stance_s"].as_f64().unwrap());
+        assert!((row["sweep_m"].as_f64().unwrap() - speed * stance).abs() < 1e-12);
+        // No stance turns the leg slower than the speed over the tallest hip height tried.
+        assert!(peak(i) >= speed / 0.36, "{row}");
+        let h = row["hip_height_m"].as_f64().unwrap();
+        assert!((0.2..=0.36 + 1e-9).contains(&h), "{row}");
+    }
+    // Faster, and a longer stance at the same speed, turn the joints faster.
+    assert!(peak(2) > peak(0) && peak(3) > peak(1), "{rows:?}");
+    assert!(peak(1) > peak(0) && peak(3) > peak(2), "{rows:?}");
+    let out = bound().args(["model", "stance", "--stance-s", "0"]).output().unwrap();
+    assert!(!out.status.success());
+    assert!(String::from_utf8_lossy(&out.stderr).contains("a stance time must be > 0 s"));
+}
