@@ -52,6 +52,7 @@ pub struct WbcConfig {
     pub measure_noise_foot_mps: f64,
     pub measure_noise_height_m: f64,
     pub slip_gate_mps: f64,
+    pub slip_frees_foot: bool,
     /// Contact threshold per state source, in the source's raw foot-force units.
     pub contact_force_raw: std::collections::BTreeMap<String, f64>,
     pub swap_damping_s: f64,

@@ -37,6 +37,8 @@ pub struct Estimator {
     p_cov: StateMatrix,
     last_utime: Option<i64>,
     initialised: bool,
+    /// Foot-steps judged sliding (in contact, past the slip gate) since the start.
+    slips: u64,
 }
 
 /// Joint angles of one leg from a 12-vector.
@@ -63,7 +65,14 @@ impl Estimator {
             p_cov: StateMatrix::identity() * 1e-2,
             last_utime: None,
             initialised: false,
+            slips: 0,
         }
+    }
+
+    /// Foot-steps judged sliding since the start or the last reset (a foot in contact whose
+    /// implied base velocity missed the prediction by more than `slip_gate_mps`).
+    pub fn slips(&self) -> u64 {
+        self.slips
     }
 
     /// Forgets everything (a new state source, a jump in ticks).
@@ -128,8 +137,18 @@ impl Estimator {
             self.p_cov[(k, k)] += c.process_noise_p.powi(2) * dt;
             self.p_cov[(3 + k, 3 + k)] += c.process_noise_v.powi(2) * dt;
         }
+        // A foot that slides breaks the fixed-contact assumption: one whose implied base
+        // velocity disagrees with the prediction by more than the gate is not trusted this
+        // step, neither for velocity nor as an anchor (its position may move like a swing
+        // foot's, so it drags the base with it no more).
+        let predicted = self.x.fixed_rows::<3>(3).into_owned();
+        let implied: [Vector3<f64>; 4] = std::array::from_fn(|leg| -(r * (foot_vel_body[leg] + rolling[leg])));
+        let slipping: [bool; 4] = std::array::from_fn(|leg| {
+            contact[leg] >= 0.5 && c.slip_gate_mps > 0.0 && (implied[leg] - predicted).xy().norm() > c.slip_gate_mps
+        });
+        self.slips += slipping.iter().filter(|&&sl| sl).count() as u64;
         for leg in 0..4 {
-            let scale = if contact[leg] >= 0.5 { 1.0 } else { c.swing_noise_scale };
+            let scale = if contact[leg] >= 0.5 && !(slipping[leg] && c.slip_frees_foot) { 1.0 } else { c.swing_noise_scale };
             for k in 0..3 {
                 let i = 6 + 3 * leg + k;
                 self.p_cov[(i, i)] += (c.process_noise_foot * scale).powi(2) * dt;
@@ -140,13 +159,8 @@ impl Estimator {
         for leg in 0..4 {
             let trust = if contact[leg] >= 0.5 { 1.0 } else { c.swing_noise_scale };
             let rel = r * fk[leg];
-            let vel = -(r * (foot_vel_body[leg] + rolling[leg]));
-            // A foot that slides breaks the fixed-contact assumption: one whose implied
-            // base velocity disagrees with the prediction by more than the gate is not
-            // trusted for velocity this step.
-            let predicted = self.x.fixed_rows::<3>(3).into_owned();
-            let slipping = c.slip_gate_mps > 0.0 && (vel - predicted).xy().norm() > c.slip_gate_mps;
-            let vel_trust = if slipping { c.swing_noise_scale } else { trust };
+            let vel = implied[leg];
+            let vel_trust = if slipping[leg] { c.swing_noise_scale } else { trust };
             let foot = 6 + 3 * leg;
             for k in 0..3 {
                 // The foot relative to the base, the base velocity the foot implies.
