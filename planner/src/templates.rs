@@ -153,14 +153,17 @@ pub fn hip_reference(
     }
 }
 
-/// The authors' cosine pitch reference (control.md), rad, `t_s` since the last front touchdown.
-pub fn cosine_pitch(v_mps: f64, t_s: f64, period_s: f64) -> f64 {
+/// The authors' cosine pitch reference (control.md), rad, `t_s` since the last front touchdown,
+/// its mean (nose-up, -0.05 v below 2 m/s, -0.1 - 0.01 (v - 2) above) scaled by `mean_scale`
+/// (1: the authors'; 0: the same cosine about level).
+pub fn cosine_pitch(v_mps: f64, t_s: f64, period_s: f64, mean_scale: f64) -> f64 {
     let w = std::f64::consts::TAU / period_s;
     if v_mps < 2.0 {
-        -0.05 * v_mps + (0.05 + 0.015 * v_mps) * (w * t_s - std::f64::consts::PI / (15.0 - 6.5 * v_mps)).cos()
+        mean_scale * -0.05 * v_mps
+            + (0.05 + 0.015 * v_mps) * (w * t_s - std::f64::consts::PI / (15.0 - 6.5 * v_mps)).cos()
     } else {
         let e = v_mps - 2.0;
-        -0.1 - 0.01 * e + (0.08 + 0.03 * e) * (w * t_s - std::f64::consts::PI / (2.0 - 0.1 * e)).cos()
+        mean_scale * (-0.1 - 0.01 * e) + (0.08 + 0.03 * e) * (w * t_s - std::f64::consts::PI / (2.0 - 0.1 * e)).cos()
     }
 }
 
@@ -211,6 +214,22 @@ mod tests {
             let w2 = cfg.lip_k * 9.81 / cfg.lip_height_m;
             assert!((acc - w2 * (at_t(t).x_m - foot_ahead_m)).abs() < 1e-3 * w2, "x'' {acc}");
         }
+    }
+
+    #[test]
+    fn the_cosine_pitch_means_the_authors_offset_times_its_scale() {
+        let mean = |v: f64, scale: f64| {
+            let n = 1000;
+            (0..n).map(|k| cosine_pitch(v, 0.26 * k as f64 / n as f64, 0.26, scale)).sum::<f64>() / n as f64
+        };
+        for (v, authors) in [(1.0, -0.05), (3.0, -0.11), (4.0, -0.12)] {
+            assert!((mean(v, 1.0) - authors).abs() < 1e-9, "{v}: {}", mean(v, 1.0));
+            assert!(mean(v, 0.0).abs() < 1e-9, "about level: {}", mean(v, 0.0));
+            assert!((mean(v, 0.5) - authors / 2.0).abs() < 1e-9);
+        }
+        // The oscillation itself is the authors' whatever the scale.
+        let swing = |scale: f64| cosine_pitch(3.0, 0.05, 0.26, scale) - cosine_pitch(3.0, 0.0, 0.26, scale);
+        assert!((swing(1.0) - swing(0.0)).abs() < 1e-12);
     }
 
     #[test]
