@@ -173,48 +173,84 @@ fn bench_sim(engines: &[bound_sim::Engine], steps: usize, json_file: Option<Path
     Ok(())
 }
 
+/// Solve times of one QP set, µs (clarabel as the planner solves, OSQP fresh), the largest
+/// force difference between them, N, and the instances either left unsolved.
+struct QpTimes {
+    ours: Vec<f64>,
+    theirs: Vec<f64>,
+    max_diff_n: f64,
+    unsolved: usize,
+}
+
+impl QpTimes {
+    fn json(&self) -> serde_json::Value {
+        json!({
+            "clarabel_p50_us": percentile(&self.ours, 0.5), "clarabel_p99_us": percentile(&self.ours, 0.99),
+            "osqp_p50_us": percentile(&self.theirs, 0.5), "osqp_p99_us": percentile(&self.theirs, 0.99),
+            "max_force_diff_n": self.max_diff_n, "unsolved": self.unsolved,
+        })
+    }
+
+    fn line(&self, what: &str) -> String {
+        format!(
+            "{what}: clarabel p50 {:.1} us, p99 {:.1} us; OSQP (eps 1e-9, polished) p50 {:.1} us, p99 {:.1} us; largest force difference {:.2e} N; {} unsolved",
+            percentile(&self.ours, 0.5),
+            percentile(&self.ours, 0.99),
+            percentile(&self.theirs, 0.5),
+            percentile(&self.theirs, 0.99),
+            self.max_diff_n,
+            self.unsolved
+        )
+    }
+}
+
 fn bench_qp(instances: usize, json_file: Option<PathBuf>) -> Result<()> {
     use bound_planner::qp::{instances::*, Qp, QpOutcome, QpSolver};
     let planner = bound_planner::Planner::a1_default();
+    let robot = bound_model::Robot::a1();
     let weights = planner.weights();
     let mut rng = Rng(2024);
     let pb = indicatif::ProgressBar::new(instances as u64);
-    let (mut ours, mut theirs) = (Vec::with_capacity(instances), Vec::with_capacity(instances));
-    let (mut max_diff, mut unsolved) = (0.0f64, 0usize);
-    // As the planner solves: one solver kept per stance set, data updated in place.
-    let mut solver = QpSolver::default();
+    // The force QP as the planner solves it by default, and with torque rows
+    // (`[planner] qp_torque_curve`), interleaved so both see the same machine load.
+    let mut sets: [QpTimes; 2] =
+        std::array::from_fn(|_| QpTimes { ours: Vec::new(), theirs: Vec::new(), max_diff_n: 0.0, unsolved: 0 });
+    // As the planner solves: one solver kept per stance set and pattern, data updated in place.
+    let mut solvers = [QpSolver::default(), QpSolver::default()];
     for k in 0..instances {
-        let qp = Qp::build(&request(planner.model(), &mut rng, STANCE_SETS[k % 3]), &weights);
-        let t = Instant::now();
-        let sol = std::hint::black_box(solver.solve(&qp));
-        ours.push(t.elapsed().as_secs_f64() * 1e6);
-        let t = Instant::now();
-        let reference = std::hint::black_box(qp.solve_osqp());
-        theirs.push(t.elapsed().as_secs_f64() * 1e6);
-        match (sol.outcome, reference) {
-            (QpOutcome::Solved, Ok(f)) => {
-                for i in 0..4 {
-                    max_diff = max_diff.max((sol.f[i] - f[i]).amax());
+        let plain = request(planner.model(), &mut rng, STANCE_SETS[k % 3]);
+        let torques = with_torque_rows(plain.clone(), &robot, &mut rng);
+        for (set, (req, solver)) in sets.iter_mut().zip([plain, torques].iter().zip(solvers.iter_mut())) {
+            let qp = Qp::build(req, &weights);
+            let t = Instant::now();
+            let sol = std::hint::black_box(solver.solve(&qp));
+            set.ours.push(t.elapsed().as_secs_f64() * 1e6);
+            let t = Instant::now();
+            let reference = std::hint::black_box(qp.solve_osqp());
+            set.theirs.push(t.elapsed().as_secs_f64() * 1e6);
+            match (sol.outcome, reference) {
+                (QpOutcome::Solved, Ok(f)) => {
+                    for i in 0..4 {
+                        set.max_diff_n = set.max_diff_n.max((sol.f[i] - f[i]).amax());
+                    }
                 }
+                _ => set.unsolved += 1,
             }
-            _ => unsolved += 1,
         }
         if k % 500 == 0 {
             pb.set_position(k as u64);
         }
     }
     pb.finish_and_clear();
-    ours.sort_by(f64::total_cmp);
-    theirs.sort_by(f64::total_cmp);
-    let out = json!({
-        "clarabel_p50_us": percentile(&ours, 0.5), "clarabel_p99_us": percentile(&ours, 0.99),
-        "osqp_p50_us": percentile(&theirs, 0.5), "osqp_p99_us": percentile(&theirs, 0.99),
-        "instances": instances, "max_force_diff_n": max_diff, "unsolved": unsolved,
-    });
-    println!(
-        "QP on {instances} bounding instances: clarabel p50 {:.1} us, p99 {:.1} us (goal p99 <= 50 us); OSQP (eps 1e-9, polished) p50 {:.1} us, p99 {:.1} us; largest force difference {max_diff:.2e} N; {unsolved} unsolved",
-        out["clarabel_p50_us"].as_f64().unwrap(), out["clarabel_p99_us"].as_f64().unwrap(), out["osqp_p50_us"].as_f64().unwrap(), out["osqp_p99_us"].as_f64().unwrap()
-    );
+    for set in &mut sets {
+        set.ours.sort_by(f64::total_cmp);
+        set.theirs.sort_by(f64::total_cmp);
+    }
+    let mut out = sets[0].json();
+    out["instances"] = json!(instances);
+    out["with_torque_rows"] = sets[1].json();
+    println!("{} (goal p99 <= 50 us)", sets[0].line(&format!("QP on {instances} bounding instances")));
+    println!("{}", sets[1].line("the same with torque rows (linear motor, joints at up to 15 rad/s)"));
     if let Some(f) = json_file {
         std::fs::write(&f, serde_json::to_string_pretty(&out)? + "\n")
             .with_context(|| format!("cannot write {}", f.display()))?;

@@ -232,10 +232,11 @@ const MAX_CACHED_SOLVERS: usize = 32;
 
 struct CachedSolver {
     feet: Vec<usize>,
-    /// G's sparsity pattern (CSC column pointers and row indices) and values.
+    /// G as the solver has it, dense (the common case, no torque rows: equal every solve).
+    g: DMatrix<f64>,
+    /// G's sparsity pattern (CSC column pointers and row indices).
     colptr: Vec<usize>,
     rowval: Vec<usize>,
-    nzval: Vec<f64>,
     h: DVector<f64>,
     solver: DefaultSolver<f64>,
 }
@@ -246,17 +247,22 @@ impl QpSolver {
             return s;
         }
         let upper = upper_values(&qp.p);
-        let g = csc(&qp.g, false);
-        let slot = self.cache.iter().position(|c| c.feet == qp.feet && c.colptr == g.colptr && c.rowval == g.rowval);
+        // Same G as a cached solver: nothing to update but P, q (and h). Else the same
+        // pattern: G's values are updated in place. Else a new solver.
+        let same = self.cache.iter().position(|c| c.feet == qp.feet && c.g == qp.g);
+        let slot = same.or_else(|| {
+            let g = csc(&qp.g, false);
+            let i = self.cache.iter().position(|c| c.feet == qp.feet && c.colptr == g.colptr && c.rowval == g.rowval)?;
+            let c = &mut self.cache[i];
+            c.solver.update_A(&g.nzval).expect("presolve is off, the pattern is the same");
+            c.g.clone_from(&qp.g);
+            Some(i)
+        });
         let cached = match slot {
             Some(i) => {
                 let c = &mut self.cache[i];
                 c.solver.update_P(&upper).expect("presolve is off, the pattern is fixed");
                 c.solver.update_q(&qp.q.as_slice().to_vec()).expect("presolve is off");
-                if c.nzval != g.nzval {
-                    c.solver.update_A(&g.nzval).expect("presolve is off, the pattern is the same");
-                    c.nzval.clone_from(&g.nzval);
-                }
                 if c.h != qp.h {
                     c.solver.update_b(&qp.h.as_slice().to_vec()).expect("presolve is off");
                     c.h.clone_from(&qp.h);
@@ -267,11 +273,12 @@ impl QpSolver {
                 if self.cache.len() >= MAX_CACHED_SOLVERS {
                     self.cache.remove(0);
                 }
+                let g = csc(&qp.g, false);
                 self.cache.push(CachedSolver {
                     feet: qp.feet.clone(),
-                    colptr: g.colptr.clone(),
-                    rowval: g.rowval.clone(),
-                    nzval: g.nzval.clone(),
+                    g: qp.g.clone(),
+                    colptr: g.colptr,
+                    rowval: g.rowval,
                     h: qp.h.clone(),
                     solver: qp.new_solver(),
                 });
@@ -357,6 +364,24 @@ pub mod instances {
 
     /// The stance sets of a bound, cycled through by `request`.
     pub const STANCE_SETS: [[bool; 4]; 3] = [[true, true, false, false], [false, false, true, true], [true; 4]];
+
+    /// `req` with torque rows for its stance feet: each leg's Jacobian in the stand pose, and
+    /// what the A1's `linear` motor gives with each joint turning at up to ±15 rad/s.
+    pub fn with_torque_rows(mut req: ForceRequest, robot: &bound_model::Robot, rng: &mut Rng) -> ForceRequest {
+        use bound_model::motor::{torque_range_nm, ActuatorModel};
+        for (i, leg) in bound_model::Leg::ALL.into_iter().enumerate() {
+            if !req.stance[i] {
+                continue;
+            }
+            let jac = robot.foot_jacobian(leg, bound_model::STAND_Q_RAD);
+            let (effort, velocity) = (robot.leg_effort_nm(leg), robot.leg_limits_velocity_radps(leg));
+            let range_nm = std::array::from_fn(|j| {
+                torque_range_nm(ActuatorModel::Linear, 15.0 * rng.next(), effort[j] * 0.9, velocity[j])
+            });
+            req.torques[i] = Some(super::FootTorques { tau_per_f: -jac.transpose(), range_nm });
+        }
+        req
+    }
 
     pub fn request(model: &BodyModel, rng: &mut Rng, stance: [bool; 4]) -> ForceRequest {
         let attitude = Rotation3::from_euler_angles(0.1 * rng.next(), 0.35 * rng.next(), 0.2 * rng.next());

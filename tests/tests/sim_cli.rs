@@ -97,6 +97,12 @@ fn bench_qp_writes_its_figures() {
     }
     assert_eq!((v["instances"].as_u64(), v["unsolved"].as_u64()), (Some(300), Some(0)));
     assert!(v["max_force_diff_n"].as_f64().unwrap() < 0.5, "clarabel and OSQP agree: {v}");
+    let t = &v["with_torque_rows"];
+    for key in ["clarabel_p50_us", "clarabel_p99_us", "osqp_p50_us", "osqp_p99_us"] {
+        assert!(t[key].as_f64().is_some_and(|x| x > 0.0), "{key} with torque rows in {v}");
+    }
+    assert_eq!(t["unsolved"].as_u64(), Some(0), "{v}");
+    assert!(t["max_force_diff_n"].as_f64().unwrap() < 0.5, "with torque rows too: {v}");
 }
 
 #[test]
