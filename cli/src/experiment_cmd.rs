@@ -309,6 +309,10 @@ fn summary_json(
                 "cot": f.cot,
                 "hip_rmse_front_m": f.hip_rmse_front_m,
                 "hip_rmse_rear_m": f.hip_rmse_rear_m,
+                "grf_template_rmse_front_n": f.grf_template_rmse_n[0],
+                "grf_template_rmse_rear_n": f.grf_template_rmse_n[1],
+                "grf_over_template_front": f.grf_over_template[0],
+                "grf_over_template_rear": f.grf_over_template[1],
                 "window_s": [f.top_window_s.0, f.top_window_s.1],
                 "stance_dv_front_mps": f.stance_dv_mps[0],
                 "stance_dv_rear_mps": f.stance_dv_mps[1],
@@ -438,6 +442,23 @@ fn summary_md(s: &Value) -> String {
             fmt(&t["cot"], 2),
         );
     }
+    md += "\n| template | hip RMSE front / rear cm | GRF against the template's m (g + z̈) front / rear: RMSE N, mean ratio |\n|---|---|---|\n";
+    for (name, _, _) in PAPER {
+        let t = &s["templates"][name];
+        if t.is_null() {
+            continue;
+        }
+        let cm = |v: &Value| v.as_f64().map_or("-".into(), |x| format!("{:.1}", 100.0 * x));
+        md += &format!(
+            "| {name} | {} / {} | {} / {} N, {} / {} |\n",
+            cm(&t["hip_rmse_front_m"]),
+            cm(&t["hip_rmse_rear_m"]),
+            fmt(&t["grf_template_rmse_front_n"], 0),
+            fmt(&t["grf_template_rmse_rear_n"], 0),
+            fmt(&t["grf_over_template_front"], 2),
+            fmt(&t["grf_over_template_rear"], 2),
+        );
+    }
     md += &format!(
         "\nPeak vertical GRF of a leg pair at {} m/s, the highest speed all three reached: com {} N, lip {} N, slip {} N; over a 10 ms mean: com {} N, lip {} N, slip {} N (the paper: largest for CoM driving, lowest for SLIP).\n",
         fmt(&s["common_speed_mps"], 2),
@@ -517,18 +538,27 @@ fn draw(dir: &Path, runs: &[(TemplateRun, Series, Figures)]) -> Result<()> {
             ],
         )?;
     }
-    let grf: Vec<(String, Vec<(f64, f64)>, Vec<(f64, f64)>)> = runs
+    type Pairs = [Vec<(f64, f64)>; 2];
+    let grf: Vec<(String, Pairs, Pairs)> = runs
         .iter()
         .map(|(r, s, f)| {
             let w = (f.top_window_s.1 - FIGURE_WINDOW_S, f.top_window_s.1);
             let v = mean(in_window(&s.speed, w));
             let what = if f.top_speed_mps > 0.0 { "at its top tracked speed" } else { "at the end (nothing tracked)" };
-            (format!("{} {what}: mean {v:.2} m/s", r.name), clip(&s.grf_front, w), clip(&s.grf_rear, w))
+            let templates = [clip(&f.grf_template_n[0], w), clip(&f.grf_template_n[1], w)];
+            (format!("{} {what}: mean {v:.2} m/s", r.name), [clip(&s.grf_front, w), clip(&s.grf_rear, w)], templates)
         })
         .collect();
-    let grf_lines: Vec<[Line; 2]> = grf
+    let grf_lines: Vec<[Line; 4]> = grf
         .iter()
-        .map(|(_, f, r)| [("front pair", f.as_slice(), BLUE, false), ("rear pair", r.as_slice(), GREEN, false)])
+        .map(|(_, [f, r], [tf, tr])| {
+            [
+                ("front pair", f.as_slice(), BLUE, false),
+                ("rear pair", r.as_slice(), GREEN, false),
+                ("front template m (g + z''), planned stance", tf.as_slice(), RED, true),
+                ("rear template", tr.as_slice(), MAGENTA, true),
+            ]
+        })
         .collect();
     let grf_panels: Vec<(&str, &str, &[Line])> =
         grf.iter().zip(&grf_lines).map(|((t, _, _), l)| (t.as_str(), "vertical GRF (N)", l.as_slice())).collect();

@@ -50,6 +50,10 @@ pub struct Series {
     pub hip_rear: Vec<(f64, f64)>,
     pub hip_ref_front: Vec<(f64, f64)>,
     pub hip_ref_rear: Vec<(f64, f64)>,
+    /// Beside each `hip_ref_*` sample: the stance phase the plan's template ran on (of the
+    /// pair's first leg, FR or RR) and its rate, 1/s.
+    pub hip_ref_phase_front: Vec<(f64, f64)>,
+    pub hip_ref_phase_rear: Vec<(f64, f64)>,
     pub grf_front: Vec<(f64, f64)>,
     pub grf_rear: Vec<(f64, f64)>,
     /// Mechanical joint power Σ|τ·dq| from A1_STATE, W.
@@ -150,9 +154,11 @@ pub fn read_series(log: &Path) -> Result<Series, EvaluationError> {
                 let x = secs(p.utime);
                 if p.stance[0] && p.stance[1] {
                     s.hip_ref_front.push((x, f64::from(p.p_hip_des_world_m[0][2] + p.p_hip_des_world_m[1][2]) / 2.0));
+                    s.hip_ref_phase_front.push((p.phase[0].into(), p.phase_rate_hz[0].into()));
                 }
                 if p.stance[2] && p.stance[3] {
                     s.hip_ref_rear.push((x, f64::from(p.p_hip_des_world_m[2][2] + p.p_hip_des_world_m[3][2]) / 2.0));
+                    s.hip_ref_phase_rear.push((p.phase[2].into(), p.phase_rate_hz[2].into()));
                 }
             }
             _ => {}
@@ -209,7 +215,58 @@ pub struct Figures {
     pub stance_dv_mps: [Option<f64>; 2],
     /// Forward speed averaged over the stride before each sample, m/s.
     pub stride_speed: Vec<(f64, f64)>,
+    /// The template's vertical force on each pair in its planned stance, m (g + z̈_ref) N
+    /// ([`template_force_n`]), front and rear, over the whole run.
+    pub grf_template_n: [Vec<(f64, f64)>; 2],
+    /// RMSE of the pair's measured vertical GRF against it over the window, N, front and rear.
+    pub grf_template_rmse_n: [f64; 2],
+    /// Mean measured GRF over the mean template force in the window, front and rear.
+    pub grf_over_template: [f64; 2],
 }
+
+/// Plan samples of a stance more than this apart are not differentiated across, s.
+const TEMPLATE_GAP_S: f64 = 0.005;
+/// A plan step whose stance phase moved by more than this beyond its rate's advance (a
+/// late or early touchdown re-timing the template) is not differentiated across.
+const TEMPLATE_PHASE_SLIP: f64 = 0.02;
+
+/// The vertical force the hip template asks of a pair that carries the body alone,
+/// m (g + z̈_ref), N, at each interior sample of `hip_ref` (time s, height m; `phase`
+/// beside it: the template's stance phase and its rate, 1/s) whose neighbours are within
+/// [`TEMPLATE_GAP_S`] and on the template's own clock: z̈ by the second difference on
+/// uneven steps. A constant height (LIP, CoM driving) asks m g; SLIP's dip asks more at
+/// mid-stance. SLIP's height moves with the *measured* speed (eq 3's v), whose jumps at a
+/// touchdown make one-sample spikes of z̈: each force is the median of the five samples
+/// around it (10 ms at 500 Hz), where all five lie within one stance.
+pub fn template_force_n(hip_ref: &[(f64, f64)], phase: &[(f64, f64)], mass_kg: f64, gravity_mps2: f64) -> Vec<(f64, f64)> {
+    let smooth = |k: usize, h: f64| {
+        let ((p0, rate), (p1, _)) = (phase[k], phase[k + 1]);
+        rate > 0.0 && (p1 - p0 - rate * h).abs() <= TEMPLATE_PHASE_SLIP
+    };
+    (1..hip_ref.len().min(phase.len()).saturating_sub(1))
+        .filter_map(|k| {
+            let ((t0, z0), (t1, z1), (t2, z2)) = (hip_ref[k - 1], hip_ref[k], hip_ref[k + 1]);
+            let (h0, h1) = (t1 - t0, t2 - t1);
+            let near = h0 > 0.0 && h1 > 0.0 && h0 <= TEMPLATE_GAP_S && h1 <= TEMPLATE_GAP_S;
+            if !(near && smooth(k - 1, h0) && smooth(k, h1)) {
+                return None;
+            }
+            let zdd = 2.0 * (h0 * z2 - (h0 + h1) * z1 + h1 * z0) / (h0 * h1 * (h0 + h1));
+            Some((t1, mass_kg * (gravity_mps2 + zdd)))
+        })
+        .collect::<Vec<_>>()
+        .windows(TEMPLATE_MEDIAN)
+        .filter(|w| w[TEMPLATE_MEDIAN - 1].0 - w[0].0 <= TEMPLATE_GAP_S * (TEMPLATE_MEDIAN - 1) as f64)
+        .map(|w| {
+            let mut f: Vec<f64> = w.iter().map(|p| p.1).collect();
+            f.sort_by(f64::total_cmp);
+            (w[TEMPLATE_MEDIAN / 2].0, f[TEMPLATE_MEDIAN / 2])
+        })
+        .collect()
+}
+
+/// Samples in the median of [`template_force_n`].
+const TEMPLATE_MEDIAN: usize = 5;
 
 /// `y` averaged over the `window_s` before each sample (samples in time order).
 pub fn trailing_mean(series: &[(f64, f64)], window_s: f64) -> Vec<(f64, f64)> {
@@ -330,6 +387,17 @@ pub fn figures(s: &Series, fell_at: Option<f64>, stand_s: f64, period_s: f64, gr
     };
     let mass_kg = bound_model::Robot::a1().total_mass_kg();
     let v = mean(in_window(&s.speed, w));
+    let grf_template_n = [(&s.hip_ref_front, &s.hip_ref_phase_front), (&s.hip_ref_rear, &s.hip_ref_phase_rear)]
+        .map(|(r, ph)| template_force_n(r, ph, mass_kg, gravity_mps2));
+    let measured = [&s.grf_front, &s.grf_rear];
+    let against = |k: usize| -> Vec<(f64, f64)> {
+        in_window_pairs(&grf_template_n[k], w).filter_map(|(t, f)| at(measured[k], t).map(|m| (m, f))).collect()
+    };
+    let grf_template_rmse_n = [0, 1].map(|k| mean(against(k).iter().map(|(m, f)| (m - f).powi(2))).sqrt());
+    let grf_over_template = [0, 1].map(|k| {
+        let pairs = against(k);
+        mean(pairs.iter().map(|p| p.0)) / mean(pairs.iter().map(|p| p.1))
+    });
     Figures {
         top_speed_mps: top,
         top_window_s: w,
@@ -353,7 +421,15 @@ pub fn figures(s: &Series, fell_at: Option<f64>, stand_s: f64, period_s: f64, gr
         reached_mps: speed.iter().map(|p| p.1).fold(0.0, f64::max),
         stance_dv_mps: stance_dv(s, w),
         stride_speed: speed,
+        grf_template_n,
+        grf_template_rmse_n,
+        grf_over_template,
     }
+}
+
+/// The samples of `series` within `w` (inclusive), with their times.
+fn in_window_pairs(series: &[(f64, f64)], w: (f64, f64)) -> impl Iterator<Item = (f64, f64)> + '_ {
+    series.iter().copied().filter(move |p| p.0 >= w.0 && p.0 <= w.1)
 }
 
 /// Forward speed gained over each stance of a pair that starts in `w`, s: (start, gain), in
@@ -530,4 +606,59 @@ pub fn read_gait(log: &Path, window_s: f64, every_s: f64) -> Result<Vec<GaitFram
         });
     }
     Ok(frames)
+}
+
+#[cfg(test)]
+mod template_force_tests {
+    use super::*;
+
+    /// Eq 3's dip over a 0.104 s stance sampled at 500 Hz: z = z0 - a sin(pi t / T).
+    fn slip_stance(t0: f64, a: f64) -> (Vec<(f64, f64)>, Vec<(f64, f64)>) {
+        let (stance_s, dt) = (0.104, 0.002);
+        let n = (stance_s / dt) as usize;
+        let z = (0..n).map(|k| (t0 + k as f64 * dt, 0.27 - a * (std::f64::consts::PI * k as f64 * dt / stance_s).sin()));
+        let phase = (0..n).map(|k| (k as f64 * dt / stance_s, 1.0 / stance_s));
+        (z.collect(), phase.collect())
+    }
+
+    #[test]
+    fn the_template_force_is_m_g_plus_the_dips_acceleration() {
+        let (m, g, a) = (12.0, 9.81, 0.0175);
+        let (z, phase) = slip_stance(1.0, a);
+        let f = template_force_n(&z, &phase, m, g);
+        assert!(f.len() > 40, "{} samples", f.len());
+        let w = std::f64::consts::PI / 0.104;
+        for &(t, force) in &f {
+            let want = m * (g + a * w * w * (w * (t - 1.0)).sin());
+            assert!((force - want).abs() < 0.01 * m * g, "t {t}: {force} against {want}");
+        }
+        // A constant height asks the weight.
+        let flat: Vec<(f64, f64)> = z.iter().map(|&(t, _)| (t, 0.28)).collect();
+        assert!(template_force_n(&flat, &phase, m, g).iter().all(|&(_, f)| (f - m * g).abs() < 1e-9));
+    }
+
+    #[test]
+    fn spikes_gaps_and_re_timed_stances_are_left_out() {
+        let (m, g) = (12.0, 9.81);
+        let (mut z, mut phase) = slip_stance(1.0, 0.0175);
+        let clean = template_force_n(&z, &phase, m, g);
+        // A 3 mm jump in one sample (the measured speed's term at a touchdown): the median
+        // keeps the force on the curve.
+        z[20].1 += 0.003;
+        let spiked = template_force_n(&z, &phase, m, g);
+        let worst = spiked.iter().zip(&clean).map(|(a, b)| (a.1 - b.1).abs()).fold(0.0, f64::max);
+        // (Unfiltered, the jump would make spikes of m 0.003 / 0.002² = 9 kN.)
+        assert!(worst < 0.1 * m * g, "a one-sample spike moved the force by {worst} N");
+        // Two stances with a flight between: nothing across the gap.
+        let (z2, phase2) = slip_stance(1.2, 0.0175);
+        let (both_z, both_p) = ([z.clone(), z2].concat(), [phase.clone(), phase2].concat());
+        let both = template_force_n(&both_z, &both_p, m, g);
+        assert!(both.iter().all(|&(t, _)| !(1.104..1.2).contains(&t)), "no sample in the flight");
+        // A late touchdown re-timing the template mid-way: the jump is not differentiated.
+        for p in phase.iter_mut().skip(30) {
+            p.0 += 0.25;
+        }
+        let retimed = template_force_n(&z, &phase, m, g);
+        assert!(retimed.len() < clean.len(), "{} of {}", retimed.len(), clean.len());
+    }
 }
