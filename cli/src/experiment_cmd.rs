@@ -490,7 +490,7 @@ const COLORS: [RGBColor; 3] = [RED, BLUE, GREEN];
 const COMMAND_COLORS: [RGBColor; 3] = [RGBColor(255, 160, 160), RGBColor(150, 170, 255), RGBColor(140, 220, 140)];
 
 fn clip(series: &[(f64, f64)], w: (f64, f64)) -> Vec<(f64, f64)> {
-    series.iter().copied().filter(|p| p.0 >= w.0 && p.0 <= w.1).collect()
+    in_window_pairs(series, w).collect()
 }
 
 /// Fig 3: speeds against the command; Fig 4: pitch and hip heights per

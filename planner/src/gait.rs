@@ -23,7 +23,7 @@ pub struct Gait {
     pub stance_sweep_max_m: f64,
     /// The shortest stance, s.
     pub stance_min_s: f64,
-    /// How fast the gait's speed follows the command, m/s².
+    /// How fast the gait's speed follows the measured speed, m/s².
     pub speed_rate_mps2: f64,
     /// The forward speed the stance is timed for, m/s (>= 0): the measured one, followed at
     /// `speed_rate_mps2` (the hip's travel over the foot is the robot's speed, not the
@@ -56,8 +56,8 @@ impl Gait {
     }
 
     /// Times the stance for `speed_mps` from now on: at once (`dt_s` None, a gait
-    /// starting), else moving toward it at `speed_rate_mps2`, so that a step in
-    /// the command does not cut a stance short mid-way.
+    /// starting), else moving toward it at `speed_rate_mps2`, so that a jump in
+    /// the speed does not cut a stance short mid-way.
     pub fn follow_speed(&mut self, speed_mps: f64, dt_s: Option<f64>) {
         let target = if speed_mps.is_finite() { speed_mps.abs() } else { self.speed_mps };
         self.speed_mps = match dt_s {

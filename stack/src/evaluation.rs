@@ -313,7 +313,12 @@ pub fn quantile_by_speed(
 }
 
 pub fn in_window(series: &[(f64, f64)], w: (f64, f64)) -> impl Iterator<Item = f64> + '_ {
-    series.iter().filter(move |p| p.0 >= w.0 && p.0 <= w.1).map(|p| p.1)
+    in_window_pairs(series, w).map(|p| p.1)
+}
+
+/// The samples of `series` within `w` (inclusive), with their times.
+pub fn in_window_pairs(series: &[(f64, f64)], w: (f64, f64)) -> impl Iterator<Item = (f64, f64)> + '_ {
+    series.iter().copied().filter(move |p| p.0 >= w.0 && p.0 <= w.1)
 }
 
 pub fn mean(it: impl Iterator<Item = f64>) -> f64 {
@@ -379,10 +384,7 @@ pub fn figures(s: &Series, fell_at: Option<f64>, stand_s: f64, period_s: f64, gr
     let pitch: Vec<f64> = in_window(&s.pitch, w).collect();
     let (lo, hi) = pitch.iter().fold((f64::MAX, f64::MIN), |(a, b), &p| (a.min(p), b.max(p)));
     let rmse = |actual: &[(f64, f64)], reference: &[(f64, f64)]| {
-        let e = reference
-            .iter()
-            .filter(|p| p.0 >= w.0 && p.0 <= w.1)
-            .filter_map(|&(t, r)| at(actual, t).map(|a| (a - r).powi(2)));
+        let e = in_window_pairs(reference, w).filter_map(|(t, r)| at(actual, t).map(|a| (a - r).powi(2)));
         mean(e).sqrt()
     };
     let mass_kg = bound_model::Robot::a1().total_mass_kg();
@@ -390,14 +392,12 @@ pub fn figures(s: &Series, fell_at: Option<f64>, stand_s: f64, period_s: f64, gr
     let grf_template_n = [(&s.hip_ref_front, &s.hip_ref_phase_front), (&s.hip_ref_rear, &s.hip_ref_phase_rear)]
         .map(|(r, ph)| template_force_n(r, ph, mass_kg, gravity_mps2));
     let measured = [&s.grf_front, &s.grf_rear];
-    let against = |k: usize| -> Vec<(f64, f64)> {
+    // (measured, template) at each template sample in the window, front and rear.
+    let against: [Vec<(f64, f64)>; 2] = [0, 1].map(|k| {
         in_window_pairs(&grf_template_n[k], w).filter_map(|(t, f)| at(measured[k], t).map(|m| (m, f))).collect()
-    };
-    let grf_template_rmse_n = [0, 1].map(|k| mean(against(k).iter().map(|(m, f)| (m - f).powi(2))).sqrt());
-    let grf_over_template = [0, 1].map(|k| {
-        let pairs = against(k);
-        mean(pairs.iter().map(|p| p.0)) / mean(pairs.iter().map(|p| p.1))
     });
+    let grf_template_rmse_n = against.each_ref().map(|p| mean(p.iter().map(|(m, f)| (m - f).powi(2))).sqrt());
+    let grf_over_template = against.each_ref().map(|p| mean(p.iter().map(|q| q.0)) / mean(p.iter().map(|q| q.1)));
     Figures {
         top_speed_mps: top,
         top_window_s: w,
@@ -425,11 +425,6 @@ pub fn figures(s: &Series, fell_at: Option<f64>, stand_s: f64, period_s: f64, gr
         grf_template_rmse_n,
         grf_over_template,
     }
-}
-
-/// The samples of `series` within `w` (inclusive), with their times.
-fn in_window_pairs(series: &[(f64, f64)], w: (f64, f64)) -> impl Iterator<Item = (f64, f64)> + '_ {
-    series.iter().copied().filter(move |p| p.0 >= w.0 && p.0 <= w.1)
 }
 
 /// Forward speed gained over each stance of a pair that starts in `w`, s: (start, gain), in
