@@ -574,7 +574,11 @@ impl Planner {
         let a_ff_world_mps2 = if com_driving || !c.flight_feedforward {
             Vector3::zeros()
         } else {
-            Vector3::new(0.0, 0.0, templates::flight_feedforward_mps2(self.gravity, self.gait.period_s, self.gait.stance_s()))
+            Vector3::new(
+                0.0,
+                0.0,
+                templates::flight_feedforward_mps2(self.gravity, self.gait.period_s, self.gait.stance_s()),
+            )
         };
         Some(BodyTarget {
             pitch_free,

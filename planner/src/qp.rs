@@ -252,7 +252,8 @@ impl QpSolver {
         let same = self.cache.iter().position(|c| c.feet == qp.feet && c.g == qp.g);
         let slot = same.or_else(|| {
             let g = csc(&qp.g, false);
-            let i = self.cache.iter().position(|c| c.feet == qp.feet && c.colptr == g.colptr && c.rowval == g.rowval)?;
+            let i =
+                self.cache.iter().position(|c| c.feet == qp.feet && c.colptr == g.colptr && c.rowval == g.rowval)?;
             let c = &mut self.cache[i];
             c.solver.update_A(&g.nzval).expect("presolve is off, the pattern is the same");
             c.g.clone_from(&qp.g);

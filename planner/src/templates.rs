@@ -256,7 +256,8 @@ mod tests {
                 let eq3 = -(0.01 + 0.0025 * v) * (std::f64::consts::PI / (0.26 * 0.4) * t).sin() + (0.3 - 0.01 * v);
                 assert!((z - eq3).abs() < 1e-12);
                 let h = 1e-6;
-                let fd = (slip_height(&cfg, v, t + h, STANCE_S).0 - slip_height(&cfg, v, t - h, STANCE_S).0) / (2.0 * h);
+                let fd =
+                    (slip_height(&cfg, v, t + h, STANCE_S).0 - slip_height(&cfg, v, t - h, STANCE_S).0) / (2.0 * h);
                 assert!((vz - fd).abs() < 1e-6);
             }
             // The hip dips at mid-stance and returns at lift-off.

@@ -230,8 +230,12 @@ fn footholds_stay_within_the_legs_reach_and_a_late_leg_reaches_on_down() {
     let cfg = planner.config().clone();
     assert!(cfg.touchdown_leg_length_m > 0.0 && cfg.late_touchdown_reach_mps > 0.0, "on by default");
     let (h, v): (f64, f64) = (0.30, 3.0);
-    let cmd =
-        UserCommand { mode: UserCommand::MODE_BOUND, template_id: UserCommand::TEMPLATE_SLIP, vx_mps: v as f32, ..Default::default() };
+    let cmd = UserCommand {
+        mode: UserCommand::MODE_BOUND,
+        template_id: UserCommand::TEMPLATE_SLIP,
+        vx_mps: v as f32,
+        ..Default::default()
+    };
     let radius: f64 = 0.02;
     let reach = (cfg.touchdown_leg_length_m.powi(2) - (h - radius).powi(2)).sqrt();
     let (mut checked, mut late_seen, mut deepest) = (0, 0, 0.0f64);

@@ -117,7 +117,10 @@ fn torque_rows_keep_every_joint_within_its_motor_and_the_cached_solver_follows_t
     for k in 0..300 {
         let stance = STANCE_SETS[k % 3];
         let free = bounding_request(&mut rng, stance);
-        let free_tau = joint_torques(&ForceRequest { torques: stand_torques(stance, 1.0), ..free.clone() }, &Qp::build(&free, &weights()).solve().f);
+        let free_tau = joint_torques(
+            &ForceRequest { torques: stand_torques(stance, 1.0), ..free.clone() },
+            &Qp::build(&free, &weights()).solve().f,
+        );
         let peak_free = free_tau.iter().fold(0.0f64, |m, t| m.max(t.abs()));
         // Limits that change from instance to instance (the motors' speeds change): the
         // cached solver must take the new G and h, not the first ones.

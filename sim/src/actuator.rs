@@ -4,8 +4,8 @@
 //! the named [`ActuatorModel`]s, each with its source (`bound_model::motor`,
 //! shared with the planner).
 
-use bound_types::bound::A1Command;
 pub use bound_model::motor::{clamp_torque, driving_limit_nm, torque_range_nm, ActuatorModel};
+use bound_types::bound::A1Command;
 
 /// Joint torque for one joint, N·m, before clamping.
 /// Off: none. Damping: `-damping_kd · dq`. Servo: the robot's law

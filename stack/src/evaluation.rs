@@ -238,7 +238,12 @@ const TEMPLATE_PHASE_SLIP: f64 = 0.02;
 /// mid-stance. SLIP's height moves with the *measured* speed (eq 3's v), whose jumps at a
 /// touchdown make one-sample spikes of z̈: each force is the median of the five samples
 /// around it (10 ms at 500 Hz), where all five lie within one stance.
-pub fn template_force_n(hip_ref: &[(f64, f64)], phase: &[(f64, f64)], mass_kg: f64, gravity_mps2: f64) -> Vec<(f64, f64)> {
+pub fn template_force_n(
+    hip_ref: &[(f64, f64)],
+    phase: &[(f64, f64)],
+    mass_kg: f64,
+    gravity_mps2: f64,
+) -> Vec<(f64, f64)> {
     let smooth = |k: usize, h: f64| {
         let ((p0, rate), (p1, _)) = (phase[k], phase[k + 1]);
         rate > 0.0 && (p1 - p0 - rate * h).abs() <= TEMPLATE_PHASE_SLIP
@@ -611,7 +616,8 @@ mod template_force_tests {
     fn slip_stance(t0: f64, a: f64) -> (Vec<(f64, f64)>, Vec<(f64, f64)>) {
         let (stance_s, dt) = (0.104, 0.002);
         let n = (stance_s / dt) as usize;
-        let z = (0..n).map(|k| (t0 + k as f64 * dt, 0.27 - a * (std::f64::consts::PI * k as f64 * dt / stance_s).sin()));
+        let z =
+            (0..n).map(|k| (t0 + k as f64 * dt, 0.27 - a * (std::f64::consts::PI * k as f64 * dt / stance_s).sin()));
         let phase = (0..n).map(|k| (k as f64 * dt / stance_s, 1.0 / stance_s));
         (z.collect(), phase.collect())
     }

@@ -15,8 +15,14 @@ fn run(slip_frees_foot: bool) -> (f64, f64) {
     let text = format!("[sim]\nfriction = 0.4\nactuator = \"gazebo\"\n[wbc]\nslip_frees_foot = {slip_frees_foot}\n");
     let cfg = bound_config::Config::with_overrides(&text, "test").unwrap();
     let mut stack = Stack::from_config(&cfg, &bound_model::Robot::a1()).unwrap();
-    let scenario =
-        Scenario { template: UserCommand::TEMPLATE_LIP, speed: 3.0, ramp: 0.5, stand_s: 2.0, dt: TICK_S, flights: None };
+    let scenario = Scenario {
+        template: UserCommand::TEMPLATE_LIP,
+        speed: 3.0,
+        ramp: 0.5,
+        stand_s: 2.0,
+        dt: TICK_S,
+        flights: None,
+    };
     let (mut sq, mut speed, mut n) = (0.0, 0.0, 0);
     for k in 0..14_000 {
         let tick = stack.step(&scenario.user(k));

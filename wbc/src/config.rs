@@ -55,6 +55,8 @@ pub struct WbcConfig {
     pub slip_frees_foot: bool,
     /// Contact threshold per state source, in the source's raw foot-force units.
     pub contact_force_raw: std::collections::BTreeMap<String, f64>,
+    /// How contact is decided from force, kinematics and the plan's phase: `[wbc.contact]`.
+    pub contact: crate::contact::ContactConfig,
     pub swap_damping_s: f64,
     /// State sources (`A1_STATE.source`) on which a lost operator link stands the robot;
     /// on any other it damps.
@@ -72,6 +74,16 @@ impl WbcConfig {
             return Err(bound_config::ConfigError::Section {
                 section: "wbc".into(),
                 message: "contact_force_raw thresholds must be finite".into(),
+            });
+        }
+        let k = &w.contact;
+        if !(k.logit_max > 0.0 && k.height_scale_m > 0.0 && k.force_logit_per_threshold >= 0.0)
+            || k.weights.iter().any(|x| !(x.is_finite() && *x >= 0.0))
+        {
+            return Err(bound_config::ConfigError::Section {
+                section: "wbc.contact".into(),
+                message: "logit_max and height_scale_m must be > 0; force_logit_per_threshold and the weights >= 0"
+                    .into(),
             });
         }
         if !(w.stand_up_s > 0.0 && w.plan_stale_ms > 0.0 && w.source_lost_ms > 0.0) {

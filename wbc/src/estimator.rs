@@ -80,7 +80,21 @@ impl Estimator {
         *self = Estimator::new(self.cfg.clone());
     }
 
-    /// One update from a robot state with the contact of each foot (0..1).
+    /// Each foot's contact point's height above the (flat) ground, m, from the last
+    /// step's base and this state's orientation and joint angles: the kinematic evidence
+    /// for contact ([`crate::contact`]). None before the first update.
+    pub fn foot_heights_m(&self, robot: &Robot, s: &A1State) -> Option<[f64; 4]> {
+        if !self.initialised {
+            return None;
+        }
+        let r = orientation(s).to_rotation_matrix();
+        let base_z = self.x[2] + self.x[5] * self.cfg.tick_s;
+        Some(Leg::ALL.map(|l| base_z + (r * robot.foot_position(l, leg_q(&s.q, l))).z - robot.foot_radius_m(l)))
+    }
+
+    /// One update from a robot state with the contact of each foot (0..1: the probability;
+    /// the feet's measurement and process noise scale from 1 in contact to
+    /// `swing_noise_scale` in the air, geometrically in between).
     pub fn update(&mut self, robot: &Robot, s: &A1State, contact: &[f64; 4]) -> StateEstimate {
         let rot = orientation(s);
         let r = rot.to_rotation_matrix();
@@ -147,8 +161,9 @@ impl Estimator {
             contact[leg] >= 0.5 && c.slip_gate_mps > 0.0 && (implied[leg] - predicted).xy().norm() > c.slip_gate_mps
         });
         self.slips += slipping.iter().filter(|&&sl| sl).count() as u64;
+        let distrust: [f64; 4] = contact.map(|p| c.swing_noise_scale.powf(1.0 - p.clamp(0.0, 1.0)));
         for leg in 0..4 {
-            let scale = if contact[leg] >= 0.5 && !(slipping[leg] && c.slip_frees_foot) { 1.0 } else { c.swing_noise_scale };
+            let scale = if slipping[leg] && c.slip_frees_foot { c.swing_noise_scale } else { distrust[leg] };
             for k in 0..3 {
                 let i = 6 + 3 * leg + k;
                 self.p_cov[(i, i)] += (c.process_noise_foot * scale).powi(2) * dt;
@@ -157,7 +172,7 @@ impl Estimator {
         // Measure: 28 rows, each one or two ±1 entries of H, built on the prediction.
         let mut rows = [Row::default(); M];
         for leg in 0..4 {
-            let trust = if contact[leg] >= 0.5 { 1.0 } else { c.swing_noise_scale };
+            let trust = distrust[leg];
             let rel = r * fk[leg];
             let vel = implied[leg];
             let vel_trust = if slipping[leg] { c.swing_noise_scale } else { trust };

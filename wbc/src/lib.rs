@@ -16,6 +16,7 @@
 //! anew (a stand command, then bound).
 
 mod config;
+pub mod contact;
 pub mod estimator;
 pub mod process;
 
@@ -190,10 +191,12 @@ impl Wbc {
         c
     }
 
-    /// Contact per foot, from the foot force sensors, against the threshold of the
-    /// state's source (a source with none of its own: the sim's). (Not gated by the
-    /// plan: the planner needs to see a swing foot that lands early.)
-    fn contacts(&self, s: &A1State) -> [f64; 4] {
+    /// Contact per foot (0..1, [`contact`]): the foot force sensors against the threshold
+    /// of the state's source (a source with none of its own: the sim's), with
+    /// `[wbc.contact] model = "fused"` also the feet's heights and a fresh plan's phase
+    /// (advanced to this state's time). The phase never decides alone: the planner needs
+    /// to see a swing foot that lands early.
+    fn contacts(&self, s: &A1State, plan: Option<&LegPlan>) -> [f64; 4] {
         let threshold = self
             .cfg
             .contact_force_raw
@@ -201,7 +204,24 @@ impl Wbc {
             .or_else(|| self.cfg.contact_force_raw.get(SIM_SOURCE))
             .copied()
             .unwrap_or(f64::INFINITY);
-        std::array::from_fn(|i| if f64::from(s.foot_force[i]) >= threshold { 1.0 } else { 0.0 })
+        let heights = self.estimator.foot_heights_m(&self.robot, s);
+        let fresh = plan.filter(|p| {
+            let age_ms = (s.utime - p.utime) as f64 * 1e-3;
+            (0.0..=self.cfg.plan_stale_ms).contains(&age_ms)
+        });
+        std::array::from_fn(|i| {
+            let expected = fresh.map(|p| {
+                let age_s = (s.utime - p.utime) as f64 * 1e-6;
+                (p.stance[i], f64::from(p.phase[i]) + f64::from(p.phase_rate_hz[i]) * age_s)
+            });
+            let evidence = contact::FootEvidence {
+                force_raw: f64::from(s.foot_force[i]),
+                threshold_raw: threshold,
+                height_m: heights.map(|h| h[i]),
+                expected,
+            };
+            contact::contact_probability(&self.cfg.contact, &evidence)
+        })
     }
 
     /// Whether `s` repeats a state already answered: the same source, at the
@@ -266,7 +286,7 @@ impl Wbc {
             self.mode = Mode::Damping;
             return (self.damping(s), StateEstimate { utime: s.utime, tick: s.tick, ..Default::default() });
         }
-        let contact = self.contacts(s);
+        let contact = self.contacts(s, plan);
         let est = self.estimator.update(&self.robot, s, &contact);
         self.transition(s, cmd);
         let command = match &self.mode {

@@ -376,17 +376,27 @@ fn a_new_source_is_told_by_time_on_any_tick() {
     assert_eq!(wbc.stats.source_changes, 1, "0.6 s is a new source");
 }
 
-/// Contact from force is judged in each state source's own raw units ([wbc] contact_force_raw).
+/// Contact from force is judged in each state source's own raw units ([wbc] contact_force_raw),
+/// by the threshold alone (`model = "force"`) and in the fusion (the force's evidence for
+/// contact is positive above the threshold: alone, without a plan or a height yet, it decides).
 #[test]
 fn contact_thresholds_are_per_state_source() {
-    let cfg = bound_config::Config::with_overrides("[wbc]\ncontact_force_raw = { sim = 10.0, a1 = 400.0 }\n", "t.toml")
-        .unwrap();
+    for model in ["force", "fused"] {
+        contact_thresholds_in(model);
+    }
+}
+
+fn contact_thresholds_in(model: &str) {
+    let text = format!("[wbc]\ncontact_force_raw = {{ sim = 10.0, a1 = 400.0 }}\n[wbc.contact]\nmodel = \"{model}\"\n");
+    let cfg = bound_config::Config::with_overrides(&text, "t.toml").unwrap();
     let contacts = |source: &str, raw: i16| {
         let mut wbc = Wbc::new(WbcConfig::from_config(&cfg).unwrap(), Robot::a1());
         let mut s = Sim::a1_default().state();
         s.source = source.into();
         s.foot_force = [raw; 4];
-        wbc.step(&s, None, &cmd(UserCommand::MODE_STAND)).1.contact
+        let p = wbc.step(&s, None, &cmd(UserCommand::MODE_STAND)).1.contact;
+        // The fusion's probabilities, on the threshold's side of one half.
+        p.map(|x| if x >= 0.5 { 1.0 } else { 0.0 })
     };
     assert_eq!(contacts("sim", 30), [1.0; 4], "30 N is a stance in the sim");
     assert_eq!(contacts("a1", 30), [0.0; 4], "30 raw is no contact on the robot's scale");

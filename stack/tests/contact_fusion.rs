@@ -1,0 +1,82 @@
+//! Contact from force, kinematics and gait phase together (issue 15, `[wbc.contact]`): a foot
+//! force sensor that fails (dead, or stuck high as a drifted offset would leave it) must not
+//! take the estimator and the planner with it. With the force threshold alone it does.
+
+use bound_stack::{Metrics, Scenario, Stack};
+use bound_types::bound::UserCommand;
+
+const TICK_S: f64 = 1e-3;
+const SPEED_MPS: f64 = 2.0;
+
+/// What a 12 s SLIP run at 2 m/s (Bullet, the default actuator) measured over its last 6 s,
+/// with the sim's foot sensors as `sensor` says and contact decided by `model`.
+fn run(sensor: &str, model: &str) -> Metrics {
+    let text = format!("[sim]\n{sensor}\n[wbc.contact]\nmodel = \"{model}\"\n");
+    let cfg = bound_config::Config::with_overrides(&text, "test").unwrap();
+    let mut stack = Stack::from_config(&cfg, &bound_model::Robot::a1()).unwrap();
+    let scenario = Scenario {
+        template: UserCommand::TEMPLATE_SLIP,
+        speed: SPEED_MPS,
+        ramp: 0.5,
+        stand_s: 2.0,
+        dt: TICK_S,
+        flights: None,
+    };
+    let mut metrics = Metrics::from(8.0);
+    for k in 0..14_000 {
+        let tick = stack.step(&scenario.user(k));
+        if !metrics.observe(k as f64 * TICK_S, &tick.truth, &tick.estimate) {
+            break;
+        }
+    }
+    metrics
+}
+
+fn describe(m: &Metrics) -> String {
+    match m.fell_at {
+        Some(t) => format!("fell at {t:.2} s"),
+        None => format!("held {:.2} m/s, vx RMSE {:.3} m/s", m.mean_speed_mps(), m.estimator_vx_rmse_mps()),
+    }
+}
+
+fn holds(m: &Metrics) -> bool {
+    m.fell_at.is_none() && m.estimator_vx_rmse_mps() < 0.1 && (m.mean_speed_mps() - SPEED_MPS).abs() < 0.1 * SPEED_MPS
+}
+
+/// A dead sensor (reads 0): by force alone no foot ever lands, the estimator has no anchor
+/// and reads the base slow, so the robot overspeeds (measured: RMSE 0.83 m/s, held 2.57 m/s
+/// when asked for 2). Fused: measured RMSE 0.042, held 1.85.
+#[test]
+fn a_dead_foot_sensor_is_outvoted() {
+    let dead = "foot_force_raw_per_n = 0.0";
+    let (force, fused) = (run(dead, "force"), run(dead, "fused"));
+    eprintln!("dead sensors: force alone {}; fused {}", describe(&force), describe(&fused));
+    assert!(holds(&fused), "fused contact keeps the estimate and the speed: {}", describe(&fused));
+    assert!(
+        force.fell_at.is_some() || force.estimator_vx_rmse_mps() > 0.3,
+        "by force alone the estimate is lost (the test's premise): {}",
+        describe(&force)
+    );
+}
+
+/// Sensors stuck high (+30 N, three times the threshold): by force alone every foot is
+/// always in contact and the robot falls within seconds of bounding (measured: at 3.64 s).
+/// Fused: measured RMSE 0.041, held 2.00.
+#[test]
+fn a_foot_sensor_stuck_high_is_outvoted() {
+    let stuck = "foot_force_raw_offset = 30.0";
+    let (force, fused) = (run(stuck, "force"), run(stuck, "fused"));
+    eprintln!("sensors stuck high: force alone {}; fused {}", describe(&force), describe(&fused));
+    assert!(holds(&fused), "fused contact keeps the estimate and the speed: {}", describe(&fused));
+    assert!(!holds(&force), "by force alone it does not (the test's premise): {}", describe(&force));
+}
+
+/// With good sensors the fusion costs nothing that matters: both hold the speed with the
+/// estimate within 0.1 m/s (measured: RMSE 0.034 force, 0.039 fused; held 1.93 / 1.98).
+#[test]
+fn good_sensors_bound_alike() {
+    let good = "foot_force_raw_per_n = 1.0";
+    let (force, fused) = (run(good, "force"), run(good, "fused"));
+    eprintln!("good sensors: force alone {}; fused {}", describe(&force), describe(&fused));
+    assert!(holds(&force) && holds(&fused), "force {}; fused {}", describe(&force), describe(&fused));
+}
