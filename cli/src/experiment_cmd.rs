@@ -313,6 +313,10 @@ fn summary_json(
                 "grf_template_rmse_rear_n": f.grf_template_rmse_n[1],
                 "grf_over_template_front": f.grf_over_template[0],
                 "grf_over_template_rear": f.grf_over_template[1],
+                "touchdown_foot_speed_front_mps": f.touchdown_foot_speed_mps[0],
+                "touchdown_foot_speed_rear_mps": f.touchdown_foot_speed_mps[1],
+                "stance_loaded_front_s": f.stance_loaded_s[0],
+                "stance_loaded_rear_s": f.stance_loaded_s[1],
                 "window_s": [f.top_window_s.0, f.top_window_s.1],
                 "stance_dv_front_mps": f.stance_dv_mps[0],
                 "stance_dv_rear_mps": f.stance_dv_mps[1],
@@ -442,21 +446,26 @@ fn summary_md(s: &Value) -> String {
             fmt(&t["cot"], 2),
         );
     }
-    md += "\n| template | hip RMSE front / rear cm | GRF against the template's m (g + z̈) front / rear: RMSE N, mean ratio |\n|---|---|---|\n";
+    md += "\n| template | hip RMSE front / rear cm | GRF against the template's m (g + z̈) front / rear: RMSE N, mean ratio | touchdown foot speed front / rear m/s | load per stride front / rear ms |\n|---|---|---|---|---|\n";
     for (name, _, _) in PAPER {
         let t = &s["templates"][name];
         if t.is_null() {
             continue;
         }
         let cm = |v: &Value| v.as_f64().map_or("-".into(), |x| format!("{:.1}", 100.0 * x));
+        let ms = |v: &Value| v.as_f64().map_or("-".into(), |x| format!("{:.0}", 1000.0 * x));
         md += &format!(
-            "| {name} | {} / {} | {} / {} N, {} / {} |\n",
+            "| {name} | {} / {} | {} / {} N, {} / {} | {} / {} | {} / {} |\n",
             cm(&t["hip_rmse_front_m"]),
             cm(&t["hip_rmse_rear_m"]),
             fmt(&t["grf_template_rmse_front_n"], 0),
             fmt(&t["grf_template_rmse_rear_n"], 0),
             fmt(&t["grf_over_template_front"], 2),
             fmt(&t["grf_over_template_rear"], 2),
+            fmt(&t["touchdown_foot_speed_front_mps"], 2),
+            fmt(&t["touchdown_foot_speed_rear_mps"], 2),
+            ms(&t["stance_loaded_front_s"]),
+            ms(&t["stance_loaded_rear_s"]),
         );
     }
     md += &format!(

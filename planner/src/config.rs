@@ -76,6 +76,8 @@ pub struct PlannerConfig {
     pub late_touchdown_phase: f64,
     pub late_touchdown_reach_mps: f64,
     pub late_touchdown_reach_max_m: f64,
+    /// A late leg keeps the foothold its swing aimed at on schedule (else it follows the hip).
+    pub late_touchdown_holds_foothold: bool,
     pub flight_feedforward: bool,
     pub com_hip_height_m: f64,
     pub lip_k: f64,

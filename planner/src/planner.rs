@@ -85,6 +85,9 @@ pub struct Planner {
     /// When each pair last touched down (estimate clock), s.
     touchdown_t: [f64; 2],
     swing_start: [Option<Vector3<f64>>; 4],
+    /// Each swing's foothold at its last tick on schedule: where a late leg keeps aiming
+    /// (`[planner] late_touchdown_holds_foothold`).
+    swing_end: [Option<Vector3<f64>>; 4],
     /// Each swing's speed profile, chosen at its lift-off ([`crate::joint_speed`]).
     swing_ramp: [Option<f64>; 4],
     /// The robot, for the joint rates a swing asks for.
@@ -189,6 +192,7 @@ impl Planner {
             front_touchdown_t: 0.0,
             touchdown_t: [0.0; 2],
             swing_start: [None; 4],
+            swing_end: [None; 4],
             swing_ramp: [None; 4],
             robot: robot.clone(),
             f_prev: [Vector3::zeros(); 4],
@@ -219,6 +223,7 @@ impl Planner {
         self.front_touchdown_t = 0.0;
         self.touchdown_t = [0.0; 2];
         self.swing_start = [None; 4];
+        self.swing_end = [None; 4];
         self.f_prev = [Vector3::zeros(); 4];
         self.yaw_des = None;
         self.last_utime = None;
@@ -335,6 +340,7 @@ impl Planner {
         for i in 0..4 {
             if self.prev_stance[i] && !stance[i] || self.swing_start[i].is_none() {
                 self.swing_start[i] = Some(feet[i]);
+                self.swing_end[i] = None;
                 self.swing_ramp[i] = None;
             }
         }
@@ -413,7 +419,17 @@ impl Planner {
                 continue;
             }
             let start = self.swing_start[i].unwrap_or(feet[i]);
-            let mut end = self.foothold(leg, phases[i].phase, &p, &r, yaw, &v_com, &v_cmd_world, speed);
+            let held = self.swing_end[i].filter(|_| scheduled[i].stance && self.cfg.late_touchdown_holds_foothold);
+            let mut end = match held {
+                // Late: the foothold stays where the swing aimed on schedule. Recomputed, it
+                // would move on with the hip (the Raibert step's (1 - phase) term is spent),
+                // and the foot would land moving at the trunk's speed.
+                Some(end) => end,
+                None => self.foothold(leg, phases[i].phase, &p, &r, yaw, &v_com, &v_cmd_world, speed),
+            };
+            if !scheduled[i].stance {
+                self.swing_end[i] = Some(end);
+            }
             if scheduled[i].stance {
                 // Landing late: reach on down below where the ground was expected.
                 let late_s = scheduled[i].phase * self.gait.stance_s();

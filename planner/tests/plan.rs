@@ -275,3 +275,52 @@ fn footholds_stay_within_the_legs_reach_and_a_late_leg_reaches_on_down() {
     let latest = cfg.late_touchdown_phase * planner.gait().stance_s() * cfg.late_touchdown_reach_mps;
     assert!(deepest > 0.8 * latest && deepest <= latest + 1e-6, "reached {deepest:.4} m below, at most {latest:.4}");
 }
+
+/// A late leg keeps aiming where its swing aimed on schedule (`late_touchdown_holds_foothold`):
+/// at 3 m/s the foothold stays put in the world while the trunk runs on; recomputed from the
+/// hip instead, it runs on with the trunk (so the foot would land moving at its speed).
+#[test]
+fn a_late_leg_holds_its_foothold_in_the_world() {
+    let drift = |hold: bool| {
+        let text = format!("[planner]\nlate_touchdown_holds_foothold = {hold}\n");
+        let cfg = bound_config::Config::with_overrides(&text, "t.toml").unwrap();
+        let mut planner =
+            Planner::new(bound_planner::PlannerConfig::from_config(&cfg).unwrap(), &bound_model::Robot::a1());
+        let v = 3.0;
+        let cmd = UserCommand {
+            mode: UserCommand::MODE_BOUND,
+            template_id: UserCommand::TEMPLATE_SLIP,
+            vx_mps: v as f32,
+            ..Default::default()
+        };
+        // (on-schedule end x, the late ends' x) of front-right swings whose feet never land.
+        let (mut on_time, mut worst, mut late_ticks) = (None::<f32>, 0.0f32, 0);
+        for k in 0..600 {
+            let tick = 2 * k;
+            let mut e = estimate(&planner, tick, 0.30, v);
+            let sched = planner.gait().at(tick as f64 * 1e-3);
+            for i in 0..4 {
+                e.contact[i] = if sched[i].stance && i >= 2 { 1.0 } else { 0.0 };
+            }
+            let plan = planner.step(&e, &cmd);
+            let end_x = plan.swing_end_world_m[0][0];
+            match (plan.stance[0], sched[0].stance) {
+                (false, false) => on_time = Some(end_x),
+                // (Late before any swing on schedule: the bound's first stance.)
+                (false, true) => {
+                    if let Some(held) = on_time {
+                        worst = worst.max((end_x - held).abs());
+                        late_ticks += 1;
+                    }
+                }
+                _ => on_time = None,
+            }
+        }
+        assert!(late_ticks > 30, "{late_ticks} late plans");
+        worst
+    };
+    let (held, followed) = (drift(true), drift(false));
+    // Late for up to late_touchdown_phase (0.25) of a 0.104 s stance: the trunk moves 7.8 cm.
+    assert!(held < 1e-6, "held: the late foothold moved {held} m");
+    assert!(followed > 0.05, "recomputed: it runs on with the trunk, {followed} m");
+}

@@ -71,6 +71,9 @@ pub struct Series {
     /// Every joint sample that drove (τ·dq > 0): (time s, |dq| rad/s, |τ| N m), for the
     /// torque against the motor's curve.
     pub driving: Vec<(f64, f32, f32)>,
+    /// Each foot's touchdown (SIM_TRUTH's contact turning on), front and rear pair: (time s,
+    /// the foot's horizontal speed over the ground in the step before, m/s).
+    pub touchdown_foot_speed: [Vec<(f64, f64)>; 2],
 }
 
 /// The joints in A1_STATE order (legs FR, FL, RR, RL; hip, thigh, calf).
@@ -100,6 +103,8 @@ pub fn read_series(log: &Path) -> Result<Series, EvaluationError> {
     let (front_hip, rear_hip) = ((hips[0] + hips[1]) / 2.0, (hips[2] + hips[3]) / 2.0);
     let mut s = Series::default();
     let mut stance = [true; 4];
+    // The last SIM_TRUTH's time, contact and foot positions, for the touchdowns.
+    let mut last_truth: Option<(f64, [bool; 4], [[f32; 3]; 4])> = None;
     let path = log.display().to_string();
     let reader = LogReader::open(log).map_err(|cause| EvaluationError::Log { path: path.clone(), cause })?;
     for ev in reader {
@@ -147,6 +152,14 @@ pub fn read_series(log: &Path) -> Result<Series, EvaluationError> {
                 s.hip_rear.push((x, (p + rot * rear_hip).z));
                 s.grf_front.push((x, f64::from(t.f_foot_world_n[0][2] + t.f_foot_world_n[1][2])));
                 s.grf_rear.push((x, f64::from(t.f_foot_world_n[2][2] + t.f_foot_world_n[3][2])));
+                if let Some((x0, contact0, feet0)) = last_truth.filter(|l| x > l.0) {
+                    for leg in (0..4).filter(|&i| t.foot_contact[i] && !contact0[i]) {
+                        let (d, f) = (feet0[leg], t.p_foot_world_m[leg]);
+                        let speed = f64::from((f[0] - d[0]).hypot(f[1] - d[1])) / (x - x0);
+                        s.touchdown_foot_speed[leg / 2].push((x, speed));
+                    }
+                }
+                last_truth = Some((x, t.foot_contact, t.p_foot_world_m));
             }
             channels::LEG_PLAN => {
                 let Ok(p) = LegPlan::decode(&ev.data) else { continue };
@@ -222,6 +235,12 @@ pub struct Figures {
     pub grf_template_rmse_n: [f64; 2],
     /// Mean measured GRF over the mean template force in the window, front and rear.
     pub grf_over_template: [f64; 2],
+    /// Mean horizontal speed of a foot over the ground at its touchdowns in the window,
+    /// front and rear, m/s (0: the foot meets the ground at rest).
+    pub touchdown_foot_speed_mps: [f64; 2],
+    /// Time per stride each pair carries load (vertical force above STANCE_FORCE_N) in the
+    /// window, front and rear, s (the authors' scheduled stance: 0.104).
+    pub stance_loaded_s: [f64; 2],
 }
 
 /// Plan samples of a stance more than this apart are not differentiated across, s.
@@ -403,6 +422,8 @@ pub fn figures(s: &Series, fell_at: Option<f64>, stand_s: f64, period_s: f64, gr
     });
     let grf_template_rmse_n = against.each_ref().map(|p| mean(p.iter().map(|(m, f)| (m - f).powi(2))).sqrt());
     let grf_over_template = against.each_ref().map(|p| mean(p.iter().map(|q| q.0)) / mean(p.iter().map(|q| q.1)));
+    let touchdown_foot_speed_mps = s.touchdown_foot_speed.each_ref().map(|td| mean(in_window(td, w)));
+    let stance_loaded_s = measured.map(|fz| loaded_s(fz, w) * period_s / (w.1 - w.0).max(period_s));
     Figures {
         top_speed_mps: top,
         top_window_s: w,
@@ -429,7 +450,15 @@ pub fn figures(s: &Series, fell_at: Option<f64>, stand_s: f64, period_s: f64, gr
         grf_template_n,
         grf_template_rmse_n,
         grf_over_template,
+        touchdown_foot_speed_mps,
+        stance_loaded_s,
     }
+}
+
+/// How long the vertical force in `fz` (time s, N) is above STANCE_FORCE_N within `w`, s:
+/// each sample counts until the next.
+pub fn loaded_s(fz: &[(f64, f64)], w: (f64, f64)) -> f64 {
+    fz.windows(2).filter(|p| p[0].0 >= w.0 && p[1].0 <= w.1 && p[0].1 > STANCE_FORCE_N).map(|p| p[1].0 - p[0].0).sum()
 }
 
 /// Forward speed gained over each stance of a pair that starts in `w`, s: (start, gain), in
@@ -541,6 +570,18 @@ mod tests {
         }
         // Only stances that start in the window count.
         assert_eq!(stance_speed_gains(&speed, &fz, (0.3, 0.6)).len(), 1);
+    }
+
+    #[test]
+    fn loaded_time_counts_the_samples_above_the_stance_force() {
+        // 1 ms samples over 1 s, strides of 0.26 s: 60 N for the first 0.1 s of each, then
+        // 5 N (below STANCE_FORCE_N) or nothing.
+        let fz: Vec<(f64, f64)> =
+            (0..=1000).map(|k| k as f64 * 1e-3).map(|t| (t, if t % 0.26 < 0.1 { 60.0 } else { 5.0 })).collect();
+        let loaded = loaded_s(&fz, (0.0, 0.78));
+        assert!((loaded - 0.3).abs() < 4e-3, "three strides of 0.1 s: {loaded}");
+        assert_eq!(loaded_s(&fz, (0.5, 0.5)), 0.0);
+        assert_eq!(loaded_s(&[], (0.0, 1.0)), 0.0);
     }
 
     #[test]

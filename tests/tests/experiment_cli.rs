@@ -27,6 +27,13 @@ fn the_paper_experiment_writes_its_summary_and_figures_in_both_engines() {
             assert!(r.get("fell_at_s").is_some() && r.get("cot").is_some(), "{r}");
             assert!(r["joint_speed_p999_radps"].as_f64().unwrap() <= r["max_joint_speed_radps"].as_f64().unwrap());
             assert!(r["leg_contact_steps"].as_u64().is_some(), "legs collide under the paper's conditions: {r}");
+            // Touchdowns (issue 15): the feet's speed over the ground as they land and the load
+            // each pair carries per stride, within a stride (0.26 s) and more than a bounce.
+            for pair in ["front", "rear"] {
+                let td = r[format!("touchdown_foot_speed_{pair}_mps")].as_f64().unwrap();
+                let loaded = r[format!("stance_loaded_{pair}_s")].as_f64().unwrap();
+                assert!(td.is_finite() && td >= 0.0 && (0.03..0.26).contains(&loaded), "{engine} {t} {pair}: {r}");
+            }
             assert!(v["peak_fz_at_common_speed_n"][t].as_f64().is_some(), "{v}");
             // Speed change per stance at 1 m/s: measured when written, in both engines every
             // template brakes in front stance and speeds up in rear stance by 0.28-0.43 m/s
