@@ -60,7 +60,7 @@ pub struct FootEvidence {
 
 /// Log-odds that the sensor reads a foot in contact.
 pub fn force_logit(c: &ContactConfig, force_raw: f64, threshold_raw: f64) -> f64 {
-    if !(threshold_raw > 0.0 && threshold_raw.is_finite()) || !force_raw.is_finite() {
+    if !(threshold_raw > 0.0 && threshold_raw.is_finite() && force_raw.is_finite()) {
         return 0.0;
     }
     (c.force_logit_per_threshold * (force_raw / threshold_raw - 1.0)).clamp(-c.logit_max, c.logit_max)
