@@ -427,13 +427,12 @@ impl Planner {
                 Some(end) => end,
                 None => self.foothold(leg, phases[i].phase, &p, &r, yaw, &v_com, &v_cmd_world, speed),
             };
-            if !scheduled[i].stance {
-                self.swing_end[i] = Some(end);
-            }
             if scheduled[i].stance {
                 // Landing late: reach on down below where the ground was expected.
                 let late_s = scheduled[i].phase * self.gait.stance_s();
                 end.z -= (late_s * self.cfg.late_touchdown_reach_mps).min(self.cfg.late_touchdown_reach_max_m);
+            } else {
+                self.swing_end[i] = Some(end);
             }
             put(&mut plan.swing_start_world_m[i], &start);
             put(&mut plan.swing_end_world_m[i], &end);

@@ -39,18 +39,24 @@ fn describe(m: &Metrics) -> String {
     }
 }
 
+/// The same run with contact by force alone and fused, each printed under `label`.
+fn force_and_fused(label: &str, sensor: &str) -> (Metrics, Metrics) {
+    let (force, fused) = (run(sensor, "force"), run(sensor, "fused"));
+    eprintln!("{label}: force alone {}; fused {}", describe(&force), describe(&fused));
+    (force, fused)
+}
+
 fn holds(m: &Metrics) -> bool {
     m.fell_at.is_none() && m.estimator_vx_rmse_mps() < 0.1 && (m.mean_speed_mps() - SPEED_MPS).abs() < 0.1 * SPEED_MPS
 }
 
 /// A dead sensor (reads 0): by force alone no foot ever lands, the estimator has no anchor
-/// and reads the base slow, so the robot overspeeds (measured: RMSE 0.83 m/s, held 2.57 m/s
-/// when asked for 2). Fused: measured RMSE 0.042, held 1.85.
+/// and reads the base slow, so the robot overspeeds (measured: RMSE 0.97 m/s, held 2.87 m/s
+/// when asked for 2; 0.83 and 2.57 before late legs held their footholds). Fused: measured
+/// RMSE 0.036, held 1.82 (0.042 and 1.85 before).
 #[test]
 fn a_dead_foot_sensor_is_outvoted() {
-    let dead = "foot_force_raw_per_n = 0.0";
-    let (force, fused) = (run(dead, "force"), run(dead, "fused"));
-    eprintln!("dead sensors: force alone {}; fused {}", describe(&force), describe(&fused));
+    let (force, fused) = force_and_fused("dead sensors", "foot_force_raw_per_n = 0.0");
     assert!(holds(&fused), "fused contact keeps the estimate and the speed: {}", describe(&fused));
     assert!(
         force.fell_at.is_some() || force.estimator_vx_rmse_mps() > 0.3,
@@ -61,22 +67,19 @@ fn a_dead_foot_sensor_is_outvoted() {
 
 /// Sensors stuck high (+30 N, three times the threshold): by force alone every foot is
 /// always in contact and the robot falls within seconds of bounding (measured: at 3.64 s).
-/// Fused: measured RMSE 0.041, held 2.00.
+/// Fused: measured RMSE 0.041, held 2.00 (the same before late legs held their footholds).
 #[test]
 fn a_foot_sensor_stuck_high_is_outvoted() {
-    let stuck = "foot_force_raw_offset = 30.0";
-    let (force, fused) = (run(stuck, "force"), run(stuck, "fused"));
-    eprintln!("sensors stuck high: force alone {}; fused {}", describe(&force), describe(&fused));
+    let (force, fused) = force_and_fused("sensors stuck high", "foot_force_raw_offset = 30.0");
     assert!(holds(&fused), "fused contact keeps the estimate and the speed: {}", describe(&fused));
     assert!(!holds(&force), "by force alone it does not (the test's premise): {}", describe(&force));
 }
 
 /// With good sensors the fusion costs nothing that matters: both hold the speed with the
-/// estimate within 0.1 m/s (measured: RMSE 0.034 force, 0.039 fused; held 1.93 / 1.98).
+/// estimate within 0.1 m/s (measured: RMSE 0.034 force, 0.041 fused; held 1.93 / 2.00; the
+/// fused run 0.039 and 1.98 before late legs held their footholds).
 #[test]
 fn good_sensors_bound_alike() {
-    let good = "foot_force_raw_per_n = 1.0";
-    let (force, fused) = (run(good, "force"), run(good, "fused"));
-    eprintln!("good sensors: force alone {}; fused {}", describe(&force), describe(&fused));
+    let (force, fused) = force_and_fused("good sensors", "foot_force_raw_per_n = 1.0");
     assert!(holds(&force) && holds(&fused), "force {}; fused {}", describe(&force), describe(&fused));
 }

@@ -91,9 +91,8 @@ pub fn phase_logit(c: &ContactConfig, stance: bool, phase: f64) -> f64 {
 
 /// The probability that the foot is in contact.
 pub fn contact_probability(c: &ContactConfig, e: &FootEvidence) -> f64 {
-    let touching = e.force_raw >= e.threshold_raw;
     match c.model {
-        ContactModel::Force => f64::from(u8::from(touching)),
+        ContactModel::Force => f64::from(u8::from(e.force_raw >= e.threshold_raw)),
         ContactModel::Fused => {
             let [wf, wh, wp] = c.weights;
             let mut l = wf * force_logit(c, e.force_raw, e.threshold_raw);

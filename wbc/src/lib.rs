@@ -204,15 +204,16 @@ impl Wbc {
             .or_else(|| self.cfg.contact_force_raw.get(SIM_SOURCE))
             .copied()
             .unwrap_or(f64::INFINITY);
-        let heights = self.estimator.foot_heights_m(&self.robot, s);
-        let fresh = plan.filter(|p| {
-            let age_ms = (s.utime - p.utime) as f64 * 1e-3;
-            (0.0..=self.cfg.plan_stale_ms).contains(&age_ms)
-        });
+        // The kinematics and the plan count only in the fusion.
+        let fused = self.cfg.contact.model == contact::ContactModel::Fused;
+        let heights = if fused { self.estimator.foot_heights_m(&self.robot, s) } else { None };
+        // A fresh plan, and its age in µs.
+        let fresh = plan
+            .map(|p| (p, s.utime - p.utime))
+            .filter(|&(_, age_us)| fused && (0.0..=self.cfg.plan_stale_ms).contains(&(age_us as f64 * 1e-3)));
         std::array::from_fn(|i| {
-            let expected = fresh.map(|p| {
-                let age_s = (s.utime - p.utime) as f64 * 1e-6;
-                (p.stance[i], f64::from(p.phase[i]) + f64::from(p.phase_rate_hz[i]) * age_s)
+            let expected = fresh.map(|(p, age_us)| {
+                (p.stance[i], f64::from(p.phase[i]) + f64::from(p.phase_rate_hz[i]) * (age_us as f64 * 1e-6))
             });
             let evidence = contact::FootEvidence {
                 force_raw: f64::from(s.foot_force[i]),
