@@ -145,7 +145,6 @@ fn a_log_replays_in_a_headless_browser() {
     std::thread::sleep(Duration::from_millis(2500));
     let stats = get_json(&url, "/api/stats");
     drop(browser);
-    let first_t = get_json(&url, "/api/log")["scenes"][0]["t_s"].as_f64().unwrap();
     let seeker = page["page"].clone();
     let pages = stats["pages"].as_array().unwrap();
     let played = pages.iter().find(|p| p["page"] != seeker).map(|p| p["t_s"].as_f64().unwrap()).expect("a second page");
