@@ -305,6 +305,8 @@ fn summary_json(
                 "fastest_joint": f.fastest_joint.as_ref().map(|j| json!({
                     "joint": j.joint, "leg_in": j.leg_in, "t_s": j.t_s, "speed_radps": j.speed_radps,
                 })),
+                "joint_speed_over_limit_share": f.over_limit_share,
+                "joint_speed_over_limit_at_touchdown_share": f.over_limit_at_touchdown_share,
                 "leg_contact_steps": r.leg_contact_steps,
                 "cot": f.cot,
                 "hip_rmse_front_m": f.hip_rmse_front_m,
@@ -377,14 +379,28 @@ fn command_text(args: &PaperArgs) -> String {
     }
 }
 
-/// "RR_thigh in swing at 71.2 s; 27.1 / 18.0": which joint was fastest, and the p99.9 by phase.
+/// "RR_thigh in swing at 71.2 s; 27.1 / 18.0; over the limit 0.9 % (79 % at touchdowns)":
+/// which joint was fastest, the p99.9 by phase, and how often and where the limit was passed.
 fn fastest_joint_note(t: &serde_json::Value) -> String {
     let j = &t["fastest_joint"];
     let which = match j["joint"].as_str() {
         Some(name) => format!("{name} in {} at {} s", j["leg_in"].as_str().unwrap_or("?"), fmt(&j["t_s"], 1)),
         None => "-".to_string(),
     };
-    format!("{which}; {} / {}", fmt(&t["joint_speed_p999_swing_radps"], 1), fmt(&t["joint_speed_p999_stance_radps"], 1))
+    let pct = |v: &Value| v.as_f64().map_or("-".into(), |x| format!("{:.1} %", 100.0 * x));
+    let over = match t["joint_speed_over_limit_at_touchdown_share"].as_f64() {
+        Some(_) => format!(
+            "; over the limit {} ({} at touchdowns)",
+            pct(&t["joint_speed_over_limit_share"]),
+            pct(&t["joint_speed_over_limit_at_touchdown_share"])
+        ),
+        None => String::new(),
+    };
+    format!(
+        "{which}; {} / {}{over}",
+        fmt(&t["joint_speed_p999_swing_radps"], 1),
+        fmt(&t["joint_speed_p999_stance_radps"], 1)
+    )
 }
 
 fn fmt(v: &Value, digits: usize) -> String {

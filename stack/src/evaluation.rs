@@ -65,6 +65,9 @@ pub struct Series {
     /// Beside each `joint_speed` sample: which joint (A1_STATE order), and whether its leg
     /// was in stance in the plan in force.
     pub fastest_joint: Vec<(usize, bool)>,
+    /// Beside each `joint_speed` sample: the time since the fastest joint's foot last
+    /// touched down (SIM_TRUTH's contact turning on), s; infinite before its first.
+    pub fastest_since_touchdown_s: Vec<f64>,
     /// The fastest joint's |dq| among the legs in swing, and among those in stance, rad/s.
     pub joint_speed_swing: Vec<(f64, f64)>,
     pub joint_speed_stance: Vec<(f64, f64)>,
@@ -105,6 +108,7 @@ pub fn read_series(log: &Path) -> Result<Series, EvaluationError> {
     let mut stance = [true; 4];
     // The last SIM_TRUTH's time, contact and foot positions, for the touchdowns.
     let mut last_truth: Option<(f64, [bool; 4], [[f32; 3]; 4])> = None;
+    let mut touched_down_s = [f64::NEG_INFINITY; 4];
     let path = log.display().to_string();
     let reader = LogReader::open(log).map_err(|cause| EvaluationError::Log { path: path.clone(), cause })?;
     for ev in reader {
@@ -134,6 +138,7 @@ pub fn read_series(log: &Path) -> Result<Series, EvaluationError> {
                     }
                     s.joint_speed.push((t, fastest.into()));
                     s.fastest_joint.push((joint, stance[joint / 3]));
+                    s.fastest_since_touchdown_s.push(t - touched_down_s[joint / 3]);
                     let driving = a.tau_est.iter().zip(&a.dq).filter(|(tau, dq)| *tau * *dq > 0.0);
                     s.driving.extend(driving.map(|(tau, dq)| (t, dq.abs(), tau.abs())));
                     s.joint_speed_swing.push((t, in_swing.into()));
@@ -157,6 +162,7 @@ pub fn read_series(log: &Path) -> Result<Series, EvaluationError> {
                         let (d, f) = (feet0[leg], t.p_foot_world_m[leg]);
                         let speed = f64::from((f[0] - d[0]).hypot(f[1] - d[1])) / (x - x0);
                         s.touchdown_foot_speed[leg / 2].push((x, speed));
+                        touched_down_s[leg] = x;
                     }
                 }
                 last_truth = Some((x, t.foot_contact, t.p_foot_world_m));
@@ -219,6 +225,11 @@ pub struct Figures {
     pub joint_speed_p999_stance_radps: f64,
     /// Which joint was fastest in the window, when, and in which phase its leg was.
     pub fastest_joint: Option<FastestJoint>,
+    /// Of the window's samples, the share whose fastest joint turned faster than the URDF's
+    /// velocity limit, and of those the share in the first [`IMPACT_WINDOW_S`] after that
+    /// leg's touchdown (`None` with no sample over the limit).
+    pub over_limit_share: f64,
+    pub over_limit_at_touchdown_share: Option<f64>,
     pub cot: f64,
     /// The highest stride-averaged speed, m/s.
     pub reached_mps: f64,
@@ -380,6 +391,29 @@ pub fn top_tracked(speed: &[(f64, f64)], command: &[(f64, f64)]) -> (f64, (f64, 
     best
 }
 
+/// The first moments of a stance in which a foot that lands moving is stopped by the
+/// ground, s: at 4 m/s 79 % of the joint samples over 21 rad/s came within them (README).
+pub const IMPACT_WINDOW_S: f64 = 0.02;
+
+/// Of the samples in `w`, the share whose fastest joint is over `limit_radps`, and of
+/// those the share within [`IMPACT_WINDOW_S`] after that joint's foot touched down.
+pub fn over_limit(s: &Series, w: (f64, f64), limit_radps: f64) -> (f64, Option<f64>) {
+    let (mut n, mut over, mut at_touchdown) = (0usize, 0usize, 0usize);
+    let since = s.fastest_since_touchdown_s.iter().copied().chain(std::iter::repeat(f64::INFINITY));
+    for (&(t, speed), since_s) in s.joint_speed.iter().zip(since) {
+        if t < w.0 || t > w.1 {
+            continue;
+        }
+        n += 1;
+        if speed > limit_radps {
+            over += 1;
+            at_touchdown += usize::from(since_s < IMPACT_WINDOW_S);
+        }
+    }
+    let share = if n > 0 { over as f64 / n as f64 } else { 0.0 };
+    (share, (over > 0).then(|| at_touchdown as f64 / over as f64))
+}
+
 /// The fastest joint sample in `w`.
 fn fastest_joint(s: &Series, w: (f64, f64)) -> Option<FastestJoint> {
     let (i, &(t, speed)) = s
@@ -411,7 +445,8 @@ pub fn figures(s: &Series, fell_at: Option<f64>, stand_s: f64, period_s: f64, gr
         let e = in_window_pairs(reference, w).filter_map(|(t, r)| at(actual, t).map(|a| (a - r).powi(2)));
         mean(e).sqrt()
     };
-    let mass_kg = bound_model::Robot::a1().total_mass_kg();
+    let robot = Robot::a1();
+    let mass_kg = robot.total_mass_kg();
     let v = mean(in_window(&s.speed, w));
     let grf_template_n = [(&s.hip_ref_front, &s.hip_ref_phase_front), (&s.hip_ref_rear, &s.hip_ref_phase_rear)]
         .map(|(r, ph)| template_force_n(r, ph, mass_kg, gravity_mps2));
@@ -424,6 +459,11 @@ pub fn figures(s: &Series, fell_at: Option<f64>, stand_s: f64, period_s: f64, gr
     let grf_over_template = against.each_ref().map(|p| mean(p.iter().map(|q| q.0)) / mean(p.iter().map(|q| q.1)));
     let touchdown_foot_speed_mps = s.touchdown_foot_speed.each_ref().map(|td| mean(in_window(td, w)));
     let stance_loaded_s = measured.map(|fz| loaded_s(fz, w) * period_s / (w.1 - w.0).max(period_s));
+    let limit_radps = bound_model::Leg::ALL
+        .iter()
+        .flat_map(|&l| robot.leg_limits_velocity_radps(l))
+        .fold(f64::INFINITY, f64::min);
+    let (over_limit_share, over_limit_at_touchdown_share) = over_limit(s, w, limit_radps);
     Figures {
         top_speed_mps: top,
         top_window_s: w,
@@ -442,6 +482,8 @@ pub fn figures(s: &Series, fell_at: Option<f64>, stand_s: f64, period_s: f64, gr
         joint_speed_p999_swing_radps: quantile(in_window(&s.joint_speed_swing, w).collect(), 0.999),
         joint_speed_p999_stance_radps: quantile(in_window(&s.joint_speed_stance, w).collect(), 0.999),
         fastest_joint: fastest_joint(s, w),
+        over_limit_share,
+        over_limit_at_touchdown_share,
         // Not defined for a robot that is not moving forward.
         cot: if v >= MIN_TRACKED_MPS { mean(in_window(&s.power, w)) / (mass_kg * gravity_mps2 * v) } else { f64::NAN },
         reached_mps: speed.iter().map(|p| p.1).fold(0.0, f64::max),
@@ -570,6 +612,26 @@ mod tests {
         }
         // Only stances that start in the window count.
         assert_eq!(stance_speed_gains(&speed, &fz, (0.3, 0.6)).len(), 1);
+    }
+
+    #[test]
+    fn over_limit_counts_the_window_and_the_impacts() {
+        // 10 samples in the window: 4 over 21 rad/s, 3 of them within 20 ms of a touchdown;
+        // one over, before the window, does not count.
+        let speeds = [5.0, 22.0, 25.0, 10.0, 21.5, 3.0, 30.0, 4.0, 2.0, 1.0];
+        let since = [0.5, 0.001, 0.019, 0.3, 0.05, 0.2, 0.0, 0.1, f64::INFINITY, 0.4];
+        let mut s = Series::default();
+        s.joint_speed.push((0.5, 40.0));
+        s.fastest_since_touchdown_s.push(0.0);
+        for (k, (v, d)) in speeds.iter().zip(since).enumerate() {
+            s.joint_speed.push((1.0 + 0.1 * k as f64, *v));
+            s.fastest_since_touchdown_s.push(d);
+        }
+        let (share, at_touchdown) = over_limit(&s, (1.0, 2.0), 21.0);
+        assert!((share - 0.4).abs() < 1e-12, "{share}");
+        assert!((at_touchdown.unwrap() - 0.75).abs() < 1e-12, "{at_touchdown:?}");
+        // Nothing over the limit: no share at touchdown to speak of.
+        assert_eq!(over_limit(&s, (1.0, 2.0), 100.0), (0.0, None));
     }
 
     #[test]

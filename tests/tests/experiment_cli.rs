@@ -27,6 +27,13 @@ fn the_paper_experiment_writes_its_summary_and_figures_in_both_engines() {
             assert!(r.get("fell_at_s").is_some() && r.get("cot").is_some(), "{r}");
             assert!(r["joint_speed_p999_radps"].as_f64().unwrap() <= r["max_joint_speed_radps"].as_f64().unwrap());
             assert!(r["leg_contact_steps"].as_u64().is_some(), "legs collide under the paper's conditions: {r}");
+            // How often the fastest joint passed the URDF's 21 rad/s, and the share of that
+            // at touchdowns: a share, and none to give when nothing passed it.
+            let over = r["joint_speed_over_limit_share"].as_f64().unwrap();
+            let at_touchdown = r["joint_speed_over_limit_at_touchdown_share"].as_f64();
+            assert!((0.0..=1.0).contains(&over), "{engine} {t}: {r}");
+            assert_eq!(at_touchdown.is_some(), over > 0.0, "{engine} {t}: {r}");
+            assert!(at_touchdown.is_none_or(|s| (0.0..=1.0).contains(&s)), "{engine} {t}: {r}");
             // Touchdowns (issue 15): the feet's speed over the ground as they land and the load
             // each pair carries per stride, within a stride (0.26 s) and more than a bounce.
             for pair in ["front", "rear"] {
