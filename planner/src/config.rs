@@ -97,6 +97,7 @@ pub struct PlannerConfig {
     pub lateral_com_clamp_m: f64,
     pub pitch_reference: PitchReference,
     pub pitch_mean_scale: f64,
+    pub pitch_amplitude_scale: f64,
     pub late_stance_phase: f64,
     pub kp_pos_early: [f64; 3],
     pub kd_pos_early: [f64; 3],

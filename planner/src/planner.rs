@@ -559,6 +559,7 @@ impl Planner {
                     t_now - self.front_touchdown_t,
                     self.gait.period_s,
                     c.pitch_mean_scale,
+                    c.pitch_amplitude_scale,
                 );
                 (UnitQuaternion::from_euler_angles(0.0, theta, yaw_des), false)
             }

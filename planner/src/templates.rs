@@ -155,16 +155,17 @@ pub fn hip_reference(
 
 /// The authors' cosine pitch reference (control.md), rad, `t_s` since the last front touchdown,
 /// its mean (nose-up, -0.05 v below 2 m/s, -0.1 - 0.01 (v - 2) above) scaled by `mean_scale`
-/// (1: the authors'; 0: the same cosine about level).
-pub fn cosine_pitch(v_mps: f64, t_s: f64, period_s: f64, mean_scale: f64) -> f64 {
+/// (1: the authors'; 0: the same cosine about level), its amplitude (0.05 + 0.015 v below
+/// 2 m/s, 0.08 + 0.03 (v - 2) above) by `amplitude_scale` (1: the authors'; 0: no oscillation).
+pub fn cosine_pitch(v_mps: f64, t_s: f64, period_s: f64, mean_scale: f64, amplitude_scale: f64) -> f64 {
     let w = std::f64::consts::TAU / period_s;
-    if v_mps < 2.0 {
-        mean_scale * -0.05 * v_mps
-            + (0.05 + 0.015 * v_mps) * (w * t_s - std::f64::consts::PI / (15.0 - 6.5 * v_mps)).cos()
+    let (mean, amplitude, lag) = if v_mps < 2.0 {
+        (-0.05 * v_mps, 0.05 + 0.015 * v_mps, std::f64::consts::PI / (15.0 - 6.5 * v_mps))
     } else {
         let e = v_mps - 2.0;
-        mean_scale * (-0.1 - 0.01 * e) + (0.08 + 0.03 * e) * (w * t_s - std::f64::consts::PI / (2.0 - 0.1 * e)).cos()
-    }
+        (-0.1 - 0.01 * e, 0.08 + 0.03 * e, std::f64::consts::PI / (2.0 - 0.1 * e))
+    };
+    mean_scale * mean + amplitude_scale * amplitude * (w * t_s - lag).cos()
 }
 
 #[cfg(test)]
@@ -220,7 +221,7 @@ mod tests {
     fn the_cosine_pitch_means_the_authors_offset_times_its_scale() {
         let mean = |v: f64, scale: f64| {
             let n = 1000;
-            (0..n).map(|k| cosine_pitch(v, 0.26 * k as f64 / n as f64, 0.26, scale)).sum::<f64>() / n as f64
+            (0..n).map(|k| cosine_pitch(v, 0.26 * k as f64 / n as f64, 0.26, scale, 1.0)).sum::<f64>() / n as f64
         };
         for (v, authors) in [(1.0, -0.05), (3.0, -0.11), (4.0, -0.12)] {
             assert!((mean(v, 1.0) - authors).abs() < 1e-9, "{v}: {}", mean(v, 1.0));
@@ -228,8 +229,15 @@ mod tests {
             assert!((mean(v, 0.5) - authors / 2.0).abs() < 1e-9);
         }
         // The oscillation itself is the authors' whatever the scale.
-        let swing = |scale: f64| cosine_pitch(3.0, 0.05, 0.26, scale) - cosine_pitch(3.0, 0.0, 0.26, scale);
+        let swing = |scale: f64| cosine_pitch(3.0, 0.05, 0.26, scale, 1.0) - cosine_pitch(3.0, 0.0, 0.26, scale, 1.0);
         assert!((swing(1.0) - swing(0.0)).abs() < 1e-12);
+        // The amplitude's scale: 0 leaves the mean alone, 0.5 halves the deviation from it.
+        for t in [0.0, 0.05, 0.1, 0.2] {
+            let mean_4 = -0.12;
+            assert!((cosine_pitch(4.0, t, 0.26, 1.0, 0.0) - mean_4).abs() < 1e-12);
+            let full = cosine_pitch(4.0, t, 0.26, 1.0, 1.0) - mean_4;
+            assert!((cosine_pitch(4.0, t, 0.26, 1.0, 0.5) - mean_4 - full / 2.0).abs() < 1e-12);
+        }
     }
 
     #[test]
