@@ -24,6 +24,19 @@ pub enum PitchReference {
     Cosine,
 }
 
+/// Which pairs' hip templates rise or sink by where the cosine pitch's mean puts those hips
+/// relative to the CoM (`templates::pitch_mean_hip_rise_m`).
+#[derive(Debug, Clone, Copy, Deserialize, PartialEq, Eq)]
+#[serde(rename_all = "lowercase")]
+pub enum HipHeightWithPitch {
+    /// Both pairs' templates at the same height (the authors').
+    Off,
+    /// The front pair's template raised by the nose-up mean; the rear's as the authors'.
+    Front,
+    /// The front pair's raised and the rear pair's lowered.
+    Both,
+}
+
 /// Which body PD gains CoM driving uses over a stance.
 #[derive(Debug, Clone, Copy, Deserialize, PartialEq, Eq)]
 #[serde(rename_all = "lowercase")]
@@ -98,6 +111,7 @@ pub struct PlannerConfig {
     pub pitch_reference: PitchReference,
     pub pitch_mean_scale: f64,
     pub pitch_amplitude_scale: f64,
+    pub hip_height_with_pitch: HipHeightWithPitch,
     pub late_stance_phase: f64,
     pub kp_pos_early: [f64; 3],
     pub kd_pos_early: [f64; 3],

@@ -1,6 +1,6 @@
 //! The planner's step: `(state estimate, user command) -> leg plan`.
 
-use crate::config::{InertiaSource, PitchReference, PlannerConfig, StanceGains};
+use crate::config::{HipHeightWithPitch, InertiaSource, PitchReference, PlannerConfig, StanceGains};
 use crate::gait::{self, Gait, LegPhase};
 use crate::qp::{FootTorques, ForceRequest, Qp, QpOutcome, QpSolver, QpWeights};
 use crate::swing;
@@ -547,8 +547,9 @@ impl Planner {
             if self.touchdown[pi].is_some() { (t_now - self.touchdown_t[pi]).max(0.0) } else { t_s };
         let when = StanceTime { since_touchdown_s, scheduled_s: t_s, stance_s: self.gait.stance_s() };
         let href = templates::hip_reference(c, template, &td, when, v_cmd.x, v_com.x, hip_now.x, self.gravity);
+        let z_des_m = href.z_m + self.pitched_hip_rise_m(template, pi, v_com.x);
         let hip_des =
-            Vector3::new(href.x_m, hip_now.y + (v_cmd.y * t_s).clamp(-c.lateral_clamp_m, c.lateral_clamp_m), href.z_m);
+            Vector3::new(href.x_m, hip_now.y + (v_cmd.y * t_s).clamp(-c.lateral_clamp_m, c.lateral_clamp_m), z_des_m);
         let hip_vdes = Vector3::new(href.vx_mps, v_cmd.y, href.vz_mps);
         let (rot, pitch_free) = match (template, c.pitch_reference) {
             (Template::Com, _) => (UnitQuaternion::from_euler_angles(0.0, 0.0, yaw_des), false),
@@ -608,6 +609,23 @@ impl Planner {
             kd_rot,
             a_ff_world_mps2,
         })
+    }
+
+    /// How far pair `pi`'s hip template rises (front) or sinks (rear) to where the cosine pitch
+    /// reference's mean puts those hips (`[planner] hip_height_with_pitch`), m.
+    fn pitched_hip_rise_m(&self, template: Template, pi: usize, v_mps: f64) -> f64 {
+        let c = &self.cfg;
+        let raised = match c.hip_height_with_pitch {
+            HipHeightWithPitch::Off => false,
+            HipHeightWithPitch::Front => pi == 0,
+            HipHeightWithPitch::Both => true,
+        };
+        if !raised || template == Template::Com || c.pitch_reference != PitchReference::Cosine {
+            return 0.0;
+        }
+        let pair = &PAIRS[pi];
+        let hips_body = (self.model.hips_body_m[pair[0]] + self.model.hips_body_m[pair[1]]) / 2.0;
+        templates::pitch_mean_hip_rise_m(v_mps, c.pitch_mean_scale, hips_body.x - self.model.com_body_m.x)
     }
 
     /// Desired linear and angular accelerations, clamped (control.md).

@@ -159,13 +159,27 @@ pub fn hip_reference(
 /// 2 m/s, 0.08 + 0.03 (v - 2) above) by `amplitude_scale` (1: the authors'; 0: no oscillation).
 pub fn cosine_pitch(v_mps: f64, t_s: f64, period_s: f64, mean_scale: f64, amplitude_scale: f64) -> f64 {
     let w = std::f64::consts::TAU / period_s;
-    let (mean, amplitude, lag) = if v_mps < 2.0 {
+    let (mean, amplitude, lag) = cosine_pitch_terms(v_mps);
+    mean_scale * mean + amplitude_scale * amplitude * (w * t_s - lag).cos()
+}
+
+/// The authors' cosine pitch reference's mean and amplitude, rad, and its lag behind the
+/// front touchdown, rad of the stride, at `v_mps`.
+fn cosine_pitch_terms(v_mps: f64) -> (f64, f64, f64) {
+    if v_mps < 2.0 {
         (-0.05 * v_mps, 0.05 + 0.015 * v_mps, std::f64::consts::PI / (15.0 - 6.5 * v_mps))
     } else {
         let e = v_mps - 2.0;
         (-0.1 - 0.01 * e, 0.08 + 0.03 * e, std::f64::consts::PI / (2.0 - 0.1 * e))
-    };
-    mean_scale * mean + amplitude_scale * amplitude * (w * t_s - lag).cos()
+    }
+}
+
+/// How far a hip `x_body_m` ahead of the CoM (body frame) sits above it when the trunk holds
+/// the cosine pitch reference's mean, m: -x sin θ (θ > 0 nose down). With the authors' nose-up
+/// mean, front hips sit higher than the CoM and rear hips lower; a hip template that asks
+/// both pairs for the same height asks for a pose the pitch reference does not allow.
+pub fn pitch_mean_hip_rise_m(v_mps: f64, mean_scale: f64, x_body_m: f64) -> f64 {
+    -x_body_m * (mean_scale * cosine_pitch_terms(v_mps).0).sin()
 }
 
 #[cfg(test)]
@@ -238,6 +252,15 @@ mod tests {
             let full = cosine_pitch(4.0, t, 0.26, 1.0, 1.0) - mean_4;
             assert!((cosine_pitch(4.0, t, 0.26, 1.0, 0.5) - mean_4 - full / 2.0).abs() < 1e-12);
         }
+    }
+
+    #[test]
+    fn the_pitch_means_hip_rise_is_front_up_rear_down_by_the_mean() {
+        // 3 m/s: the authors' mean is -0.11 rad (nose up).
+        let front = pitch_mean_hip_rise_m(3.0, 1.0, 0.18);
+        assert!((front - 0.18 * 0.11f64.sin()).abs() < 1e-12, "{front}");
+        assert!((pitch_mean_hip_rise_m(3.0, 1.0, -0.18) + front).abs() < 1e-12);
+        assert_eq!(pitch_mean_hip_rise_m(3.0, 0.0, 0.18), 0.0);
     }
 
     #[test]

@@ -324,3 +324,60 @@ fn a_late_leg_holds_its_foothold_in_the_world() {
     assert!(held < 1e-6, "held: the late foothold moved {held} m");
     assert!(followed > 0.05, "recomputed: it runs on with the trunk, {followed} m");
 }
+
+/// `hip_height_with_pitch`: each pair's stance hip target moves by where the cosine pitch's
+/// mean puts those hips (front up, rear down, `templates::pitch_mean_hip_rise_m`), and only
+/// for the pairs the setting names; CoM driving's targets do not move.
+#[test]
+fn hip_targets_follow_the_pitch_means_rise_for_the_pairs_named() {
+    let v = 3.0;
+    // Mean stance hip target height, front and rear pair, over two strides.
+    let targets = |setting: &str, template: i8| {
+        let text = format!("[planner]\nhip_height_with_pitch = \"{setting}\"\n");
+        let cfg = bound_config::Config::with_overrides(&text, "t.toml").unwrap();
+        let mut planner =
+            Planner::new(bound_planner::PlannerConfig::from_config(&cfg).unwrap(), &bound_model::Robot::a1());
+        let cmd = UserCommand {
+            mode: UserCommand::MODE_BOUND,
+            template_id: template,
+            vx_mps: v as f32,
+            ..Default::default()
+        };
+        let mut sums = [(0.0, 0usize); 2];
+        for k in 0..260 {
+            let tick = 2 * k;
+            let mut e = estimate(&planner, tick, 0.28, v);
+            let sched = planner.gait().at(tick as f64 * 1e-3);
+            for i in 0..4 {
+                e.contact[i] = if sched[i].stance { 1.0 } else { 0.0 };
+            }
+            let plan = planner.step(&e, &cmd);
+            for (pair, leg) in [(0, 0), (1, 2)] {
+                if plan.stance[leg] {
+                    sums[pair].0 += f64::from(plan.p_hip_des_world_m[leg][2]);
+                    sums[pair].1 += 1;
+                }
+            }
+        }
+        sums.map(|(s, n)| {
+            assert!(n > 50, "{n} stance plans");
+            s / n as f64
+        })
+    };
+    let model = Planner::a1_default().model().clone();
+    let rise = |leg: usize| {
+        let x = model.hips_body_m[leg].x - model.com_body_m.x;
+        bound_planner::templates::pitch_mean_hip_rise_m(v, 1.0, x)
+    };
+    let (front_up, rear_up) = (rise(0), rise(2));
+    assert!(front_up > 0.015 && rear_up < -0.015, "{front_up} {rear_up}");
+    let slip = UserCommand::TEMPLATE_SLIP;
+    let off = targets("off", slip);
+    let front = targets("front", slip);
+    let both = targets("both", slip);
+    assert!((front[0] - off[0] - front_up).abs() < 1e-4, "front raised: {off:?} {front:?}");
+    assert!((front[1] - off[1]).abs() < 1e-4, "rear as before: {off:?} {front:?}");
+    assert!((both[0] - off[0] - front_up).abs() < 1e-4 && (both[1] - off[1] - rear_up).abs() < 1e-4, "{both:?}");
+    let com = UserCommand::TEMPLATE_COM;
+    assert_eq!(targets("both", com), targets("off", com), "CoM driving's targets stay");
+}
