@@ -285,45 +285,11 @@ fn summary_json(
     let mut at_common = serde_json::Map::new();
     let mut at_common_smoothed = serde_json::Map::new();
     for (r, s, f) in runs {
-        templates.insert(
-            r.name.into(),
-            json!({
-                "top_speed_mps": f.top_speed_mps,
-                "reached_mps": f.reached_mps,
-                "fell_at_s": f.fell_at_s,
-                "pitch_amp_rad": f.pitch_amp_rad,
-                "pitch_mean_rad": f.pitch_mean_rad,
-                "peak_fz_front_n": f.peak_fz_front_n,
-                "peak_fz_rear_n": f.peak_fz_rear_n,
-                "peak_fz_front_10ms_n": f.peak_fz_front_smoothed_n,
-                "peak_fz_rear_10ms_n": f.peak_fz_rear_smoothed_n,
-                "top_command_mps": f.top_command_mps,
-                "max_joint_speed_radps": f.max_joint_speed_radps,
-                "joint_speed_p999_radps": f.joint_speed_p999_radps,
-                "joint_speed_p999_swing_radps": f.joint_speed_p999_swing_radps,
-                "joint_speed_p999_stance_radps": f.joint_speed_p999_stance_radps,
-                "fastest_joint": f.fastest_joint.as_ref().map(|j| json!({
-                    "joint": j.joint, "leg_in": j.leg_in, "t_s": j.t_s, "speed_radps": j.speed_radps,
-                })),
-                "joint_speed_over_limit_share": f.over_limit_share,
-                "joint_speed_over_limit_at_touchdown_share": f.over_limit_at_touchdown_share,
-                "leg_contact_steps": r.leg_contact_steps,
-                "cot": f.cot,
-                "hip_rmse_front_m": f.hip_rmse_front_m,
-                "hip_rmse_rear_m": f.hip_rmse_rear_m,
-                "grf_template_rmse_front_n": f.grf_template_rmse_n[0],
-                "grf_template_rmse_rear_n": f.grf_template_rmse_n[1],
-                "grf_over_template_front": f.grf_over_template[0],
-                "grf_over_template_rear": f.grf_over_template[1],
-                "touchdown_foot_speed_front_mps": f.touchdown_foot_speed_mps[0],
-                "touchdown_foot_speed_rear_mps": f.touchdown_foot_speed_mps[1],
-                "stance_loaded_front_s": f.stance_loaded_s[0],
-                "stance_loaded_rear_s": f.stance_loaded_s[1],
-                "window_s": [f.top_window_s.0, f.top_window_s.1],
-                "stance_dv_front_mps": f.stance_dv_mps[0],
-                "stance_dv_rear_mps": f.stance_dv_mps[1],
-            }),
-        );
+        templates.insert(r.name.into(), {
+            let mut t = bound_stack::figures_json(f);
+            t["leg_contact_steps"] = json!(r.leg_contact_steps);
+            t
+        });
         let peaks = window_at_speed(s, f, common).map(|w| peak_in(s, w));
         at_common.insert(r.name.into(), json!(peaks.map(|p| p.0)));
         at_common_smoothed.insert(r.name.into(), json!(peaks.map(|p| p.1)));

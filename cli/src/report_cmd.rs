@@ -1,9 +1,10 @@
-//! `bound report`: plots of a run from its LCM log.
+//! `bound report`: plots and figures of a run from its LCM log.
 //!
 //! Speed against command, pitch, hip height against the planner's reference
 //! (front and rear pairs), and the vertical ground force of each pair over
 //! the last strides, as PNG files, and `gait.gif`, the robot seen from the side
-//! over the last strides ([`crate::gait_gif`]). Times are the messages' own (simulated)
+//! over the last strides ([`crate::gait_gif`]), and `figures.json`: the experiment's figures
+//! of the run ([`bound_stack::figures_json`]), summed up on stderr. Times are the messages' own (simulated)
 //! time stamps, so a log recorded over LCM plots like one written in process.
 
 use anyhow::{Context, Result};
@@ -22,9 +23,13 @@ const GRF_WINDOW_S: f64 = 1.0;
 pub struct ReportArgs {
     /// An LCM log of a run (bound run --log, bound log record, lcm-logger).
     log: PathBuf,
-    /// Where the PNG files go.
+    /// Where the PNG files and figures.json go.
     #[arg(long, default_value = ".")]
     out: PathBuf,
+    /// The settings the run used over config/bound.toml (for the gait period and gravity
+    /// its figures need; e.g. config/experiment/paper.toml for the experiment's logs).
+    #[arg(long)]
+    config: Option<PathBuf>,
 }
 
 fn register_font() -> Result<()> {
@@ -163,9 +168,53 @@ pub fn plots(log: &Path, out: &Path) -> Result<Vec<PathBuf>> {
     Ok(files.into_iter().chain([gif]).collect())
 }
 
+/// The run's figures (`bound_stack::evaluation::figures`, the experiment's own) with the
+/// gait period and gravity of `config` (the run's settings; the defaults without one), as
+/// written to `figures.json`.
+pub fn figures_of(log: &Path, config: Option<&Path>) -> Result<serde_json::Value> {
+    let cfg = bound_config::Config::load(config)?;
+    let planner = bound_planner::PlannerConfig::from_config(&cfg)?;
+    let s = read_series(log)?;
+    let f =
+        bound_stack::evaluation::figures(&s, s.fell_at_s, s.bounding_from_s(), planner.period_s, planner.gravity_mps2);
+    Ok(bound_stack::figures_json(&f))
+}
+
+/// Three lines for a person: speed, joints, templates.
+fn figures_text(f: &serde_json::Value) -> String {
+    let n = |k: &str, d: usize| f[k].as_f64().map_or("-".to_string(), |x| format!("{x:.d$}"));
+    let cm = |k: &str| f[k].as_f64().map_or("-".to_string(), |x| format!("{:.1}", 100.0 * x));
+    let pct = |k: &str| f[k].as_f64().map_or("-".to_string(), |x| format!("{:.1} %", 100.0 * x));
+    let fell = f["fell_at_s"].as_f64().map_or("no fall".to_string(), |t| format!("fell at {t:.1} s"));
+    format!(
+        "speed: top tracked {} m/s (command {}), highest stride {} m/s, {fell}\n\
+         joints: p99.9 {} rad/s (swing {}, stance {}), over the limit {} of the window ({} at touchdowns)\n\
+         stance: hips {} / {} cm off the template (front / rear), feet land at {} / {} m/s, CoT {}",
+        n("top_speed_mps", 2),
+        n("top_command_mps", 2),
+        n("reached_mps", 2),
+        n("joint_speed_p999_radps", 1),
+        n("joint_speed_p999_swing_radps", 1),
+        n("joint_speed_p999_stance_radps", 1),
+        pct("joint_speed_over_limit_share"),
+        pct("joint_speed_over_limit_at_touchdown_share"),
+        cm("hip_rmse_front_m"),
+        cm("hip_rmse_rear_m"),
+        n("touchdown_foot_speed_front_mps", 2),
+        n("touchdown_foot_speed_rear_mps", 2),
+        n("cot", 2),
+    )
+}
+
 pub fn run(args: ReportArgs) -> Result<()> {
     for f in plots(&args.log, &args.out)? {
         println!("{}", f.display());
     }
+    let figures = figures_of(&args.log, args.config.as_deref())?;
+    let path = args.out.join("figures.json");
+    std::fs::write(&path, serde_json::to_string_pretty(&figures)? + "\n")
+        .with_context(|| format!("cannot write {}", path.display()))?;
+    println!("{}", path.display());
+    eprintln!("{}", figures_text(&figures));
     Ok(())
 }

@@ -77,6 +77,17 @@ pub struct Series {
     /// Each foot's touchdown (SIM_TRUTH's contact turning on), front and rear pair: (time s,
     /// the foot's horizontal speed over the ground in the step before, m/s).
     pub touchdown_foot_speed: [Vec<(f64, f64)>; 2],
+    /// The first SIM_TRUTH that counts as fallen ([`crate::Fall`]), s.
+    pub fell_at_s: Option<f64>,
+}
+
+impl Series {
+    /// When the first forward command came, s (the end of standing); the start of the
+    /// log without one.
+    pub fn bounding_from_s(&self) -> f64 {
+        let start = self.speed.first().map_or(0.0, |p| p.0);
+        self.t_cmd.iter().find(|c| c.1 > 0.0).map_or(start, |c| c.0)
+    }
 }
 
 /// The joints in A1_STATE order (legs FR, FL, RR, RL; hip, thigh, calf).
@@ -150,6 +161,9 @@ pub fn read_series(log: &Path) -> Result<Series, EvaluationError> {
                 let x = secs(t.utime);
                 let rot = UnitQuaternion::from_quaternion(Quaternion::new(t.quat[0], t.quat[1], t.quat[2], t.quat[3]));
                 let p = Vector3::from(t.p_world_m);
+                if s.fell_at_s.is_none() && crate::Fall::of(&t).is_some() {
+                    s.fell_at_s = Some(x);
+                }
                 s.speed.push((x, t.v_world_mps[0]));
                 s.height.push((x, t.p_world_m[2]));
                 s.pitch.push((x, rot.euler_angles().1));
@@ -610,6 +624,15 @@ mod tests {
         }
         // Only stances that start in the window count.
         assert_eq!(stance_speed_gains(&speed, &fz, (0.3, 0.6)).len(), 1);
+    }
+
+    #[test]
+    fn bounding_starts_at_the_first_forward_command() {
+        let mut s = Series::default();
+        s.speed = vec![(0.0, 0.0), (5.0, 1.0)];
+        assert_eq!(s.bounding_from_s(), 0.0, "no command: the log's start");
+        s.t_cmd = vec![(0.5, 0.0), (2.0, 0.3), (3.0, 1.0)];
+        assert_eq!(s.bounding_from_s(), 2.0);
     }
 
     #[test]

@@ -9,6 +9,7 @@
 //! definition of a fall.
 
 pub mod evaluation;
+mod figures_json;
 mod loss;
 mod metrics;
 pub mod push;
@@ -17,6 +18,7 @@ mod scenario;
 pub mod scene;
 mod stack;
 
+pub use figures_json::figures_json;
 pub use loss::{Loss, NotInProcess};
 pub use metrics::{Fall, Metrics, FALLEN_HEIGHT_M, FALLEN_TILT_RAD};
 pub use record::record_tick;

@@ -74,10 +74,21 @@ fn the_paper_experiment_writes_its_summary_and_figures_in_both_engines() {
         assert!(at_common["slip"].as_f64().unwrap() < at_common["com"].as_f64().unwrap(), "{engine}: {at_common}");
     }
     let dir_bullet = dir.path().join("bullet");
-    // The same plots from a run's log.
+    // The same plots from a run's log, and the same figures as the experiment's summary
+    // (read back from the log, the fall by the one definition of a fall).
     let report = dir.path().join("report");
-    run_ok(bound().arg("report").arg(dir_bullet.join("slip.lcm")).arg("--out").arg(&report));
+    let paper_toml = concat!(env!("CARGO_MANIFEST_DIR"), "/../config/experiment/paper.toml");
+    let out = run_ok(
+        bound().arg("report").arg(dir_bullet.join("slip.lcm")).arg("--out").arg(&report).args(["--config", paper_toml]),
+    );
     assert!(report.join("grf.png").is_file());
+    let figures: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(report.join("figures.json")).unwrap()).unwrap();
+    let mut summary = both["engines"]["bullet"]["templates"]["slip"].clone();
+    summary.as_object_mut().unwrap().remove("leg_contact_steps");
+    assert_eq!(figures, summary, "bound report's figures are the experiment's");
+    let said = String::from_utf8_lossy(&out.stderr);
+    assert!(said.contains("top tracked") && said.contains("p99.9"), "{said}");
 }
 
 /// The A1 conditions: the linear motor curve, rotor inertia, joint friction, latency and
