@@ -607,8 +607,7 @@ fn draw_joint_speeds(
 ) -> Result<()> {
     let robot = bound_model::Robot::a1();
     let gait = bound_planner::gait::Gait::bounding(planner);
-    let limit =
-        bound_model::Leg::ALL.iter().flat_map(|&l| robot.leg_limits_velocity_radps(l)).fold(f64::INFINITY, f64::min);
+    let limit = robot.velocity_limit_radps();
     let rows: Vec<(String, [Vec<(f64, f64)>; 4])> = runs
         .iter()
         .map(|(r, s, f)| {

@@ -9,6 +9,7 @@
 
 use anyhow::{Context, Result};
 pub use bound_stack::evaluation::read_series;
+use bound_stack::evaluation::Series;
 use clap::Args;
 use plotters::prelude::*;
 use std::path::{Path, PathBuf};
@@ -132,8 +133,12 @@ where
 
 /// Writes the four plots of a run into `out`; returns their paths.
 pub fn plots(log: &Path, out: &Path) -> Result<Vec<PathBuf>> {
+    plots_of(&read_series(log)?, log, out)
+}
+
+/// [`plots`] from the run's series, already read from `log` (which the gait GIF reads again).
+fn plots_of(s: &Series, log: &Path, out: &Path) -> Result<Vec<PathBuf>> {
     register_font()?;
-    let s = read_series(log)?;
     std::fs::create_dir_all(out).with_context(|| format!("cannot create {}", out.display()))?;
     let end = s.speed.last().map_or(0.0, |p| p.0);
     let tail = |v: &[(f64, f64)]| v.iter().copied().filter(|p| p.0 >= end - GRF_WINDOW_S).collect::<Vec<_>>();
@@ -171,12 +176,11 @@ pub fn plots(log: &Path, out: &Path) -> Result<Vec<PathBuf>> {
 /// The run's figures (`bound_stack::evaluation::figures`, the experiment's own) with the
 /// gait period and gravity of `config` (the run's settings; the defaults without one), as
 /// written to `figures.json`.
-pub fn figures_of(log: &Path, config: Option<&Path>) -> Result<serde_json::Value> {
+pub fn figures_of(s: &Series, config: Option<&Path>) -> Result<serde_json::Value> {
     let cfg = bound_config::Config::load(config)?;
     let planner = bound_planner::PlannerConfig::from_config(&cfg)?;
-    let s = read_series(log)?;
     let f =
-        bound_stack::evaluation::figures(&s, s.fell_at_s, s.bounding_from_s(), planner.period_s, planner.gravity_mps2);
+        bound_stack::evaluation::figures(s, s.fell_at_s, s.bounding_from_s(), planner.period_s, planner.gravity_mps2);
     Ok(bound_stack::figures_json(&f))
 }
 
@@ -207,10 +211,11 @@ fn figures_text(f: &serde_json::Value) -> String {
 }
 
 pub fn run(args: ReportArgs) -> Result<()> {
-    for f in plots(&args.log, &args.out)? {
+    let series = read_series(&args.log)?;
+    for f in plots_of(&series, &args.log, &args.out)? {
         println!("{}", f.display());
     }
-    let figures = figures_of(&args.log, args.config.as_deref())?;
+    let figures = figures_of(&series, args.config.as_deref())?;
     let path = args.out.join("figures.json");
     std::fs::write(&path, serde_json::to_string_pretty(&figures)? + "\n")
         .with_context(|| format!("cannot write {}", path.display()))?;

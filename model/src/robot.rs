@@ -262,6 +262,11 @@ impl Robot {
         self.leg(leg).joints.map(|j| self.joints[j].velocity_radps)
     }
 
+    /// The lowest velocity limit of any of the legs' joints (URDF), rad/s: the A1's 21.
+    pub fn velocity_limit_radps(&self) -> f64 {
+        Leg::ALL.iter().flat_map(|&l| self.leg_limits_velocity_radps(l)).fold(f64::INFINITY, f64::min)
+    }
+
     /// Joint limits of a leg, rad, `(lower, upper)` for hip, thigh, calf.
     pub fn leg_limits(&self, leg: Leg) -> [(f64, f64); 3] {
         self.leg(leg).joints.map(|j| (self.joints[j].lower_rad, self.joints[j].upper_rad))

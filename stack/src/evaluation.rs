@@ -473,9 +473,7 @@ pub fn figures(s: &Series, fell_at: Option<f64>, stand_s: f64, period_s: f64, gr
     let grf_over_template = against.each_ref().map(|p| mean(p.iter().map(|q| q.0)) / mean(p.iter().map(|q| q.1)));
     let touchdown_foot_speed_mps = s.touchdown_foot_speed.each_ref().map(|td| mean(in_window(td, w)));
     let stance_loaded_s = measured.map(|fz| loaded_s(fz, w) * period_s / (w.1 - w.0).max(period_s));
-    let limit_radps =
-        bound_model::Leg::ALL.iter().flat_map(|&l| robot.leg_limits_velocity_radps(l)).fold(f64::INFINITY, f64::min);
-    let (over_limit_share, over_limit_at_touchdown_share) = over_limit(s, w, limit_radps);
+    let (over_limit_share, over_limit_at_touchdown_share) = over_limit(s, w, robot.velocity_limit_radps());
     Figures {
         top_speed_mps: top,
         top_window_s: w,
