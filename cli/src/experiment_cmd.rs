@@ -232,6 +232,7 @@ fn paper_in(args: &PaperArgs, cfg: &bound_config::Config, dir: &Path) -> Result<
     std::fs::write(dir.join("summary.md"), &md)?;
     draw(dir, &analysed)?;
     draw_joint_speeds(dir, &analysed, &planner_cfg)?;
+    draw_joint_speed_causes(dir, &analysed)?;
     draw_torque_speed(dir, &analysed, bound_sim::SimConfig::from_config(cfg)?.actuator)?;
     print!("{md}");
     Ok(summary)
@@ -356,9 +357,10 @@ fn fastest_joint_note(t: &serde_json::Value) -> String {
     let pct = |v: &Value| v.as_f64().map_or("-".into(), |x| format!("{:.1} %", 100.0 * x));
     let over = match t["joint_speed_over_limit_at_touchdown_share"].as_f64() {
         Some(_) => format!(
-            "; over the limit {} ({} at touchdowns)",
+            "; over the limit {} ({} at touchdowns{})",
             pct(&t["joint_speed_over_limit_share"]),
-            pct(&t["joint_speed_over_limit_at_touchdown_share"])
+            pct(&t["joint_speed_over_limit_at_touchdown_share"]),
+            causes_note(&t["joint_speed_over_limit_causes_radps"]).map_or(String::new(), |c| format!("; {c}"))
         ),
         None => String::new(),
     };
@@ -367,6 +369,17 @@ fn fastest_joint_note(t: &serde_json::Value) -> String {
         fmt(&t["joint_speed_p999_swing_radps"], 1),
         fmt(&t["joint_speed_p999_stance_radps"], 1)
     )
+}
+
+/// "forward 17.6 + rotation 2.9 + vertical 1.2 + foot -1.9 + lateral 0.0 = 19.8 of 20.9
+/// rad/s": what turned the joints past the limit, largest cause first, against the measured.
+pub fn causes_note(c: &Value) -> Option<String> {
+    let mut causes: Vec<(&str, f64)> =
+        bound_model::JointRateCauses::NAMES.iter().filter_map(|&k| c[k].as_f64().map(|x| (k, x))).collect();
+    causes.sort_by(|a, b| b.1.abs().total_cmp(&a.1.abs()));
+    let terms: Vec<String> = causes.iter().map(|(k, x)| format!("{k} {x:.1}")).collect();
+    Some(format!("{} = {} of {} rad/s", terms.join(" + "), fmt(&c["sum"], 1), fmt(c.get("measured")?, 1)))
+        .filter(|_| !causes.is_empty())
 }
 
 fn fmt(v: &Value, digits: usize) -> String {
@@ -656,6 +669,74 @@ fn draw_joint_speeds(
         rows.iter().zip(&lines).map(|((t, _), l)| (t.as_str(), "|dq| (rad/s)", l.as_slice())).collect();
     report_cmd::panels_against(
         &dir.join("fig6_joint_speed.png"),
+        (960, 900),
+        "stride-averaged forward speed (m/s)",
+        &panels,
+    )
+}
+
+/// The share of each speed bin's fastest samples fig8 splits by cause (the top 1 %).
+const FAST_TAIL_QUANTILE: f64 = 0.99;
+
+/// `fig8_joint_speed_causes.png`: per template, what turns the fastest joint in its fastest
+/// moments (each speed bin's top 1 % of samples) against the stride-averaged speed: the
+/// trunk's forward, vertical and lateral speed, its turning, and the foot's own motion
+/// (bound_model::JointRateCauses, bound_stack::joint_speed_causes), their sum beside the
+/// measured speed, and the velocity limit (URDF).
+fn draw_joint_speed_causes(dir: &Path, runs: &[(TemplateRun, Series, Figures)]) -> Result<()> {
+    let limit = bound_model::Robot::a1().velocity_limit_radps();
+    let names = bound_model::JointRateCauses::NAMES;
+    // Per template: one line per cause, then the sum, the measured and the limit.
+    let rows: Vec<(String, Vec<Vec<(f64, f64)>>)> = runs
+        .iter()
+        .map(|(r, s, f)| {
+            let bins = bound_stack::joint_speed_causes::fast_tail_causes_by_speed(
+                s,
+                &f.stride_speed,
+                0.0,
+                SPEED_BIN_MPS,
+                FAST_TAIL_QUANTILE,
+                MIN_BIN_SAMPLES,
+            );
+            let line = |y: &dyn Fn(&bound_stack::joint_speed_causes::MeanCauses) -> f64| {
+                bins.iter().map(|(v, m)| (*v, y(m))).collect::<Vec<_>>()
+            };
+            let mut lines: Vec<Vec<(f64, f64)>> = (0..names.len()).map(|k| line(&|m| m.by_cause_radps[k].1)).collect();
+            lines.push(line(&|m| m.sum_radps()));
+            lines.push(line(&|m| m.measured_radps));
+            let ends = [bins.first(), bins.last()].map(|b| b.map_or(0.0, |b| b.0));
+            lines.push(vec![(ends[0], limit), (ends[1], limit)]);
+            (format!("{}: what turns the fastest joint, top 1 % per {SPEED_BIN_MPS} m/s", r.name), lines)
+        })
+        .collect();
+    const CYAN: RGBColor = RGBColor(0, 170, 190);
+    const ORANGE: RGBColor = RGBColor(230, 130, 0);
+    const GREY: RGBColor = RGBColor(120, 120, 120);
+    const BLACK: RGBColor = RGBColor(0, 0, 0);
+    let labels = [
+        "trunk forward",
+        "trunk lateral",
+        "trunk vertical",
+        "trunk turning",
+        "foot moving",
+        "sum",
+        "measured |dq|",
+        "velocity limit (URDF)",
+    ];
+    let colours = [BLUE, GREY, MAGENTA, GREEN, ORANGE, BLACK, CYAN, RED];
+    let lines: Vec<Vec<Line>> = rows
+        .iter()
+        .map(|(_, ls)| {
+            ls.iter()
+                .zip(labels.iter().zip(colours))
+                .map(|(l, (label, colour))| (*label, l.as_slice(), colour, false))
+                .collect()
+        })
+        .collect();
+    let panels: Vec<(&str, &str, &[Line])> =
+        rows.iter().zip(&lines).map(|((t, _), l)| (t.as_str(), "rad/s", l.as_slice())).collect();
+    report_cmd::panels_against(
+        &dir.join("fig8_joint_speed_causes.png"),
         (960, 900),
         "stride-averaged forward speed (m/s)",
         &panels,

@@ -184,8 +184,15 @@ pub fn figures_of(s: &Series, config: Option<&Path>) -> Result<serde_json::Value
     Ok(bound_stack::figures_json(&f))
 }
 
-/// Three lines for a person: speed, joints, templates.
+/// Three lines for a person: speed, joints, templates; a fourth with what turned the
+/// joints past the limit, if any did.
 fn figures_text(f: &serde_json::Value) -> String {
+    let causes = crate::experiment_cmd::causes_note(&f["joint_speed_over_limit_causes_radps"]);
+    let past = causes.map_or(String::new(), |c| format!("\npast the limit, by cause: {c}"));
+    format!("{}{past}", three_lines(f))
+}
+
+fn three_lines(f: &serde_json::Value) -> String {
     let n = |k: &str, d: usize| f[k].as_f64().map_or("-".to_string(), |x| format!("{x:.d$}"));
     let cm = |k: &str| f[k].as_f64().map_or("-".to_string(), |x| format!("{:.1}", 100.0 * x));
     let pct = |k: &str| f[k].as_f64().map_or("-".to_string(), |x| format!("{:.1} %", 100.0 * x));

@@ -22,6 +22,7 @@
 //! ```
 
 mod error;
+mod joint_rate_causes;
 mod kinematics;
 mod leg;
 mod mass;
@@ -29,6 +30,7 @@ pub mod motor;
 mod robot;
 
 pub use error::{IkError, ModelError};
+pub use joint_rate_causes::{JointRateCauses, LegMotion};
 pub use kinematics::{foot_jacobian_inverse, LegChain, MIN_FOOT_JACOBIAN_DET};
 pub use leg::{Leg, JOINTS_PER_LEG, NUM_JOINTS};
 pub use mass::MassProperties;

@@ -4,8 +4,9 @@
 //! transport, the speed each stance adds). `bound experiment`, `bound report`
 //! and the tests read runs through here.
 
+use crate::joint_speed_causes::signed_causes;
 use bound_bus::log::LogReader;
-use bound_model::Robot;
+use bound_model::{LegMotion, Robot};
 use bound_types::bound::{A1State, LegPlan, SimTruth, UserCommand};
 use bound_types::channels;
 use lcm_codec::Message;
@@ -68,6 +69,11 @@ pub struct Series {
     /// Beside each `joint_speed` sample: the time since the fastest joint's foot last
     /// touched down (SIM_TRUTH's contact turning on), s; infinite before its first.
     pub fastest_since_touchdown_s: Vec<f64>,
+    /// Beside each `joint_speed` sample: what turned the fastest joint, by cause (in the
+    /// order of [`bound_model::JointRateCauses::NAMES`]), each signed along that joint's
+    /// velocity, rad/s: from A1_STATE's joint angles and the last SIM_TRUTH's motion
+    /// ([`crate::joint_speed_causes`]). `None` before two SIM_TRUTHs, or for a straight leg.
+    pub fastest_causes: Vec<Option<[f32; 5]>>,
     /// The fastest joint's |dq| among the legs in swing, and among those in stance, rad/s.
     pub joint_speed_swing: Vec<(f64, f64)>,
     pub joint_speed_stance: Vec<(f64, f64)>,
@@ -120,6 +126,10 @@ pub fn read_series(log: &Path) -> Result<Series, EvaluationError> {
     // The last SIM_TRUTH's time, contact and foot positions, for the touchdowns.
     let mut last_truth: Option<(f64, [bool; 4], [[f32; 3]; 4])> = None;
     let mut touched_down_s = [f64::NEG_INFINITY; 4];
+    // The last A1_STATE's fastest joint (its sample's index and the joint), waiting for the
+    // same tick's SIM_TRUTH to split its speed by cause.
+    let mut pending: Option<(usize, usize)> = None;
+    let mut pending_state: Option<A1State> = None;
     let path = log.display().to_string();
     let reader = LogReader::open(log).map_err(|cause| EvaluationError::Log { path: path.clone(), cause })?;
     for ev in reader {
@@ -150,6 +160,10 @@ pub fn read_series(log: &Path) -> Result<Series, EvaluationError> {
                     s.joint_speed.push((t, fastest.into()));
                     s.fastest_joint.push((joint, stance[joint / 3]));
                     s.fastest_since_touchdown_s.push(t - touched_down_s[joint / 3]);
+                    // Split once the same tick's SIM_TRUTH (logged after it) gives the motion.
+                    s.fastest_causes.push(None);
+                    pending = Some((s.fastest_causes.len() - 1, joint));
+                    pending_state = Some(a.clone());
                     let driving = a.tau_est.iter().zip(&a.dq).filter(|(tau, dq)| *tau * *dq > 0.0);
                     s.driving.extend(driving.map(|(tau, dq)| (t, dq.abs(), tau.abs())));
                     s.joint_speed_swing.push((t, in_swing.into()));
@@ -171,6 +185,21 @@ pub fn read_series(log: &Path) -> Result<Series, EvaluationError> {
                 s.hip_rear.push((x, (p + rot * rear_hip).z));
                 s.grf_front.push((x, f64::from(t.f_foot_world_n[0][2] + t.f_foot_world_n[1][2])));
                 s.grf_rear.push((x, f64::from(t.f_foot_world_n[2][2] + t.f_foot_world_n[3][2])));
+                if let Some((x0, _, feet0)) = last_truth.filter(|l| x > l.0) {
+                    let v_foot = |leg: usize| {
+                        (Vector3::from(t.p_foot_world_m[leg]) - Vector3::from(feet0[leg])).cast::<f64>() / (x - x0)
+                    };
+                    let state = pending_state.as_ref().filter(|a| a.tick == t.tick);
+                    if let (Some((i, joint)), Some(a)) = (pending.take(), state) {
+                        let motion = LegMotion {
+                            r_base: rot.to_rotation_matrix(),
+                            v_base_world_mps: Vector3::from(t.v_world_mps),
+                            omega_world_radps: Vector3::from(t.omega_world_radps),
+                            v_foot_world_mps: v_foot(joint / 3),
+                        };
+                        s.fastest_causes[i] = signed_causes(&robot, a, joint, &motion);
+                    }
+                }
                 if let Some((x0, contact0, feet0)) = last_truth.filter(|l| x > l.0) {
                     for leg in (0..4).filter(|&i| t.foot_contact[i] && !contact0[i]) {
                         let (d, f) = (feet0[leg], t.p_foot_world_m[leg]);
@@ -244,6 +273,9 @@ pub struct Figures {
     /// leg's touchdown (`None` with no sample over the limit).
     pub over_limit_share: f64,
     pub over_limit_at_touchdown_share: Option<f64>,
+    /// What turned the fastest joint at the samples over the limit, on average (`None`
+    /// with no sample over it).
+    pub over_limit_causes: Option<crate::joint_speed_causes::MeanCauses>,
     pub cot: f64,
     /// The highest stride-averaged speed, m/s.
     pub reached_mps: f64,
@@ -494,6 +526,7 @@ pub fn figures(s: &Series, fell_at: Option<f64>, stand_s: f64, period_s: f64, gr
         fastest_joint: fastest_joint(s, w),
         over_limit_share,
         over_limit_at_touchdown_share,
+        over_limit_causes: crate::joint_speed_causes::over_limit_causes(s, w, robot.velocity_limit_radps()),
         // Not defined for a robot that is not moving forward.
         cot: if v >= MIN_TRACKED_MPS { mean(in_window(&s.power, w)) / (mass_kg * gravity_mps2 * v) } else { f64::NAN },
         reached_mps: speed.iter().map(|p| p.1).fold(0.0, f64::max),

@@ -2,6 +2,7 @@
 //! `bound report`'s figures.json: each front / rear pair of [`Figures`] as two keys.
 
 use crate::evaluation::Figures;
+use crate::joint_speed_causes::MeanCauses;
 use serde_json::{json, Value};
 
 /// `f` as a JSON object (keys as the README lists them under `bound experiment`).
@@ -26,6 +27,7 @@ pub fn figures_json(f: &Figures) -> Value {
         })),
         "joint_speed_over_limit_share": f.over_limit_share,
         "joint_speed_over_limit_at_touchdown_share": f.over_limit_at_touchdown_share,
+        "joint_speed_over_limit_causes_radps": f.over_limit_causes.as_ref().map(causes_json),
         "cot": f.cot,
         "hip_rmse_front_m": f.hip_rmse_front_m,
         "hip_rmse_rear_m": f.hip_rmse_rear_m,
@@ -41,4 +43,15 @@ pub fn figures_json(f: &Figures) -> Value {
         "stance_dv_front_mps": f.stance_dv_mps[0],
         "stance_dv_rear_mps": f.stance_dv_mps[1],
     })
+}
+
+/// `{"forward": .., "lateral": .., "vertical": .., "rotation": .., "foot": .., "sum": ..,
+/// "measured": .., "samples": n}`.
+fn causes_json(c: &MeanCauses) -> Value {
+    let mut v: serde_json::Map<String, Value> =
+        c.by_cause_radps.iter().map(|(k, x)| (k.to_string(), json!(x))).collect();
+    v.insert("sum".into(), json!(c.sum_radps()));
+    v.insert("measured".into(), json!(c.measured_radps));
+    v.insert("samples".into(), json!(c.samples));
+    Value::Object(v)
 }

@@ -34,6 +34,17 @@ fn the_paper_experiment_writes_its_summary_and_figures_in_both_engines() {
             assert!((0.0..=1.0).contains(&over), "{engine} {t}: {r}");
             assert_eq!(at_touchdown.is_some(), over > 0.0, "{engine} {t}: {r}");
             assert!(at_touchdown.is_none_or(|s| (0.0..=1.0).contains(&s)), "{engine} {t}: {r}");
+            // What turned the joints past it, by cause: given when something passed it, and
+            // the kinematic split explains the measured speed (the rest is the sim's
+            // compliance between A1_STATE and SIM_TRUTH; measured at 4 m/s: 1-2 %).
+            let causes = &r["joint_speed_over_limit_causes_radps"];
+            if over > 0.0 {
+                let (sum, measured) = (causes["sum"].as_f64().unwrap(), causes["measured"].as_f64().unwrap());
+                assert!(causes["samples"].as_u64().unwrap() > 0 && measured > 21.0, "{engine} {t}: {causes}");
+                assert!((sum - measured).abs() <= 0.15 * measured, "{engine} {t}: {causes}");
+            } else {
+                assert!(causes.is_null(), "{engine} {t}: {causes}");
+            }
             // Touchdowns (issue 15): the feet's speed over the ground as they land and the load
             // each pair carries per stride, within a stride (0.26 s) and more than a bounce.
             for pair in ["front", "rear"] {
