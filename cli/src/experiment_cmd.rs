@@ -605,10 +605,6 @@ fn draw_torque_speed(
     report_cmd::panels_against(&dir.join("fig7_torque_speed.png"), (960, 900), "|joint speed| (rad/s)", &panels)
 }
 
-/// Bins of forward speed for the joint-speed figure, m/s, and the samples a bin needs.
-const SPEED_BIN_MPS: f64 = 0.25;
-const MIN_BIN_SAMPLES: usize = 200;
-
 /// `fig6_joint_speed.png`: per template, the 99.9th percentile of the fastest joint among
 /// the legs in swing and among those in stance, against the stride-averaged speed, beside
 /// the joints' velocity limit (URDF), and the slowest an ideal level stance of the gait's
@@ -675,9 +671,6 @@ fn draw_joint_speeds(
     )
 }
 
-/// The share of each speed bin's fastest samples fig8 splits by cause (the top 1 %).
-const FAST_TAIL_QUANTILE: f64 = 0.99;
-
 /// `fig8_joint_speed_causes.png`: per template, what turns the fastest joint in its fastest
 /// moments (each speed bin's top 1 % of samples) against the stride-averaged speed: the
 /// trunk's forward, vertical and lateral speed, its turning, and the foot's own motion
@@ -689,15 +682,8 @@ fn draw_joint_speed_causes(dir: &Path, runs: &[(TemplateRun, Series, Figures)]) 
     // Per template: one line per cause, then the sum, the measured and the limit.
     let rows: Vec<(String, Vec<Vec<(f64, f64)>>)> = runs
         .iter()
-        .map(|(r, s, f)| {
-            let bins = bound_stack::joint_speed_causes::fast_tail_causes_by_speed(
-                s,
-                &f.stride_speed,
-                0.0,
-                SPEED_BIN_MPS,
-                FAST_TAIL_QUANTILE,
-                MIN_BIN_SAMPLES,
-            );
+        .map(|(r, _, f)| {
+            let bins = &f.fast_tail_causes_by_speed;
             let line = |y: &dyn Fn(&bound_stack::joint_speed_causes::MeanCauses) -> f64| {
                 bins.iter().map(|(v, m)| (*v, y(m))).collect::<Vec<_>>()
             };

@@ -225,12 +225,6 @@ extern "C" void bs_get_joints(bs_world *w, double *q, double *dq) {
     }
 }
 
-extern "C" void bs_link_pose(bs_world *w, int link, double pos[3], double quat[4]) {
-    btTransform t = link < 0 ? w->body->getBaseWorldTransform() : w->body->getLink(link).m_cachedWorldTransform;
-    put3(t.getOrigin(), pos);
-    put4(t.getRotation(), quat);
-}
-
 extern "C" double bs_contacts(bs_world *w, double *force, int *points, int *self_points) {
     const int n = w->body->getNumLinks() + 1;
     for (int i = 0; i < 3 * n; i++) force[i] = 0;

@@ -74,8 +74,6 @@ void bs_add_base_force(bs_world *w, const double f_world[3]);
 void bs_step(bs_world *w);
 void bs_get_base(bs_world *w, bs_base_state *out);
 void bs_get_joints(bs_world *w, double *q, double *dq);
-/* Link inertial-frame origin and orientation in world (link -1: base). */
-void bs_link_pose(bs_world *w, int link, double pos[3], double quat[4]);
 /* Per link (index link+1, base at 0): total contact force of the ground on the
  * link, world frame, and the number of contact points; the robot's contact
  * points with itself in *self_points; returns the deepest ground penetration

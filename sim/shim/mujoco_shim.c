@@ -8,6 +8,9 @@
 struct ms_world {
     mjModel *m;
     mjData *d;
+    /* Scratch data for positions at the current qpos (ms_kinematics), so that reading
+     * them leaves d exactly as mj_step left it. */
+    mjData *k;
 };
 
 static const char *MODEL_FILE = "bound_a1.xml";
@@ -35,16 +38,26 @@ ms_world *ms_create(const char *xml, char *err, int err_len) {
         strncpy(err, "mj_makeData failed", err_len - 1);
         return NULL;
     }
+    mjData *k = mj_makeData(m);
+    if (!k) {
+        mj_deleteData(d);
+        mj_deleteModel(m);
+        strncpy(err, "mj_makeData failed", err_len - 1);
+        return NULL;
+    }
     ms_world *w = (ms_world *)malloc(sizeof(ms_world));
     w->m = m;
     w->d = d;
+    w->k = k;
     mj_forward(m, d);
+    ms_kinematics(w);
     return w;
 }
 
 void ms_destroy(ms_world *w) {
     if (!w) return;
     mj_deleteData(w->d);
+    mj_deleteData(w->k);
     mj_deleteModel(w->m);
     free(w);
 }
@@ -85,8 +98,13 @@ void ms_step(ms_world *w, const double *qfrc, int body, const double f_world[3])
     mj_step(w->m, w->d);
 }
 
+void ms_kinematics(ms_world *w) {
+    mju_copy(w->k->qpos, w->d->qpos, w->m->nq);
+    mj_kinematics(w->m, w->k);
+}
+
 void ms_geom_position(const ms_world *w, int geom, double pos[3]) {
-    for (int k = 0; k < 3; k++) pos[k] = w->d->geom_xpos[3 * geom + k];
+    for (int k = 0; k < 3; k++) pos[k] = w->k->geom_xpos[3 * geom + k];
 }
 
 double ms_contacts(const ms_world *w, int floor, const int *slot_of_geom, int n_slots, double *force_world,

@@ -28,7 +28,12 @@ void ms_set_state(ms_world *w, const double *qpos, const double *qvel, int fresh
 void ms_get_state(const ms_world *w, double *qpos, double *qvel);
 /* Applies nv generalised forces and a world force on a body's CoM for one mj_step. */
 void ms_step(ms_world *w, const double *qfrc, int body, const double f_world[3]);
-/* A geom's centre in world. */
+/* A geom's centre in world, as of the last ms_kinematics. */
+/* Positions of bodies and geoms for the current qpos, into scratch data that
+ * ms_geom_position reads (the world's own data is left as it was). After mj_step the
+ * world's positions are still those of the step's start: mj_step computes them before
+ * it integrates. */
+void ms_kinematics(ms_world *w);
 void ms_geom_position(const ms_world *w, int geom, double pos[3]);
 /* Contacts with geom `floor`: for each contact, the other geom's slot
  * (slot_of_geom[g], -1 for none) gets the floor's force on it (world frame)

@@ -231,6 +231,44 @@ fn config_overrides_take_effect_and_bad_ones_are_refused() {
     assert!(SimConfig::from_config(&c).unwrap_err().to_string().contains("dt_s"));
 }
 
+fn the_truths_feet_move_with_the_joints_and_the_trunk_through_touchdowns(engine: Engine) {
+    // Dropped 0.15 m onto its feet: each step's foot motion in SIM_TRUTH is the motion the
+    // same step's trunk velocity, turning and joint rates give, J q̇ + v + ω × r, also in
+    // the steps whose impact turns the joints (MuJoCo's positions after mj_step, and
+    // Bullet's cached link poses, lag a step there).
+    let mut sim = sim_in(engine);
+    let q = stand_q_all();
+    let stand_height = sim.trunk_pose().translation.z;
+    let start = Translation3::new(0.0, 0.0, stand_height + 0.15);
+    sim.reset_to(&Isometry3::from_parts(start, UnitQuaternion::identity()), &q).unwrap();
+    let cmd = stand_cmd();
+    let robot = sim.robot().clone();
+    let mut last = sim.truth();
+    let (mut worst_mps, mut impacts) = (0.0f64, 0);
+    for _ in 0..600 {
+        sim.step(&cmd);
+        let t = sim.truth();
+        let (joints, rates) = sim.joints();
+        let rot = sim.trunk_pose().rotation;
+        let dt = (t.utime - last.utime) as f64 * 1e-6;
+        for leg in Leg::ALL {
+            let i = leg.index();
+            let (q3, dq3) = ([0, 1, 2].map(|k| joints[3 * i + k]), [0, 1, 2].map(|k| rates[3 * i + k]));
+            let foot_body = robot.foot_position(leg, q3);
+            let v_leg = robot.foot_jacobian(leg, q3) * Vector3::from(dq3);
+            let w = Vector3::from(t.omega_world_radps);
+            let kinematic = Vector3::from(t.v_world_mps) + w.cross(&(rot * foot_body)) + rot * v_leg;
+            let moved = (Vector3::from(t.p_foot_world_m[i]) - Vector3::from(last.p_foot_world_m[i])).cast::<f64>() / dt;
+            worst_mps = worst_mps.max((moved - kinematic).norm());
+            impacts += usize::from(t.foot_contact[i] && !last.foot_contact[i]);
+        }
+        last = t;
+    }
+    assert!(impacts >= 4, "the feet landed: {impacts} touchdowns");
+    // The positions are f32 in SIM_TRUTH: 1 µm of rounding over 1 ms is 1 mm/s.
+    assert!(worst_mps < 0.02, "a foot moved {worst_mps} m/s off its kinematics");
+}
+
 /// Each check as a test in each engine: `bullet::name` and `mujoco::name`.
 macro_rules! in_both_engines {
     ($($name:ident),* $(,)?) => {
@@ -244,6 +282,7 @@ macro_rules! in_both_engines {
 }
 
 in_both_engines!(
+    the_truths_feet_move_with_the_joints_and_the_trunk_through_touchdowns,
     set_friction_makes_the_feet_slide,
     self_collision_is_counted_only_when_legs_meet,
     a_drop_from_0_4_m_settles_without_explosion,

@@ -27,6 +27,11 @@ pub const TRACKING_TOLERANCE: f64 = 0.1;
 pub const TRACKED_FOR_S: f64 = 2.0;
 /// Commands below this are not "tracking" (standing still tracks 0 trivially), m/s.
 pub const MIN_TRACKED_MPS: f64 = 0.1;
+/// Bins of forward speed for the figures against speed, m/s, and the samples a bin needs.
+pub const SPEED_BIN_MPS: f64 = 0.25;
+pub const MIN_BIN_SAMPLES: usize = 200;
+/// The share of each speed bin's fastest samples split by cause (the top 1 %).
+pub const FAST_TAIL_QUANTILE: f64 = 0.99;
 /// Window for peak forces, pitch and hip figures at a speed, s.
 pub const FIGURE_WINDOW_S: f64 = 1.0;
 /// Peak forces are also given over this trailing mean, s: a touchdown in Bullet can put a
@@ -276,6 +281,9 @@ pub struct Figures {
     /// What turned the fastest joint at the samples over the limit, on average (`None`
     /// with no sample over it).
     pub over_limit_causes: Option<crate::joint_speed_causes::MeanCauses>,
+    /// The same split of each speed bin's fastest samples over the whole run ([`SPEED_BIN_MPS`]
+    /// bins of the stride-averaged speed, [`FAST_TAIL_QUANTILE`]): (bin centre m/s, split).
+    pub fast_tail_causes_by_speed: Vec<(f64, crate::joint_speed_causes::MeanCauses)>,
     pub cot: f64,
     /// The highest stride-averaged speed, m/s.
     pub reached_mps: f64,
@@ -531,6 +539,14 @@ pub fn figures(s: &Series, fell_at: Option<f64>, stand_s: f64, period_s: f64, gr
         cot: if v >= MIN_TRACKED_MPS { mean(in_window(&s.power, w)) / (mass_kg * gravity_mps2 * v) } else { f64::NAN },
         reached_mps: speed.iter().map(|p| p.1).fold(0.0, f64::max),
         stance_dv_mps: stance_dv(s, w),
+        fast_tail_causes_by_speed: crate::joint_speed_causes::fast_tail_causes_by_speed(
+            s,
+            &speed,
+            0.0,
+            SPEED_BIN_MPS,
+            FAST_TAIL_QUANTILE,
+            MIN_BIN_SAMPLES,
+        ),
         stride_speed: speed,
         grf_template_n,
         grf_template_rmse_n,

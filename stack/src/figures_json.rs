@@ -28,6 +28,11 @@ pub fn figures_json(f: &Figures) -> Value {
         "joint_speed_over_limit_share": f.over_limit_share,
         "joint_speed_over_limit_at_touchdown_share": f.over_limit_at_touchdown_share,
         "joint_speed_over_limit_causes_radps": f.over_limit_causes.as_ref().map(causes_json),
+        "joint_speed_causes_by_speed": f
+            .fast_tail_causes_by_speed
+            .iter()
+            .map(|(v, m)| (format!("{v:.3}"), causes_json(m)))
+            .collect::<serde_json::Map<String, Value>>(),
         "cot": f.cot,
         "hip_rmse_front_m": f.hip_rmse_front_m,
         "hip_rmse_rear_m": f.hip_rmse_rear_m,
@@ -46,7 +51,7 @@ pub fn figures_json(f: &Figures) -> Value {
 }
 
 /// `{"forward": .., "lateral": .., "vertical": .., "rotation": .., "foot": .., "sum": ..,
-/// "measured": .., "samples": n}`.
+/// "measured": .., "samples": n}`, rad/s.
 fn causes_json(c: &MeanCauses) -> Value {
     let mut v: serde_json::Map<String, Value> =
         c.by_cause_radps.iter().map(|(k, x)| (k.to_string(), json!(x))).collect();

@@ -45,6 +45,16 @@ fn the_paper_experiment_writes_its_summary_and_figures_in_both_engines() {
             } else {
                 assert!(causes.is_null(), "{engine} {t}: {causes}");
             }
+            // ... and of each speed's fastest moments (fig8): every bin explained the same way.
+            let by_speed = r["joint_speed_causes_by_speed"].as_object().unwrap();
+            assert!(!by_speed.is_empty(), "{engine} {t}: {r}");
+            for (v, c) in by_speed {
+                let (sum, measured) = (c["sum"].as_f64().unwrap(), c["measured"].as_f64().unwrap());
+                assert!(
+                    v.parse::<f64>().is_ok() && (sum - measured).abs() <= 0.15 * measured.max(1.0),
+                    "{engine} {t} {v}: {c}"
+                );
+            }
             // Touchdowns (issue 15): the feet's speed over the ground as they land and the load
             // each pair carries per stride, within a stride (0.26 s) and more than a bounce.
             for pair in ["front", "rear"] {

@@ -89,7 +89,6 @@ extern "C" {
     pub fn bs_step(w: *mut bs_world);
     pub fn bs_get_base(w: *mut bs_world, out: *mut bs_base_state);
     pub fn bs_get_joints(w: *mut bs_world, q: *mut f64, dq: *mut f64);
-    pub fn bs_link_pose(w: *mut bs_world, link: c_int, pos: *mut f64, quat: *mut f64);
     pub fn bs_contacts(w: *mut bs_world, force_world: *mut f64, points: *mut c_int, self_points: *mut c_int) -> f64;
     pub fn bs_set_friction(w: *mut bs_world, friction: f64);
 }

@@ -10,7 +10,7 @@ pub use description::Description;
 use crate::engine::{Engine, Physics, Reading};
 use crate::SimConfig;
 use bound_model::{Leg, Robot, NUM_JOINTS};
-use nalgebra::{Isometry3, Vector3};
+use nalgebra::{Isometry3, Point3, Vector3};
 use world::{BaseState, World};
 
 /// Bullet holding the robot, in the stack's joint order.
@@ -20,6 +20,8 @@ pub struct BulletPhysics {
     self_collision: bool,
     friction: f64,
     desc: Description,
+    /// The description it was built from: the feet's positions come from its kinematics.
+    robot: Robot,
     world: World,
     /// Per Bullet link (fixed links included).
     link_q: Vec<f64>,
@@ -58,6 +60,7 @@ impl BulletPhysics {
             margin_m: cfg.collision_margin_m,
             self_collision: cfg.self_collision,
             friction: cfg.friction,
+            robot: robot.clone(),
             desc,
             world,
             link_q: vec![0.0; n],
@@ -118,7 +121,12 @@ impl Physics for BulletPhysics {
             foot_slots[leg.index()] = slot;
             r.f_foot_world_n[leg.index()] = contacts.force_world_n[slot];
             r.foot_points[leg.index()] = contacts.points[slot];
-            r.p_foot_world_m[leg.index()] = self.world.link_pose(self.desc.foot_link[leg.index()]).translation.vector;
+            // From the joints as the step left them. Bullet's cached link poses lag them
+            // through a touchdown: the step that lands a foot turns its joints, but the
+            // foot link's pose still moves on at its speed before the impact.
+            let i = 3 * leg.index();
+            let q = [r.q_rad[i], r.q_rad[i + 1], r.q_rad[i + 2]];
+            r.p_foot_world_m[leg.index()] = (r.trunk_world * Point3::from(self.robot.foot_position(leg, q))).coords;
         }
         r.non_foot_contact_n = contacts
             .force_world_n

@@ -145,14 +145,6 @@ impl World {
         unsafe { bs_get_joints(self.ptr, q.as_mut_ptr(), dq.as_mut_ptr()) };
     }
 
-    /// A link's inertial frame in world.
-    pub fn link_pose(&self, link: usize) -> Isometry3<f64> {
-        let (mut p, mut q) = ([0.0; 3], [0.0; 4]);
-        // SAFETY: link < n_links; out-pointers to locals.
-        unsafe { bs_link_pose(self.ptr, link as i32, p.as_mut_ptr(), q.as_mut_ptr()) };
-        Isometry3::from_parts(Translation3::new(p[0], p[1], p[2]), quat(&q))
-    }
-
     pub fn contacts(&mut self) -> Contacts {
         // SAFETY: buffers sized for n_links + 1 slots.
         let mut self_points = 0;

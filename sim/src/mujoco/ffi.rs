@@ -26,6 +26,7 @@ extern "C" {
     pub fn ms_set_state(w: *mut ms_world, qpos: *const f64, qvel: *const f64, fresh: c_int);
     pub fn ms_get_state(w: *const ms_world, qpos: *mut f64, qvel: *mut f64);
     pub fn ms_step(w: *mut ms_world, qfrc: *const f64, body: c_int, f_world: *const f64);
+    pub fn ms_kinematics(w: *mut ms_world);
     pub fn ms_geom_position(w: *const ms_world, geom: c_int, pos: *mut f64);
     pub fn ms_contacts(
         w: *const ms_world,

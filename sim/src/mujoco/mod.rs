@@ -181,6 +181,11 @@ impl Physics for MujocoPhysics {
             )
         };
         r.self_contact_points = self_points;
+        // The contacts above acted over the last step, from its start; the feet are read
+        // where the step left them, with the trunk and joints (mj_step computes positions
+        // before it integrates: read without this, the feet lag the joints by one step).
+        // SAFETY: a valid world.
+        unsafe { ffi::ms_kinematics(self.world.0) };
         for leg in Leg::ALL {
             let i = leg.index();
             r.f_foot_world_n[i] = Vector3::new(force[3 * i], force[3 * i + 1], force[3 * i + 2]);
