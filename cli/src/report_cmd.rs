@@ -174,13 +174,20 @@ fn plots_of(s: &Series, log: &Path, out: &Path) -> Result<Vec<PathBuf>> {
 }
 
 /// The run's figures (`bound_stack::evaluation::figures`, the experiment's own) with the
-/// gait period and gravity of `config` (the run's settings; the defaults without one), as
-/// written to `figures.json`.
+/// gait period, gravity and actuator of `config` (the run's settings; the defaults without
+/// one), as written to `figures.json`.
 pub fn figures_of(s: &Series, config: Option<&Path>) -> Result<serde_json::Value> {
     let cfg = bound_config::Config::load(config)?;
     let planner = bound_planner::PlannerConfig::from_config(&cfg)?;
-    let f =
-        bound_stack::evaluation::figures(s, s.fell_at_s, s.bounding_from_s(), planner.period_s, planner.gravity_mps2);
+    let actuator = bound_sim::SimConfig::from_config(&cfg)?.actuator;
+    let f = bound_stack::evaluation::figures(
+        s,
+        s.fell_at_s,
+        s.bounding_from_s(),
+        planner.period_s,
+        planner.gravity_mps2,
+        actuator,
+    );
     Ok(bound_stack::figures_json(&f))
 }
 
@@ -189,7 +196,27 @@ pub fn figures_of(s: &Series, config: Option<&Path>) -> Result<serde_json::Value
 fn figures_text(f: &serde_json::Value) -> String {
     let causes = crate::experiment_cmd::causes_note(&f["joint_speed_over_limit_causes_radps"]);
     let past = causes.map_or(String::new(), |c| format!("\npast the limit, by cause: {c}"));
-    format!("{}{past}", three_lines(f))
+    let thighs: String = ["front", "rear"]
+        .iter()
+        .filter_map(|pair| thigh_note(pair, &f[format!("stance_thigh_torque_{pair}_nm")]))
+        .collect();
+    format!("{}{past}{thighs}", three_lines(f))
+}
+
+/// "\nrear thighs in stance: asked 27.8 N m (forward 11.9, vertical 15.9) against 15.4
+/// available at 11.3 rad/s, gave 14.0; at the motor's curve 94 % of the time".
+fn thigh_note(pair: &str, t: &serde_json::Value) -> Option<String> {
+    let n = |k: &str| t[k].as_f64().map(|x| format!("{x:.1}"));
+    Some(format!(
+        "\n{pair} thighs in stance: asked {} N m (forward {}, vertical {}) against {} available at {} rad/s, gave {}; at the motor's curve {:.0} % of the time",
+        n("asked")?,
+        n("forward")?,
+        n("vertical")?,
+        n("available")?,
+        n("speed_radps")?,
+        n("given")?,
+        100.0 * t["at_curve_share"].as_f64()?,
+    ))
 }
 
 fn three_lines(f: &serde_json::Value) -> String {

@@ -79,6 +79,9 @@ pub struct Series {
     /// velocity, rad/s: from A1_STATE's joint angles and the last SIM_TRUTH's motion
     /// ([`crate::joint_speed_causes`]). `None` before two SIM_TRUTHs, or for a straight leg.
     pub fastest_causes: Vec<Option<[f32; 5]>>,
+    /// Each stance leg's thigh at each A1_STATE: what the plan's force asked of it and what
+    /// its motor gave ([`crate::stance_torque`]).
+    pub stance_thighs: Vec<crate::stance_torque::ThighSample>,
     /// The fastest joint's |dq| among the legs in swing, and among those in stance, rad/s.
     pub joint_speed_swing: Vec<(f64, f64)>,
     pub joint_speed_stance: Vec<(f64, f64)>,
@@ -128,6 +131,8 @@ pub fn read_series(log: &Path) -> Result<Series, EvaluationError> {
     let (front_hip, rear_hip) = ((hips[0] + hips[1]) / 2.0, (hips[2] + hips[3]) / 2.0);
     let mut s = Series::default();
     let mut stance = [true; 4];
+    // The plan in force's ground forces (world frame, N), for the stance thighs.
+    let mut plan_f_world_n = [[0.0f32; 3]; 4];
     // The last SIM_TRUTH's time, contact and foot positions, for the touchdowns.
     let mut last_truth: Option<(f64, [bool; 4], [[f32; 3]; 4])> = None;
     let mut touched_down_s = [f64::NEG_INFINITY; 4];
@@ -171,6 +176,10 @@ pub fn read_series(log: &Path) -> Result<Series, EvaluationError> {
                     pending_state = Some(a.clone());
                     let driving = a.tau_est.iter().zip(&a.dq).filter(|(tau, dq)| *tau * *dq > 0.0);
                     s.driving.extend(driving.map(|(tau, dq)| (t, dq.abs(), tau.abs())));
+                    for leg in bound_model::Leg::ALL.into_iter().filter(|l| stance[l.index()]) {
+                        let f = &plan_f_world_n[leg.index()];
+                        s.stance_thighs.push(crate::stance_torque::thigh_sample(&robot, &a, leg, f, t));
+                    }
                     s.joint_speed_swing.push((t, in_swing.into()));
                     s.joint_speed_stance.push((t, in_stance.into()));
                 }
@@ -218,6 +227,7 @@ pub fn read_series(log: &Path) -> Result<Series, EvaluationError> {
             channels::LEG_PLAN => {
                 let Ok(p) = LegPlan::decode(&ev.data) else { continue };
                 stance = p.stance;
+                plan_f_world_n = p.f_world_n;
                 let x = secs(p.utime);
                 if p.stance[0] && p.stance[1] {
                     s.hip_ref_front.push((x, f64::from(p.p_hip_des_world_m[0][2] + p.p_hip_des_world_m[1][2]) / 2.0));
@@ -284,6 +294,9 @@ pub struct Figures {
     /// The same split of each speed bin's fastest samples over the whole run ([`SPEED_BIN_MPS`]
     /// bins of the stride-averaged speed, [`FAST_TAIL_QUANTILE`]): (bin centre m/s, split).
     pub fast_tail_causes_by_speed: Vec<(f64, crate::joint_speed_causes::MeanCauses)>,
+    /// The front and rear stance thighs over the window: what the plan's forces asked,
+    /// what the motors gave and could give at their speed under the run's actuator.
+    pub stance_thigh_torque: [Option<crate::stance_torque::ThighTorque>; 2],
     pub cot: f64,
     /// The highest stride-averaged speed, m/s.
     pub reached_mps: f64,
@@ -486,7 +499,14 @@ fn fastest_joint(s: &Series, w: (f64, f64)) -> Option<FastestJoint> {
 }
 
 /// The figures of a run from its series.
-pub fn figures(s: &Series, fell_at: Option<f64>, stand_s: f64, period_s: f64, gravity_mps2: f64) -> Figures {
+pub fn figures(
+    s: &Series,
+    fell_at: Option<f64>,
+    stand_s: f64,
+    period_s: f64,
+    gravity_mps2: f64,
+    actuator: bound_model::motor::ActuatorModel,
+) -> Figures {
     let speed = trailing_mean(&s.speed, period_s);
     let (top, window) = top_tracked(&speed, &s.t_cmd);
     // Without a tracked window, the figures are taken over the last strides before the end.
@@ -547,6 +567,7 @@ pub fn figures(s: &Series, fell_at: Option<f64>, stand_s: f64, period_s: f64, gr
             FAST_TAIL_QUANTILE,
             MIN_BIN_SAMPLES,
         ),
+        stance_thigh_torque: [false, true].map(|rear| crate::stance_torque::thigh_torque(s, w, rear, actuator, &robot)),
         stride_speed: speed,
         grf_template_n,
         grf_template_rmse_n,

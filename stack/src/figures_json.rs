@@ -3,6 +3,7 @@
 
 use crate::evaluation::Figures;
 use crate::joint_speed_causes::MeanCauses;
+use crate::stance_torque::ThighTorque;
 use serde_json::{json, Value};
 
 /// `f` as a JSON object (keys as the README lists them under `bound experiment`).
@@ -33,6 +34,8 @@ pub fn figures_json(f: &Figures) -> Value {
             .iter()
             .map(|(v, m)| (format!("{v:.3}"), causes_json(m)))
             .collect::<serde_json::Map<String, Value>>(),
+        "stance_thigh_torque_front_nm": f.stance_thigh_torque[0].as_ref().map(thigh_json),
+        "stance_thigh_torque_rear_nm": f.stance_thigh_torque[1].as_ref().map(thigh_json),
         "cot": f.cot,
         "hip_rmse_front_m": f.hip_rmse_front_m,
         "hip_rmse_rear_m": f.hip_rmse_rear_m,
@@ -59,4 +62,20 @@ fn causes_json(c: &MeanCauses) -> Value {
     v.insert("measured".into(), json!(c.measured_radps));
     v.insert("samples".into(), json!(c.samples));
     Value::Object(v)
+}
+
+/// `{"forward", "lateral", "vertical", "asked", "given", "available", "at_curve_share",
+/// "speed_radps", "samples"}`, N m (signed along the joint's velocity: positive drives).
+fn thigh_json(t: &ThighTorque) -> Value {
+    json!({
+        "forward": t.by_axis_nm[0],
+        "lateral": t.by_axis_nm[1],
+        "vertical": t.by_axis_nm[2],
+        "asked": t.asked_nm,
+        "given": t.given_nm,
+        "available": t.available_nm,
+        "at_curve_share": t.at_curve_share,
+        "speed_radps": t.mean_speed_radps,
+        "samples": t.samples,
+    })
 }

@@ -18,6 +18,7 @@ mod record;
 mod scenario;
 pub mod scene;
 mod stack;
+pub mod stance_torque;
 
 pub use figures_json::figures_json;
 pub use loss::{Loss, NotInProcess};

@@ -45,6 +45,16 @@ fn the_paper_experiment_writes_its_summary_and_figures_in_both_engines() {
             } else {
                 assert!(causes.is_null(), "{engine} {t}: {causes}");
             }
+            // What the plan's forces ask of the stance thighs, split by the force's axes, against
+            // what the motor gives at their speed: within the URDF's 33.5 N m.
+            for pair in ["front", "rear"] {
+                let th = &r[format!("stance_thigh_torque_{pair}_nm")];
+                let parts: f64 = ["forward", "lateral", "vertical"].iter().map(|k| th[k].as_f64().unwrap()).sum();
+                assert!((parts - th["asked"].as_f64().unwrap()).abs() < 1e-9, "{engine} {t} {pair}: {th}");
+                let available = th["available"].as_f64().unwrap();
+                assert!(th["samples"].as_u64().unwrap() > 0 && (0.0..=33.5).contains(&available), "{th}");
+                assert!((0.0..=1.0).contains(&th["at_curve_share"].as_f64().unwrap()), "{th}");
+            }
             // ... and of each speed's fastest moments (fig8): every bin explained the same way.
             let by_speed = r["joint_speed_causes_by_speed"].as_object().unwrap();
             assert!(!by_speed.is_empty(), "{engine} {t}: {r}");
@@ -110,6 +120,7 @@ fn the_paper_experiment_writes_its_summary_and_figures_in_both_engines() {
     assert_eq!(figures, summary, "bound report's figures are the experiment's");
     let said = String::from_utf8_lossy(&out.stderr);
     assert!(said.contains("top tracked") && said.contains("p99.9"), "{said}");
+    assert!(said.contains("rear thighs in stance: asked"), "{said}");
 }
 
 /// The A1 conditions: the linear motor curve, rotor inertia, joint friction, latency and
@@ -132,5 +143,8 @@ fn the_a1_conditions_run_and_say_so() {
     assert_eq!(v["settings"]["actuator"], "linear", "{v}");
     for t in ["com", "lip", "slip"] {
         assert!(v["templates"][t]["reached_mps"].as_f64().unwrap() > 0.0, "{t} moved: {v}");
+        // The linear curve gives a turning thigh less than the effort limit.
+        let rear = &v["templates"][t]["stance_thigh_torque_rear_nm"];
+        assert!(rear["available"].as_f64().unwrap() < 33.5, "{t}: {rear}");
     }
 }
