@@ -64,7 +64,7 @@ enum ModelAction {
 fn stance_table(robot: &Robot, leg: Leg, speeds: &[f64], stances: &[f64], json_out: bool) -> Result<()> {
     // Hip heights tried: the planner's range for the trunk's height.
     let heights = bound_planner::PlannerConfig::defaults().body_height_range_m;
-    let limit = robot.leg_limits_velocity_radps(leg).into_iter().fold(f64::INFINITY, f64::min);
+    let limit = robot.leg_velocity_limit_radps(leg);
     let mut rows = Vec::new();
     if !json_out {
         println!("{leg}: slowest ideal level stance (velocity limit {limit:.1} rad/s, URDF)");

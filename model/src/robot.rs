@@ -262,9 +262,14 @@ impl Robot {
         self.leg(leg).joints.map(|j| self.joints[j].velocity_radps)
     }
 
+    /// The lowest velocity limit of `leg`'s joints (URDF), rad/s.
+    pub fn leg_velocity_limit_radps(&self, leg: Leg) -> f64 {
+        self.leg_limits_velocity_radps(leg).into_iter().fold(f64::INFINITY, f64::min)
+    }
+
     /// The lowest velocity limit of any of the legs' joints (URDF), rad/s: the A1's 21.
     pub fn velocity_limit_radps(&self) -> f64 {
-        Leg::ALL.iter().flat_map(|&l| self.leg_limits_velocity_radps(l)).fold(f64::INFINITY, f64::min)
+        Leg::ALL.iter().map(|&l| self.leg_velocity_limit_radps(l)).fold(f64::INFINITY, f64::min)
     }
 
     /// Joint limits of a leg, rad, `(lower, upper)` for hip, thigh, calf.

@@ -468,7 +468,7 @@ impl Planner {
         if !self.cfg.swing_within_joint_limits {
             return self.cfg.swing_ramp;
         }
-        let limit = self.robot.leg_limits_velocity_radps(leg).into_iter().fold(f64::INFINITY, f64::min);
+        let limit = self.robot.leg_velocity_limit_radps(leg);
         let swing = crate::joint_speed::Swing {
             robot: &self.robot,
             leg,

@@ -35,13 +35,14 @@ fn the_paper_experiment_writes_its_summary_and_figures_in_both_engines() {
             assert_eq!(at_touchdown.is_some(), over > 0.0, "{engine} {t}: {r}");
             assert!(at_touchdown.is_none_or(|s| (0.0..=1.0).contains(&s)), "{engine} {t}: {r}");
             // What turned the joints past it, by cause: given when something passed it, and
-            // the kinematic split explains the measured speed (the rest is the sim's
-            // compliance between A1_STATE and SIM_TRUTH; measured at 4 m/s: 1-2 %).
+            // the kinematic split explains the measured speed (measured when written: within
+            // 0.5 % past the limit and 2 % in every speed bin; SIM_TRUTH's feet lagging their
+            // joints by a step put bins up to 53 % off).
             let causes = &r["joint_speed_over_limit_causes_radps"];
             if over > 0.0 {
                 let (sum, measured) = (causes["sum"].as_f64().unwrap(), causes["measured"].as_f64().unwrap());
                 assert!(causes["samples"].as_u64().unwrap() > 0 && measured > 21.0, "{engine} {t}: {causes}");
-                assert!((sum - measured).abs() <= 0.15 * measured, "{engine} {t}: {causes}");
+                assert!((sum - measured).abs() <= 0.05 * measured, "{engine} {t}: {causes}");
             } else {
                 assert!(causes.is_null(), "{engine} {t}: {causes}");
             }
@@ -61,7 +62,7 @@ fn the_paper_experiment_writes_its_summary_and_figures_in_both_engines() {
             for (v, c) in by_speed {
                 let (sum, measured) = (c["sum"].as_f64().unwrap(), c["measured"].as_f64().unwrap());
                 assert!(
-                    v.parse::<f64>().is_ok() && (sum - measured).abs() <= 0.15 * measured.max(1.0),
+                    v.parse::<f64>().is_ok() && (sum - measured).abs() <= 0.05 * measured.max(1.0),
                     "{engine} {t} {v}: {c}"
                 );
             }
