@@ -136,10 +136,9 @@ pub fn read_series(log: &Path) -> Result<Series, EvaluationError> {
     // The last SIM_TRUTH's time, contact and foot positions, for the touchdowns.
     let mut last_truth: Option<(f64, [bool; 4], [[f32; 3]; 4])> = None;
     let mut touched_down_s = [f64::NEG_INFINITY; 4];
-    // The last A1_STATE's fastest joint (its sample's index and the joint), waiting for the
-    // same tick's SIM_TRUTH to split its speed by cause.
-    let mut pending: Option<(usize, usize)> = None;
-    let mut pending_state: Option<A1State> = None;
+    // The last A1_STATE's fastest joint (its sample's index, the joint, the state), waiting
+    // for the same tick's SIM_TRUTH to split its speed by cause.
+    let mut pending: Option<(usize, usize, A1State)> = None;
     let path = log.display().to_string();
     let reader = LogReader::open(log).map_err(|cause| EvaluationError::Log { path: path.clone(), cause })?;
     for ev in reader {
@@ -172,8 +171,7 @@ pub fn read_series(log: &Path) -> Result<Series, EvaluationError> {
                     s.fastest_since_touchdown_s.push(t - touched_down_s[joint / 3]);
                     // Split once the same tick's SIM_TRUTH (logged after it) gives the motion.
                     s.fastest_causes.push(None);
-                    pending = Some((s.fastest_causes.len() - 1, joint));
-                    pending_state = Some(a.clone());
+                    pending = Some((s.fastest_causes.len() - 1, joint, a.clone()));
                     let driving = a.tau_est.iter().zip(&a.dq).filter(|(tau, dq)| *tau * *dq > 0.0);
                     s.driving.extend(driving.map(|(tau, dq)| (t, dq.abs(), tau.abs())));
                     for leg in bound_model::Leg::ALL.into_iter().filter(|l| stance[l.index()]) {
@@ -199,22 +197,18 @@ pub fn read_series(log: &Path) -> Result<Series, EvaluationError> {
                 s.hip_rear.push((x, (p + rot * rear_hip).z));
                 s.grf_front.push((x, f64::from(t.f_foot_world_n[0][2] + t.f_foot_world_n[1][2])));
                 s.grf_rear.push((x, f64::from(t.f_foot_world_n[2][2] + t.f_foot_world_n[3][2])));
-                if let Some((x0, _, feet0)) = last_truth.filter(|l| x > l.0) {
-                    let v_foot = |leg: usize| {
-                        (Vector3::from(t.p_foot_world_m[leg]) - Vector3::from(feet0[leg])).cast::<f64>() / (x - x0)
-                    };
-                    let state = pending_state.as_ref().filter(|a| a.tick == t.tick);
-                    if let (Some((i, joint)), Some(a)) = (pending.take(), state) {
+                if let Some((x0, contact0, feet0)) = last_truth.filter(|l| x > l.0) {
+                    if let Some((i, joint, a)) = pending.take().filter(|p| p.2.tick == t.tick) {
+                        let leg = joint / 3;
+                        let moved = Vector3::from(t.p_foot_world_m[leg]) - Vector3::from(feet0[leg]);
                         let motion = LegMotion {
                             r_base: rot.to_rotation_matrix(),
                             v_base_world_mps: Vector3::from(t.v_world_mps),
                             omega_world_radps: Vector3::from(t.omega_world_radps),
-                            v_foot_world_mps: v_foot(joint / 3),
+                            v_foot_world_mps: moved.cast::<f64>() / (x - x0),
                         };
-                        s.fastest_causes[i] = signed_causes(&robot, a, joint, &motion);
+                        s.fastest_causes[i] = signed_causes(&robot, &a, joint, &motion);
                     }
-                }
-                if let Some((x0, contact0, feet0)) = last_truth.filter(|l| x > l.0) {
                     for leg in (0..4).filter(|&i| t.foot_contact[i] && !contact0[i]) {
                         let (d, f) = (feet0[leg], t.p_foot_world_m[leg]);
                         let speed = f64::from((f[0] - d[0]).hypot(f[1] - d[1])) / (x - x0);
@@ -402,16 +396,29 @@ pub fn quantile_by_speed(
     q: f64,
     min_samples: usize,
 ) -> Vec<(f64, f64)> {
-    let mut bins: std::collections::BTreeMap<i64, Vec<f64>> = Default::default();
-    for &(t, y) in series.iter().filter(|p| p.0 >= from_s) {
+    by_speed(series.iter().copied(), speed, from_s, bin_mps)
+        .into_iter()
+        .filter(|(_, ys)| ys.len() >= min_samples)
+        .map(|(v, ys)| (v, quantile(ys, q)))
+        .collect()
+}
+
+/// `samples` (time s, value) from `from_s` on, binned by the speed in force at each (`speed`,
+/// in time order; samples at negative or no speed left out), bins `bin_mps` wide:
+/// `(bin centre, values)` in speed order.
+pub fn by_speed<T>(
+    samples: impl Iterator<Item = (f64, T)>,
+    speed: &[(f64, f64)],
+    from_s: f64,
+    bin_mps: f64,
+) -> Vec<(f64, Vec<T>)> {
+    let mut bins: std::collections::BTreeMap<i64, Vec<T>> = Default::default();
+    for (t, y) in samples.filter(|p| p.0 >= from_s) {
         if let Some(v) = at(speed, t).filter(|v| *v >= 0.0) {
             bins.entry((v / bin_mps).floor() as i64).or_default().push(y);
         }
     }
-    bins.into_iter()
-        .filter(|(_, ys)| ys.len() >= min_samples)
-        .map(|(k, ys)| ((k as f64 + 0.5) * bin_mps, quantile(ys, q)))
-        .collect()
+    bins.into_iter().map(|(k, ys)| ((k as f64 + 0.5) * bin_mps, ys)).collect()
 }
 
 pub fn in_window(series: &[(f64, f64)], w: (f64, f64)) -> impl Iterator<Item = f64> + '_ {
@@ -533,7 +540,8 @@ pub fn figures(
     let grf_over_template = against.each_ref().map(|p| mean(p.iter().map(|q| q.0)) / mean(p.iter().map(|q| q.1)));
     let touchdown_foot_speed_mps = s.touchdown_foot_speed.each_ref().map(|td| mean(in_window(td, w)));
     let stance_loaded_s = measured.map(|fz| loaded_s(fz, w) * period_s / (w.1 - w.0).max(period_s));
-    let (over_limit_share, over_limit_at_touchdown_share) = over_limit(s, w, robot.velocity_limit_radps());
+    let limit_radps = robot.velocity_limit_radps();
+    let (over_limit_share, over_limit_at_touchdown_share) = over_limit(s, w, limit_radps);
     Figures {
         top_speed_mps: top,
         top_window_s: w,
@@ -554,7 +562,7 @@ pub fn figures(
         fastest_joint: fastest_joint(s, w),
         over_limit_share,
         over_limit_at_touchdown_share,
-        over_limit_causes: crate::joint_speed_causes::over_limit_causes(s, w, robot.velocity_limit_radps()),
+        over_limit_causes: crate::joint_speed_causes::over_limit_causes(s, w, limit_radps),
         // Not defined for a robot that is not moving forward.
         cot: if v >= MIN_TRACKED_MPS { mean(in_window(&s.power, w)) / (mass_kg * gravity_mps2 * v) } else { f64::NAN },
         reached_mps: speed.iter().map(|p| p.1).fold(0.0, f64::max),

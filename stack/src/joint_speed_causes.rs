@@ -8,10 +8,9 @@
 //! sim's contact and joint compliance between the two messages; it is reported as
 //! `measured` beside the causes' `sum`.
 
-use crate::evaluation::{at, quantile, Series};
+use crate::evaluation::{by_speed, quantile, Series};
 use bound_model::{JointRateCauses, Leg, LegMotion, Robot};
 use bound_types::bound::A1State;
-use std::collections::BTreeMap;
 
 /// The mean of each cause over a set of fastest-joint samples, rad/s, signed along the
 /// joint's velocity (a positive cause pushed the joint faster).
@@ -62,18 +61,13 @@ pub fn fast_tail_causes_by_speed(
     q: f64,
     min_samples: usize,
 ) -> Vec<(f64, MeanCauses)> {
-    let mut bins: BTreeMap<i64, Vec<(f64, [f32; 5])>> = BTreeMap::new();
-    for (t, joint_speed, causes) in split_samples(s).filter(|p| p.0 >= from_s) {
-        if let Some(v) = at(speed, t).filter(|v| *v >= 0.0) {
-            bins.entry((v / bin_mps).floor() as i64).or_default().push((joint_speed, causes));
-        }
-    }
-    bins.into_iter()
+    let samples = split_samples(s).map(|(t, joint_speed, causes)| (t, (joint_speed, causes)));
+    by_speed(samples, speed, from_s, bin_mps)
+        .into_iter()
         .filter(|(_, samples)| samples.len() >= min_samples)
-        .filter_map(|(k, samples)| {
+        .filter_map(|(v, samples)| {
             let threshold = quantile(samples.iter().map(|p| p.0).collect(), q);
-            let tail = mean_of(samples.into_iter().filter(|p| p.0 >= threshold))?;
-            Some(((k as f64 + 0.5) * bin_mps, tail))
+            Some((v, mean_of(samples.into_iter().filter(|p| p.0 >= threshold))?))
         })
         .collect()
 }

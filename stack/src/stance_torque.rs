@@ -69,8 +69,9 @@ pub const AT_CURVE: f64 = 0.95;
 
 /// The front (`rear` false) or rear pair's stance thighs in `w` under `model`.
 pub fn thigh_torque(s: &Series, w: (f64, f64), rear: bool, model: ActuatorModel, robot: &Robot) -> Option<ThighTorque> {
-    let joint = &robot.joints[robot.leg(if rear { Leg::RR } else { Leg::FR }).joints[THIGH]];
-    let available = |dq: f32| driving_limit_nm(model, f64::from(dq), joint.effort_nm, joint.velocity_radps);
+    let leg = if rear { Leg::RR } else { Leg::FR };
+    let (effort_nm, velocity_radps) = (robot.leg_effort_nm(leg)[THIGH], robot.leg_limits_velocity_radps(leg)[THIGH]);
+    let available = |dq: f32| driving_limit_nm(model, f64::from(dq), effort_nm, velocity_radps);
     let picked: Vec<&ThighSample> =
         s.stance_thighs.iter().filter(|p| p.rear == rear && p.t_s >= w.0 && p.t_s <= w.1).collect();
     let n = picked.len();
