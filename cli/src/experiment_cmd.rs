@@ -641,7 +641,7 @@ fn draw_joint_speeds(
                         &robot,
                         leg,
                         v,
-                        gait.stance_s_at(v),
+                        gait.stance_s_at(bound_planner::gait::pair_of(leg.index()), v),
                         planner.body_height_range_m,
                     )
                     .map(|(_, peak)| (v, peak))

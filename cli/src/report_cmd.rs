@@ -196,26 +196,30 @@ pub fn figures_of(s: &Series, config: Option<&Path>) -> Result<serde_json::Value
 fn figures_text(f: &serde_json::Value) -> String {
     let causes = crate::experiment_cmd::causes_note(&f["joint_speed_over_limit_causes_radps"]);
     let past = causes.map_or(String::new(), |c| format!("\npast the limit, by cause: {c}"));
-    let thighs: String = ["front", "rear"]
+    let joints: String = [("thigh", "front"), ("thigh", "rear"), ("calf", "front"), ("calf", "rear")]
         .iter()
-        .filter_map(|pair| thigh_note(pair, &f[format!("stance_thigh_torque_{pair}_nm")]))
+        .filter_map(|(joint, pair)| stance_torque_note(joint, pair, &f[format!("stance_{joint}_torque_{pair}_nm")]))
         .collect();
-    format!("{}{past}{thighs}", three_lines(f))
+    format!("{}{past}{joints}", three_lines(f))
 }
 
 /// "\nrear thighs in stance: asked 27.8 N m (forward 11.9, vertical 15.9) against 15.4
-/// available at 11.3 rad/s, gave 14.0; at the motor's curve 94 % of the time".
-fn thigh_note(pair: &str, t: &serde_json::Value) -> Option<String> {
+/// available at 11.3 rad/s, gave 14.0; driving at the motor's curve 94 % of the time,
+/// braking at the effort 0 %".
+fn stance_torque_note(joint: &str, pair: &str, t: &serde_json::Value) -> Option<String> {
     let n = |k: &str| t[k].as_f64().map(|x| format!("{x:.1}"));
+    let pct = |k: &str| t[k].as_f64().map(|x| format!("{:.0} %", 100.0 * x));
+    let joints = if joint == "calf" { "calves" } else { "thighs" };
     Some(format!(
-        "\n{pair} thighs in stance: asked {} N m (forward {}, vertical {}) against {} available at {} rad/s, gave {}; at the motor's curve {:.0} % of the time",
+        "\n{pair} {joints} in stance: asked {} N m (forward {}, vertical {}) against {} available at {} rad/s, gave {}; driving at the motor's curve {} of the time, braking at the effort {}",
         n("asked")?,
         n("forward")?,
         n("vertical")?,
         n("available")?,
         n("speed_radps")?,
         n("given")?,
-        100.0 * t["at_curve_share"].as_f64()?,
+        pct("at_curve_share")?,
+        pct("at_effort_share")?,
     ))
 }
 

@@ -80,10 +80,15 @@ pub struct PlannerConfig {
     pub body_height_range_m: [f64; 2],
     pub period_s: f64,
     pub duty: f64,
+    /// The rear pair's stance fraction (the front's: `duty`).
+    pub rear_duty: f64,
     pub offsets: [f64; 4],
     pub stance_sweep_max_m: f64,
     pub stance_min_s: f64,
     pub gait_speed_rate_mps2: f64,
+    /// The forward speed loop ([`crate::speed_trim`]): integral gain, 1/s (0: off), and bound, m/s.
+    pub speed_trim_gain_per_s: f64,
+    pub speed_trim_max_mps: f64,
     pub early_touchdown_phase: f64,
     pub contact_threshold: f64,
     pub late_touchdown_phase: f64,
@@ -158,6 +163,8 @@ pub struct PlannerConfig {
     pub feet_spread_full_mps: f64,
     pub front_inward_max_m: f64,
     pub rear_outward_max_m: f64,
+    /// The rear footholds this far behind the Raibert foothold, m.
+    pub rear_foothold_back_m: f64,
 }
 
 impl PlannerConfig {
@@ -165,8 +172,8 @@ impl PlannerConfig {
         let mut p: PlannerConfig = c.section("planner")?;
         p.gravity_mps2 = c.key("sim", "gravity_mps2")?;
         let bad = |m: &str| bound_config::ConfigError::Section { section: "planner".into(), message: m.into() };
-        if !(p.period_s > 0.0 && p.duty > 0.0 && p.duty < 1.0) {
-            return Err(bad("period_s must be > 0 and duty in (0, 1)"));
+        if !(p.period_s > 0.0 && p.duty > 0.0 && p.duty < 1.0 && p.rear_duty > 0.0 && p.rear_duty < 1.0) {
+            return Err(bad("period_s must be > 0, and duty and rear_duty in (0, 1)"));
         }
         use bound_model::motor::ActuatorModel;
         p.qp_motor = match p.qp_torque_curve {
@@ -181,6 +188,12 @@ impl PlannerConfig {
         }
         if !(p.stance_sweep_max_m >= 0.0 && p.stance_min_s > 0.0 && p.gait_speed_rate_mps2 > 0.0) {
             return Err(bad("stance_sweep_max_m must be >= 0 (0: off), stance_min_s and gait_speed_rate_mps2 > 0"));
+        }
+        if !p.rear_foothold_back_m.is_finite() {
+            return Err(bad("rear_foothold_back_m must be a finite number of metres"));
+        }
+        if !(p.speed_trim_gain_per_s >= 0.0 && p.speed_trim_max_mps >= 0.0) {
+            return Err(bad("speed_trim_gain_per_s and speed_trim_max_mps must be >= 0 (gain 0: no speed loop)"));
         }
         if p.mu <= 0.0 || p.rate_hz <= 0.0 {
             return Err(bad("mu and rate_hz must be > 0"));

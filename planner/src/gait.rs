@@ -15,8 +15,10 @@ use crate::config::PlannerConfig;
 #[derive(Debug, Clone, PartialEq)]
 pub struct Gait {
     pub period_s: f64,
-    /// Fraction of the period each leg is in stance at low speed.
+    /// Fraction of the period each front leg is in stance at low speed.
     pub duty: f64,
+    /// The same for the rear legs (`[planner] rear_duty`; the authors': as the front).
+    pub rear_duty: f64,
     /// Phase offset of each leg, FR, FL, RR, RL.
     pub offsets: [f64; 4],
     /// The longest hip travel over a stance foot, m; 0: the stance never shortens.
@@ -47,6 +49,7 @@ impl Gait {
         Gait {
             period_s: cfg.period_s,
             duty: cfg.duty,
+            rear_duty: cfg.rear_duty,
             offsets: cfg.offsets,
             stance_sweep_max_m: cfg.stance_sweep_max_m,
             stance_min_s: cfg.stance_min_s,
@@ -74,9 +77,18 @@ impl Gait {
         self.speed_mps
     }
 
-    /// The stance duration at `speed_mps`, s.
-    pub fn stance_s_at(&self, speed_mps: f64) -> f64 {
-        let nominal = self.period_s * self.duty;
+    /// The stance fraction at low speed of pair `pair` (0 front, 1 rear).
+    pub fn pair_duty(&self, pair: usize) -> f64 {
+        if pair == 0 {
+            self.duty
+        } else {
+            self.rear_duty
+        }
+    }
+
+    /// The stance duration of pair `pair` (0 front, 1 rear) at `speed_mps`, s.
+    pub fn stance_s_at(&self, pair: usize, speed_mps: f64) -> f64 {
+        let nominal = self.period_s * self.pair_duty(pair);
         let v = speed_mps.abs();
         if self.stance_sweep_max_m > 0.0 && v * nominal > self.stance_sweep_max_m {
             (self.stance_sweep_max_m / v).clamp(self.stance_min_s.min(nominal), nominal)
@@ -85,35 +97,37 @@ impl Gait {
         }
     }
 
-    /// The stance duration now, s.
-    pub fn stance_s(&self) -> f64 {
-        self.stance_s_at(self.speed_mps)
+    /// The stance duration of pair `pair` now, s.
+    pub fn stance_s(&self, pair: usize) -> f64 {
+        self.stance_s_at(pair, self.speed_mps)
     }
 
-    /// The swing duration now, s.
-    pub fn swing_s(&self) -> f64 {
-        self.period_s - self.stance_s()
-    }
-
-    /// The stance fraction now.
-    pub fn duty_now(&self) -> f64 {
-        self.stance_s() / self.period_s
+    /// The swing duration of pair `pair` now, s.
+    pub fn swing_s(&self, pair: usize) -> f64 {
+        self.period_s - self.stance_s(pair)
     }
 
     /// The schedule at time `t_s` since the gait started:
     /// p = ((t + T - T·offset) mod T) / T; stance while p < duty.
     pub fn at(&self, t_s: f64) -> [LegPhase; 4] {
         let t = self.period_s;
-        let duty = self.duty_now();
-        self.offsets.map(|off| {
-            let p = (t_s + t - t * off).rem_euclid(t) / t;
+        std::array::from_fn(|i| {
+            let pair = pair_of(i);
+            let (stance_s, swing_s) = (self.stance_s(pair), self.swing_s(pair));
+            let duty = stance_s / t;
+            let p = (t_s + t - t * self.offsets[i]).rem_euclid(t) / t;
             if p < duty {
-                LegPhase { stance: true, phase: p / duty, rate_hz: 1.0 / self.stance_s() }
+                LegPhase { stance: true, phase: p / duty, rate_hz: 1.0 / stance_s }
             } else {
-                LegPhase { stance: false, phase: (p - duty) / (1.0 - duty), rate_hz: 1.0 / self.swing_s() }
+                LegPhase { stance: false, phase: (p - duty) / (1.0 - duty), rate_hz: 1.0 / swing_s }
             }
         })
     }
+}
+
+/// The pair of leg `i` (FR, FL, RR, RL): 0 front, 1 rear.
+pub fn pair_of(leg_index: usize) -> usize {
+    leg_index / 2
 }
 
 /// Standing: every leg in stance, no phase progress.
@@ -206,12 +220,12 @@ mod tests {
         let mut g = Gait::bounding(&cfg);
         // Below 0.3 / 0.104 = 2.88 m/s: the authors' stance.
         for v in [0.0, 1.0, 2.8, -2.8] {
-            assert!((g.stance_s_at(v) - 0.104).abs() < 1e-12, "{v}: {}", g.stance_s_at(v));
+            assert!((g.stance_s_at(0, v) - 0.104).abs() < 1e-12, "{v}: {}", g.stance_s_at(0, v));
         }
         // Above: the hip travels 0.3 m over the foot, down to the shortest stance.
-        assert!((g.stance_s_at(4.0) - 0.075).abs() < 1e-12);
-        assert!((g.stance_s_at(-4.0) - 0.075).abs() < 1e-12, "backwards too");
-        assert!((g.stance_s_at(6.0) - 0.06).abs() < 1e-12, "stance_min_s");
+        assert!((g.stance_s_at(0, 4.0) - 0.075).abs() < 1e-12);
+        assert!((g.stance_s_at(0, -4.0) - 0.075).abs() < 1e-12, "backwards too");
+        assert!((g.stance_s_at(0, 6.0) - 0.06).abs() < 1e-12, "stance_min_s");
         g.follow_speed(4.0, None);
         let (front, rear, flight, flights) = sampled(&g);
         assert!((front - 0.075).abs() < 1e-4 && (rear - 0.075).abs() < 1e-4, "{front} {rear}");
@@ -219,11 +233,30 @@ mod tests {
         assert!((flight - (0.26 - 2.0 * 0.075)).abs() < 1e-4, "{flight}");
         let l = g.at(0.03)[0];
         assert!(l.stance && (l.phase - 0.4).abs() < 1e-9 && (l.rate_hz - 1.0 / 0.075).abs() < 1e-9);
-        assert!((g.swing_s() - 0.185).abs() < 1e-12);
+        assert!((g.swing_s(0) - 0.185).abs() < 1e-12 && (g.swing_s(1) - 0.185).abs() < 1e-12);
         // Off (the default): the authors' stance at any speed.
         let authors = Gait::bounding(&PlannerConfig::defaults());
-        assert_eq!(authors.stance_s_at(4.0), authors.stance_s_at(0.0));
-        assert!((authors.stance_s_at(4.0) - 0.104).abs() < 1e-12);
+        assert_eq!(authors.stance_s_at(0, 4.0), authors.stance_s_at(0, 0.0));
+        assert!((authors.stance_s_at(1, 4.0) - 0.104).abs() < 1e-12);
+    }
+
+    #[test]
+    fn the_rear_pair_keeps_its_own_stance_and_the_bound_its_two_flights() {
+        let cfg =
+            PlannerConfig { duty: 0.35, rear_duty: 0.5, offsets: [0.0, 0.0, 0.45, 0.45], ..PlannerConfig::defaults() };
+        let g = Gait::bounding(&cfg);
+        let (front, rear, flight, flights) = sampled(&g);
+        assert!((front - 0.35 * 0.26).abs() < 1e-4 && (rear - 0.5 * 0.26).abs() < 1e-4, "{front} {rear}");
+        assert_eq!(flights, 2);
+        // Front stance 0-0.35, flight to 0.45, rear stance to 0.95, flight to 1.
+        assert!((flight - 0.15 * 0.26).abs() < 1e-4, "{flight}");
+        let rear_leg = g.at(0.45 * 0.26 + 0.013)[2];
+        assert!(rear_leg.stance && (rear_leg.phase - 0.1).abs() < 1e-6 && (rear_leg.rate_hz - 1.0 / 0.13).abs() < 1e-9);
+        assert!((g.swing_s(0) - 0.65 * 0.26).abs() < 1e-12 && (g.swing_s(1) - 0.13).abs() < 1e-12);
+        // The speed cap shortens each pair's stance from its own.
+        let capped = Gait { stance_sweep_max_m: 0.3, ..g };
+        assert!((capped.stance_s_at(1, 3.0) - 0.1).abs() < 1e-12, "{}", capped.stance_s_at(1, 3.0));
+        assert!((capped.stance_s_at(0, 3.0) - 0.091).abs() < 1e-12, "the front's 0.091 s sweeps 0.27 m: kept");
     }
 
     #[test]

@@ -3,6 +3,7 @@
 use crate::config::{HipHeightWithPitch, InertiaSource, PitchReference, PlannerConfig, StanceGains};
 use crate::gait::{self, Gait, LegPhase};
 use crate::qp::{FootTorques, ForceRequest, Qp, QpOutcome, QpSolver, QpWeights};
+use crate::speed_trim::SpeedTrim;
 use crate::swing;
 use crate::templates::{self, StanceTime, Template, Touchdown};
 use bound_model::{stand_q_all, Leg, Robot};
@@ -72,6 +73,10 @@ const REPEAT_WINDOW_US: i64 = 20_000;
 /// machine stalling for tens of ms is not a new source.)
 const DISCONTINUITY_US: i64 = 500_000;
 
+/// Below this commanded forward speed the speed loop lets its trim go, m/s (a robot told to
+/// stop is not trimmed to keep moving).
+const SPEED_TRIM_MIN_COMMAND_MPS: f64 = 0.1;
+
 /// The planner's memory between steps.
 pub struct Planner {
     cfg: PlannerConfig,
@@ -92,6 +97,8 @@ pub struct Planner {
     swing_ramp: [Option<f64>; 4],
     /// The robot, for the joint rates a swing asks for.
     robot: Robot,
+    /// The forward speed loop of LIP and SLIP (`[planner] speed_trim_gain_per_s`).
+    speed_trim: SpeedTrim,
     f_prev: [Vector3<f64>; 4],
     yaw_des: Option<f64>,
     last_utime: Option<i64>,
@@ -181,6 +188,8 @@ struct BodyTarget {
 impl Planner {
     pub fn new(cfg: PlannerConfig, robot: &Robot) -> Planner {
         let gate = crate::CommandGate::new(crate::CommandLimits::from_config(&cfg));
+        let speed_trim =
+            SpeedTrim::new(cfg.speed_trim_gain_per_s, cfg.speed_trim_max_mps, cfg.period_s, SPEED_TRIM_MIN_COMMAND_MPS);
         Planner {
             model: BodyModel::from_robot(robot, &cfg),
             gait: Gait::bounding(&cfg),
@@ -195,6 +204,7 @@ impl Planner {
             swing_end: [None; 4],
             swing_ramp: [None; 4],
             robot: robot.clone(),
+            speed_trim,
             f_prev: [Vector3::zeros(); 4],
             yaw_des: None,
             last_utime: None,
@@ -224,6 +234,7 @@ impl Planner {
         self.touchdown_t = [0.0; 2];
         self.swing_start = [None; 4];
         self.swing_end = [None; 4];
+        self.speed_trim.reset();
         self.f_prev = [Vector3::zeros(); 4];
         self.yaw_des = None;
         self.last_utime = None;
@@ -305,16 +316,20 @@ impl Planner {
         plan.template_id = template.id();
 
         let bounding = cmd.mode == UserCommand::MODE_BOUND;
-        let vx_cmd = f64::from(cmd.vx_mps).clamp(-self.cfg.max_speed_mps, self.cfg.max_speed_mps);
+        let mut vx_cmd = f64::from(cmd.vx_mps).clamp(-self.cfg.max_speed_mps, self.cfg.max_speed_mps);
         let (scheduled, phases): ([LegPhase; 4], [LegPhase; 4]) = if bounding {
             let forward_mps = v_com.x * yaw.cos() + v_com.y * yaw.sin();
             self.gait.follow_speed(forward_mps, self.bound_start_utime.map(|_| dt));
+            if template != Template::Com {
+                vx_cmd = self.speed_trim.step(vx_cmd, forward_mps, dt);
+            }
             let start = *self.bound_start_utime.get_or_insert(est.utime);
             let t = (est.utime - start) as f64 * 1e-6;
             let scheduled = self.gait.at(t);
             (scheduled, gait::with_contacts(&self.cfg, scheduled, &est.contact))
         } else {
             self.bound_start_utime = None;
+            self.speed_trim.reset();
             (gait::standing(), gait::standing())
         };
         let stance = phases.map(|l| l.stance);
@@ -429,7 +444,7 @@ impl Planner {
             };
             if scheduled[i].stance {
                 // Landing late: reach on down below where the ground was expected.
-                let late_s = scheduled[i].phase * self.gait.stance_s();
+                let late_s = scheduled[i].phase * self.gait.stance_s(gait::pair_of(i));
                 end.z -= (late_s * self.cfg.late_touchdown_reach_mps).min(self.cfg.late_touchdown_reach_max_m);
             } else {
                 self.swing_end[i] = Some(end);
@@ -538,14 +553,14 @@ impl Planner {
         let pi = (0..2).find(|&k| PAIRS[k].iter().any(|&i| phases[i].stance))?;
         let pair = &PAIRS[pi];
         let leg_phase = pair.iter().map(|&i| phases[i]).find(|l| l.stance).expect("a stance leg");
-        let t_s = leg_phase.phase * self.gait.stance_s();
+        let t_s = leg_phase.phase * self.gait.stance_s(pi);
         let hip_now = self.pair_hip_world(p, r, pair);
         let td =
             self.touchdown[pi].unwrap_or(Touchdown { hip_x_m: hip_now.x, hip_vx_mps: v_com.x, foot_x_m: hip_now.x });
         let c = &self.cfg;
         let since_touchdown_s =
             if self.touchdown[pi].is_some() { (t_now - self.touchdown_t[pi]).max(0.0) } else { t_s };
-        let when = StanceTime { since_touchdown_s, scheduled_s: t_s, stance_s: self.gait.stance_s() };
+        let when = StanceTime { since_touchdown_s, scheduled_s: t_s, stance_s: self.gait.stance_s(pi) };
         let href = templates::hip_reference(c, template, &td, when, v_cmd.x, v_com.x, hip_now.x, self.gravity);
         let z_des_m = href.z_m + self.pitched_hip_rise_m(template, pi, v_com.x);
         let hip_des =
@@ -594,7 +609,7 @@ impl Planner {
             Vector3::new(
                 0.0,
                 0.0,
-                templates::flight_feedforward_mps2(self.gravity, self.gait.period_s, self.gait.stance_s()),
+                templates::flight_feedforward_mps2(self.gravity, self.gait.period_s, self.gait.stance_s(pi)),
             )
         };
         Some(BodyTarget {
@@ -704,7 +719,8 @@ impl Planner {
         let heading = Rotation3::from_axis_angle(&Vector3::z_axis(), yaw);
         let nominal = heading * (self.model.feet_body_m[i] - self.model.hips_body_m[i]);
         let kx = if leg.is_front() { c.raibert_kx_front } else { c.raibert_kx_rear };
-        let (tsw, tst) = (self.gait.swing_s(), self.gait.stance_s());
+        let pair = gait::pair_of(i);
+        let (tsw, tst) = (self.gait.swing_s(pair), self.gait.stance_s(pair));
         let step = Vector3::new(
             swing::raibert_step(v.x, v_des.x, swing_phase, tsw, tst, kx),
             swing::raibert_step(v.y, v_des.y, swing_phase, tsw, tst, c.raibert_ky),

@@ -75,13 +75,18 @@ pub fn reach_ahead_m(leg_length_m: f64, height_m: f64) -> f64 {
 
 /// The authors' high-speed foothold offsets: (forward extension, lateral
 /// move toward the body centre line; negative moves outward) for a front or rear foot.
+/// The rear feet also move back by `rear_foothold_back_m` (ours), on the same speed ramp as
+/// the lateral moves.
 pub fn high_speed_offsets(cfg: &PlannerConfig, v_mps: f64, front: bool) -> (f64, f64) {
-    let forward =
+    let extend =
         ((v_mps - cfg.foothold_extend_from_mps) * cfg.foothold_extend_per_mps).clamp(0.0, cfg.foothold_extend_max_m);
     let span = (cfg.feet_spread_full_mps - cfg.feet_spread_from_mps).max(1e-9);
     let share = ((v_mps - cfg.feet_spread_from_mps) / span).clamp(0.0, 1.0);
-    let lateral = if front { share * cfg.front_inward_max_m } else { -share * cfg.rear_outward_max_m };
-    (forward, lateral)
+    if front {
+        (extend, share * cfg.front_inward_max_m)
+    } else {
+        (extend - share * cfg.rear_foothold_back_m, -share * cfg.rear_outward_max_m)
+    }
 }
 
 #[cfg(test)]
@@ -140,6 +145,11 @@ mod tests {
         assert!((fwd - 0.05).abs() < 1e-12 && (inward - 0.025).abs() < 1e-12);
         assert!((high_speed_offsets(&cfg, 6.0, false).0 - 0.1).abs() < 1e-12, "extension capped at 0.1 m");
         assert!((high_speed_offsets(&cfg, 4.0, false).1 + 0.03).abs() < 1e-12, "rear feet outward");
+        let back = PlannerConfig { rear_foothold_back_m: 0.06, ..PlannerConfig::defaults() };
+        assert_eq!(high_speed_offsets(&back, 1.0, false), (0.0, 0.0), "not at low speed");
+        assert!((high_speed_offsets(&back, 2.25, false).0 - (0.0125 - 0.03)).abs() < 1e-12, "half way: half back");
+        assert!((high_speed_offsets(&back, 4.0, false).0 - (0.1 - 0.06)).abs() < 1e-12);
+        assert_eq!(high_speed_offsets(&back, 4.0, true), high_speed_offsets(&cfg, 4.0, true), "front as before");
     }
 
     #[test]

@@ -254,13 +254,14 @@ fn footholds_stay_within_the_legs_reach_and_a_late_leg_reaches_on_down() {
             }
             let end = plan.swing_end_world_m[i];
             let hip_x = f64::from(e.p_world_m[0]) + planner.model().hips_body_m[i].x;
-            let to_touchdown_s = (1.0 - f64::from(plan.phase[i])) * planner.gait().swing_s();
+            let to_touchdown_s =
+                (1.0 - f64::from(plan.phase[i])) * planner.gait().swing_s(bound_planner::gait::pair_of(i));
             let ahead = f64::from(end[0]) - (hip_x + v * to_touchdown_s);
             assert!(ahead <= reach + 1e-4, "leg {i}: {ahead:.3} m ahead, reach {reach:.3} m");
             checked += 1;
             if sched[i].stance {
                 // Late: below the ground by 0.5 m/s since the scheduled touchdown, at most 4 cm.
-                let late_s = sched[i].phase * planner.gait().stance_s();
+                let late_s = sched[i].phase * planner.gait().stance_s(bound_planner::gait::pair_of(i));
                 let want = radius - (late_s * cfg.late_touchdown_reach_mps).min(cfg.late_touchdown_reach_max_m);
                 assert!((f64::from(end[2]) - want).abs() < 1e-5, "leg {i}: end z {} want {want}", end[2]);
                 late_seen += 1;
@@ -272,7 +273,9 @@ fn footholds_stay_within_the_legs_reach_and_a_late_leg_reaches_on_down() {
     }
     assert!(checked > 200 && late_seen > 50, "{checked} swings, {late_seen} late");
     // A leg is late until late_touchdown_phase of its stance; then it stands, found or not.
-    let latest = cfg.late_touchdown_phase * planner.gait().stance_s() * cfg.late_touchdown_reach_mps;
+    let latest = cfg.late_touchdown_phase
+        * planner.gait().stance_s(0).max(planner.gait().stance_s(1))
+        * cfg.late_touchdown_reach_mps;
     assert!(deepest > 0.8 * latest && deepest <= latest + 1e-6, "reached {deepest:.4} m below, at most {latest:.4}");
 }
 
@@ -380,4 +383,84 @@ fn hip_targets_follow_the_pitch_means_rise_for_the_pairs_named() {
     assert!((both[0] - off[0] - front_up).abs() < 1e-4 && (both[1] - off[1] - rear_up).abs() < 1e-4, "{both:?}");
     let com = UserCommand::TEMPLATE_COM;
     assert_eq!(targets("both", com), targets("off", com), "CoM driving's targets stay");
+}
+
+/// A planner with `toml` laid over the defaults.
+fn planner_with(toml: &str) -> Planner {
+    let cfg = bound_config::Config::with_overrides(toml, "t.toml").unwrap();
+    Planner::new(bound_planner::PlannerConfig::from_config(&cfg).unwrap(), &bound_model::Robot::a1())
+}
+
+/// Each leg's swing ends (x, world) over the first stride at `v` m/s, every leg on schedule.
+fn swing_ends_x(planner: &mut Planner, v: f64) -> [f64; 4] {
+    let cmd = UserCommand {
+        mode: UserCommand::MODE_BOUND,
+        template_id: UserCommand::TEMPLATE_SLIP,
+        vx_mps: v as f32,
+        ..Default::default()
+    };
+    let mut ends = [0.0; 4];
+    for k in 0..130 {
+        let tick = 2 * k;
+        let mut e = estimate(planner, tick, 0.28, v);
+        let sched = planner.gait().at(tick as f64 * 1e-3);
+        for i in 0..4 {
+            e.contact[i] = if sched[i].stance { 1.0 } else { 0.0 };
+        }
+        let plan = planner.step(&e, &cmd);
+        for i in 0..4 {
+            if !plan.stance[i] {
+                ends[i] = f64::from(plan.swing_end_world_m[i][0]);
+            }
+        }
+    }
+    ends
+}
+
+#[test]
+fn rear_footholds_move_back_by_the_setting_and_the_front_ones_stay() {
+    // At 3 m/s the whole shift (feet_spread_full_mps); the reach limit off, which would
+    // otherwise cut the authors' rear footholds there.
+    let v = 3.0;
+    let no_reach = "[planner]\ntouchdown_leg_length_m = 0.0\n";
+    let authors = swing_ends_x(&mut planner_with(no_reach), v);
+    let back = swing_ends_x(&mut planner_with(&format!("{no_reach}rear_foothold_back_m = 0.06\n")), v);
+    for i in 0..2 {
+        assert!((back[i] - authors[i]).abs() < 1e-4, "front leg {i}: {authors:?} {back:?}");
+    }
+    for i in 2..4 {
+        assert!((authors[i] - back[i] - 0.06).abs() < 1e-4, "rear leg {i}: {authors:?} {back:?}");
+    }
+}
+
+#[test]
+fn the_speed_loop_gives_a_lagging_robot_more_than_its_command_but_not_com_driving() {
+    // A robot held at 1.5 m/s against a 2 m/s command for 2 s: with the loop on, the
+    // templates' hip velocity target grows past the command; CoM driving's stays.
+    let hip_speed_target = |toml: &str, template: i8| {
+        let mut planner = planner_with(toml);
+        let cmd =
+            UserCommand { mode: UserCommand::MODE_BOUND, template_id: template, vx_mps: 2.0, ..Default::default() };
+        let mut last = 0.0;
+        for k in 0..1000 {
+            let tick = 2 * k;
+            let mut e = estimate(&planner, tick, 0.28, 1.5);
+            let sched = planner.gait().at(tick as f64 * 1e-3);
+            for i in 0..4 {
+                e.contact[i] = if sched[i].stance { 1.0 } else { 0.0 };
+            }
+            let plan = planner.step(&e, &cmd);
+            if let Some(i) = (0..4).find(|&i| plan.stance[i]) {
+                last = f64::from(plan.v_hip_des_world_mps[i][0]);
+            }
+        }
+        last
+    };
+    let slip = UserCommand::TEMPLATE_SLIP;
+    let on = "[planner]\nspeed_trim_gain_per_s = 0.5\nspeed_trim_max_mps = 0.4\n";
+    assert!((hip_speed_target("", slip) - 2.0).abs() < 1e-3, "off: the command");
+    // 0.5 /s x 0.5 m/s x 2 s = 0.5 m/s, held to the 0.4 m/s bound.
+    assert!((hip_speed_target(on, slip) - 2.4).abs() < 1e-3, "{}", hip_speed_target(on, slip));
+    let com = UserCommand::TEMPLATE_COM;
+    assert!((hip_speed_target(on, com) - hip_speed_target("", com)).abs() < 1e-6, "CoM driving untrimmed");
 }

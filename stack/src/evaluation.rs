@@ -81,7 +81,7 @@ pub struct Series {
     pub fastest_causes: Vec<Option<[f32; 5]>>,
     /// Each stance leg's thigh at each A1_STATE: what the plan's force asked of it and what
     /// its motor gave ([`crate::stance_torque`]).
-    pub stance_thighs: Vec<crate::stance_torque::ThighSample>,
+    pub stance_joints: Vec<crate::stance_torque::StanceSample>,
     /// The fastest joint's |dq| among the legs in swing, and among those in stance, rad/s.
     pub joint_speed_swing: Vec<(f64, f64)>,
     pub joint_speed_stance: Vec<(f64, f64)>,
@@ -176,7 +176,7 @@ pub fn read_series(log: &Path) -> Result<Series, EvaluationError> {
                     s.driving.extend(driving.map(|(tau, dq)| (t, dq.abs(), tau.abs())));
                     for leg in bound_model::Leg::ALL.into_iter().filter(|l| stance[l.index()]) {
                         let f = &plan_f_world_n[leg.index()];
-                        s.stance_thighs.push(crate::stance_torque::thigh_sample(&robot, &a, leg, f, t));
+                        s.stance_joints.push(crate::stance_torque::stance_sample(&robot, &a, leg, f, t));
                     }
                     s.joint_speed_swing.push((t, in_swing.into()));
                     s.joint_speed_stance.push((t, in_stance.into()));
@@ -290,7 +290,9 @@ pub struct Figures {
     pub fast_tail_causes_by_speed: Vec<(f64, crate::joint_speed_causes::MeanCauses)>,
     /// The front and rear stance thighs over the window: what the plan's forces asked,
     /// what the motors gave and could give at their speed under the run's actuator.
-    pub stance_thigh_torque: [Option<crate::stance_torque::ThighTorque>; 2],
+    pub stance_thigh_torque: [Option<crate::stance_torque::StanceTorque>; 2],
+    /// The same for the calves (knees).
+    pub stance_calf_torque: [Option<crate::stance_torque::StanceTorque>; 2],
     pub cot: f64,
     /// The highest stride-averaged speed, m/s.
     pub reached_mps: f64,
@@ -575,7 +577,10 @@ pub fn figures(
             FAST_TAIL_QUANTILE,
             MIN_BIN_SAMPLES,
         ),
-        stance_thigh_torque: [false, true].map(|rear| crate::stance_torque::thigh_torque(s, w, rear, actuator, &robot)),
+        stance_thigh_torque: [false, true]
+            .map(|rear| crate::stance_torque::stance_torque(s, w, rear, crate::stance_torque::THIGH, actuator, &robot)),
+        stance_calf_torque: [false, true]
+            .map(|rear| crate::stance_torque::stance_torque(s, w, rear, crate::stance_torque::CALF, actuator, &robot)),
         stride_speed: speed,
         grf_template_n,
         grf_template_rmse_n,

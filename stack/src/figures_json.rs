@@ -3,7 +3,7 @@
 
 use crate::evaluation::Figures;
 use crate::joint_speed_causes::MeanCauses;
-use crate::stance_torque::ThighTorque;
+use crate::stance_torque::StanceTorque;
 use serde_json::{json, Value};
 
 /// `f` as a JSON object (keys as the README lists them under `bound experiment`).
@@ -34,8 +34,10 @@ pub fn figures_json(f: &Figures) -> Value {
             .iter()
             .map(|(v, m)| (format!("{v:.3}"), causes_json(m)))
             .collect::<serde_json::Map<String, Value>>(),
-        "stance_thigh_torque_front_nm": f.stance_thigh_torque[0].as_ref().map(thigh_json),
-        "stance_thigh_torque_rear_nm": f.stance_thigh_torque[1].as_ref().map(thigh_json),
+        "stance_thigh_torque_front_nm": f.stance_thigh_torque[0].as_ref().map(stance_torque_json),
+        "stance_thigh_torque_rear_nm": f.stance_thigh_torque[1].as_ref().map(stance_torque_json),
+        "stance_calf_torque_front_nm": f.stance_calf_torque[0].as_ref().map(stance_torque_json),
+        "stance_calf_torque_rear_nm": f.stance_calf_torque[1].as_ref().map(stance_torque_json),
         "cot": f.cot,
         "hip_rmse_front_m": f.hip_rmse_front_m,
         "hip_rmse_rear_m": f.hip_rmse_rear_m,
@@ -66,7 +68,7 @@ fn causes_json(c: &MeanCauses) -> Value {
 
 /// `{"forward", "lateral", "vertical", "asked", "given", "available", "at_curve_share",
 /// "speed_radps", "samples"}`, N m (signed along the joint's velocity: positive drives).
-fn thigh_json(t: &ThighTorque) -> Value {
+fn stance_torque_json(t: &StanceTorque) -> Value {
     json!({
         "forward": t.by_axis_nm[0],
         "lateral": t.by_axis_nm[1],
@@ -75,6 +77,8 @@ fn thigh_json(t: &ThighTorque) -> Value {
         "given": t.given_nm,
         "available": t.available_nm,
         "at_curve_share": t.at_curve_share,
+        "at_effort_share": t.at_effort_share,
+        "driving_share": t.driving_share,
         "speed_radps": t.mean_speed_radps,
         "samples": t.samples,
     })

@@ -46,15 +46,21 @@ fn the_paper_experiment_writes_its_summary_and_figures_in_both_engines() {
             } else {
                 assert!(causes.is_null(), "{engine} {t}: {causes}");
             }
-            // What the plan's forces ask of the stance thighs, split by the force's axes, against
-            // what the motor gives at their speed: within the URDF's 33.5 N m.
-            for pair in ["front", "rear"] {
-                let th = &r[format!("stance_thigh_torque_{pair}_nm")];
+            // What the plan's forces ask of the stance thighs and calves, split by the force's
+            // axes, against what the motor gives at their speed: within the URDF's 33.5 N m.
+            for (pair, joint) in [("front", "thigh"), ("rear", "thigh"), ("front", "calf"), ("rear", "calf")] {
+                let th = &r[format!("stance_{joint}_torque_{pair}_nm")];
                 let parts: f64 = ["forward", "lateral", "vertical"].iter().map(|k| th[k].as_f64().unwrap()).sum();
-                assert!((parts - th["asked"].as_f64().unwrap()).abs() < 1e-9, "{engine} {t} {pair}: {th}");
+                assert!((parts - th["asked"].as_f64().unwrap()).abs() < 1e-9, "{engine} {t} {pair} {joint}: {th}");
                 let available = th["available"].as_f64().unwrap();
                 assert!(th["samples"].as_u64().unwrap() > 0 && (0.0..=33.5).contains(&available), "{th}");
-                assert!((0.0..=1.0).contains(&th["at_curve_share"].as_f64().unwrap()), "{th}");
+                let share = |k: &str| th[k].as_f64().unwrap();
+                for k in ["at_curve_share", "at_effort_share", "driving_share"] {
+                    assert!((0.0..=1.0).contains(&share(k)), "{k}: {th}");
+                }
+                // Driving at the curve and braking at the effort are apart.
+                assert!(share("at_curve_share") <= share("driving_share") + 1e-12, "{th}");
+                assert!(share("at_effort_share") <= 1.0 - share("driving_share") + 1e-12, "{th}");
             }
             // ... and of each speed's fastest moments (fig8): every bin explained the same way.
             let by_speed = r["joint_speed_causes_by_speed"].as_object().unwrap();
@@ -122,6 +128,7 @@ fn the_paper_experiment_writes_its_summary_and_figures_in_both_engines() {
     let said = String::from_utf8_lossy(&out.stderr);
     assert!(said.contains("top tracked") && said.contains("p99.9"), "{said}");
     assert!(said.contains("rear thighs in stance: asked"), "{said}");
+    assert!(said.contains("rear calves in stance: asked"), "{said}");
 }
 
 /// The A1 conditions: the linear motor curve, rotor inertia, joint friction, latency and

@@ -10,6 +10,8 @@ use std::time::{Duration, Instant};
 /// where the other tests of this namespace are).
 const GROUP: &str = "239.255.77.1";
 const PORT: u16 = 17781;
+/// How long the two sides wait for each other to set up the link, s.
+const LINK_WAIT_S: f64 = 10.0;
 
 fn sh(cmd: &str) {
     let ok = Command::new("sh").arg("-c").arg(cmd).status().unwrap().success();
@@ -20,8 +22,12 @@ fn sh(cmd: &str) {
 /// of the link, configures it, and runs `bound planner --lockstep` on it.
 fn remote_planner(url: &str, log: &std::path::Path, extra: &str) -> std::process::Child {
     let exe = bound().get_program().to_owned();
+    // Waits at most LINK_WAIT_S for its end of the link, then gives up (a test that never
+    // made the link must fail, not hang).
+    let polls = (LINK_WAIT_S / 0.05) as u32;
     let script = format!(
-        "while ! ip link show veth-b >/dev/null 2>&1; do sleep 0.05; done; \
+        "n=0; while ! ip link show veth-b >/dev/null 2>&1; do n=$((n+1)); \
+         if [ $n -gt {polls} ]; then echo 'no veth-b after {LINK_WAIT_S} s' >&2; exit 1; fi; sleep 0.05; done; \
          ip link set lo up && ip addr add 10.77.0.2/24 dev veth-b && ip link set veth-b up && \
          ip route add {GROUP}/32 dev veth-b && exec {} --lcm-url '{url}' planner {extra}",
         exe.display()
@@ -42,6 +48,14 @@ struct Link;
 
 impl Link {
     fn to(remote: &std::process::Child) -> Link {
+        // `unshare` has the new namespace only once it has called unshare(2): a link made
+        // before that lands in this namespace, and the planner waits for it in vain.
+        let own = std::fs::read_link("/proc/self/ns/net").unwrap();
+        let deadline = Instant::now() + Duration::from_secs_f64(LINK_WAIT_S);
+        while std::fs::read_link(format!("/proc/{}/ns/net", remote.id())).ok().is_none_or(|ns| ns == own) {
+            assert!(Instant::now() < deadline, "the planner's process has no namespace of its own after {LINK_WAIT_S} s");
+            std::thread::sleep(Duration::from_millis(10));
+        }
         sh(&format!("ip link add veth-a type veth peer name veth-b netns {}", remote.id()));
         sh("ip addr add 10.77.0.1/24 dev veth-a && ip link set veth-a up");
         sh(&format!("ip route add {GROUP}/32 dev veth-a"));
