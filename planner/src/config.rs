@@ -117,6 +117,8 @@ pub struct PlannerConfig {
     pub pitch_mean_scale: f64,
     pub pitch_amplitude_scale: f64,
     pub hip_height_with_pitch: HipHeightWithPitch,
+    /// The share of the pitch mean's rise the named pairs' templates take (1: all of it).
+    pub hip_rise_share: f64,
     pub late_stance_phase: f64,
     pub kp_pos_early: [f64; 3],
     pub kd_pos_early: [f64; 3],
@@ -188,6 +190,9 @@ impl PlannerConfig {
         }
         if !(p.stance_sweep_max_m >= 0.0 && p.stance_min_s > 0.0 && p.gait_speed_rate_mps2 > 0.0) {
             return Err(bad("stance_sweep_max_m must be >= 0 (0: off), stance_min_s and gait_speed_rate_mps2 > 0"));
+        }
+        if !(0.0..=1.0).contains(&p.hip_rise_share) {
+            return Err(bad("hip_rise_share must be in [0, 1] (1: the whole rise)"));
         }
         if !p.rear_foothold_back_m.is_finite() {
             return Err(bad("rear_foothold_back_m must be a finite number of metres"));

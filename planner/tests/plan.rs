@@ -336,7 +336,8 @@ fn hip_targets_follow_the_pitch_means_rise_for_the_pairs_named() {
     let v = 3.0;
     // Mean stance hip target height, front and rear pair, over two strides.
     let targets = |setting: &str, template: i8| {
-        let text = format!("[planner]\nhip_height_with_pitch = \"{setting}\"\n");
+        let (setting, share) = setting.split_once(' ').unwrap_or((setting, "1.0"));
+        let text = format!("[planner]\nhip_height_with_pitch = \"{setting}\"\nhip_rise_share = {share}\n");
         let cfg = bound_config::Config::with_overrides(&text, "t.toml").unwrap();
         let mut planner =
             Planner::new(bound_planner::PlannerConfig::from_config(&cfg).unwrap(), &bound_model::Robot::a1());
@@ -381,6 +382,8 @@ fn hip_targets_follow_the_pitch_means_rise_for_the_pairs_named() {
     assert!((front[0] - off[0] - front_up).abs() < 1e-4, "front raised: {off:?} {front:?}");
     assert!((front[1] - off[1]).abs() < 1e-4, "rear as before: {off:?} {front:?}");
     assert!((both[0] - off[0] - front_up).abs() < 1e-4 && (both[1] - off[1] - rear_up).abs() < 1e-4, "{both:?}");
+    let half = targets("front 0.5", slip);
+    assert!((half[0] - off[0] - 0.5 * front_up).abs() < 1e-4 && (half[1] - off[1]).abs() < 1e-4, "{half:?}");
     let com = UserCommand::TEMPLATE_COM;
     assert_eq!(targets("both", com), targets("off", com), "CoM driving's targets stay");
 }
