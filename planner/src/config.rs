@@ -165,7 +165,8 @@ pub struct PlannerConfig {
     pub feet_spread_full_mps: f64,
     pub front_inward_max_m: f64,
     pub rear_outward_max_m: f64,
-    /// The rear footholds this far behind the Raibert foothold, m.
+    /// The rear footholds this far behind the Raibert foothold at speed (on the lateral moves'
+    /// ramp, [`crate::swing::high_speed_offsets`]), m.
     pub rear_foothold_back_m: f64,
 }
 

@@ -640,7 +640,8 @@ impl Planner {
         }
         let pair = &PAIRS[pi];
         let hips_body = (self.model.hips_body_m[pair[0]] + self.model.hips_body_m[pair[1]]) / 2.0;
-        c.hip_rise_share * templates::pitch_mean_hip_rise_m(v_mps, c.pitch_mean_scale, hips_body.x - self.model.com_body_m.x)
+        c.hip_rise_share
+            * templates::pitch_mean_hip_rise_m(v_mps, c.pitch_mean_scale, hips_body.x - self.model.com_body_m.x)
     }
 
     /// Desired linear and angular accelerations, clamped (control.md).

@@ -20,6 +20,22 @@ fn estimate(planner: &Planner, tick: i64, height: f64, vx: f64) -> StateEstimate
     e
 }
 
+/// `estimate`, with contact where the gait's schedule says stance: every foot lands on time.
+fn estimate_on_schedule(planner: &Planner, tick: i64, height: f64, vx: f64) -> StateEstimate {
+    let mut e = estimate(planner, tick, height, vx);
+    let sched = planner.gait().at(tick as f64 * 1e-3);
+    for i in 0..4 {
+        e.contact[i] = if sched[i].stance { 1.0 } else { 0.0 };
+    }
+    e
+}
+
+/// A planner with `toml` laid over the defaults.
+fn planner_with(toml: &str) -> Planner {
+    let cfg = bound_config::Config::with_overrides(toml, "t.toml").unwrap();
+    Planner::new(bound_planner::PlannerConfig::from_config(&cfg).unwrap(), &bound_model::Robot::a1())
+}
+
 fn stand_height(planner: &Planner) -> f64 {
     -planner.model().feet_body_m[0].z
 }
@@ -88,12 +104,8 @@ fn bounding_alternates_pairs_and_swing_legs_get_no_force() {
     let (mut front_stance, mut rear_stance, mut flight) = (0, 0, 0);
     for k in 0..260 {
         let tick = 2 * k;
-        let mut e = estimate(&planner, tick, h, 1.0);
         // The estimator reports contact where the schedule says stance.
-        let sched = planner.gait().at(tick as f64 * 1e-3);
-        for i in 0..4 {
-            e.contact[i] = if sched[i].stance { 1.0 } else { 0.0 };
-        }
+        let e = estimate_on_schedule(&planner, tick, h, 1.0);
         let plan = planner.step(&e, &cmd);
         assert_eq!(plan.template_id, UserCommand::TEMPLATE_SLIP);
         assert_eq!(plan.stance[0], plan.stance[1]);
@@ -285,10 +297,7 @@ fn footholds_stay_within_the_legs_reach_and_a_late_leg_reaches_on_down() {
 #[test]
 fn a_late_leg_holds_its_foothold_in_the_world() {
     let drift = |hold: bool| {
-        let text = format!("[planner]\nlate_touchdown_holds_foothold = {hold}\n");
-        let cfg = bound_config::Config::with_overrides(&text, "t.toml").unwrap();
-        let mut planner =
-            Planner::new(bound_planner::PlannerConfig::from_config(&cfg).unwrap(), &bound_model::Robot::a1());
+        let mut planner = planner_with(&format!("[planner]\nlate_touchdown_holds_foothold = {hold}\n"));
         let v = 3.0;
         let cmd = UserCommand {
             mode: UserCommand::MODE_BOUND,
@@ -337,10 +346,8 @@ fn hip_targets_follow_the_pitch_means_rise_for_the_pairs_named() {
     // Mean stance hip target height, front and rear pair, over two strides.
     let targets = |setting: &str, template: i8| {
         let (setting, share) = setting.split_once(' ').unwrap_or((setting, "1.0"));
-        let text = format!("[planner]\nhip_height_with_pitch = \"{setting}\"\nhip_rise_share = {share}\n");
-        let cfg = bound_config::Config::with_overrides(&text, "t.toml").unwrap();
         let mut planner =
-            Planner::new(bound_planner::PlannerConfig::from_config(&cfg).unwrap(), &bound_model::Robot::a1());
+            planner_with(&format!("[planner]\nhip_height_with_pitch = \"{setting}\"\nhip_rise_share = {share}\n"));
         let cmd = UserCommand {
             mode: UserCommand::MODE_BOUND,
             template_id: template,
@@ -350,11 +357,7 @@ fn hip_targets_follow_the_pitch_means_rise_for_the_pairs_named() {
         let mut sums = [(0.0, 0usize); 2];
         for k in 0..260 {
             let tick = 2 * k;
-            let mut e = estimate(&planner, tick, 0.28, v);
-            let sched = planner.gait().at(tick as f64 * 1e-3);
-            for i in 0..4 {
-                e.contact[i] = if sched[i].stance { 1.0 } else { 0.0 };
-            }
+            let e = estimate_on_schedule(&planner, tick, 0.28, v);
             let plan = planner.step(&e, &cmd);
             for (pair, leg) in [(0, 0), (1, 2)] {
                 if plan.stance[leg] {
@@ -388,12 +391,6 @@ fn hip_targets_follow_the_pitch_means_rise_for_the_pairs_named() {
     assert_eq!(targets("both", com), targets("off", com), "CoM driving's targets stay");
 }
 
-/// A planner with `toml` laid over the defaults.
-fn planner_with(toml: &str) -> Planner {
-    let cfg = bound_config::Config::with_overrides(toml, "t.toml").unwrap();
-    Planner::new(bound_planner::PlannerConfig::from_config(&cfg).unwrap(), &bound_model::Robot::a1())
-}
-
 /// Each leg's swing ends (x, world) over the first stride at `v` m/s, every leg on schedule.
 fn swing_ends_x(planner: &mut Planner, v: f64) -> [f64; 4] {
     let cmd = UserCommand {
@@ -405,11 +402,7 @@ fn swing_ends_x(planner: &mut Planner, v: f64) -> [f64; 4] {
     let mut ends = [0.0; 4];
     for k in 0..130 {
         let tick = 2 * k;
-        let mut e = estimate(planner, tick, 0.28, v);
-        let sched = planner.gait().at(tick as f64 * 1e-3);
-        for i in 0..4 {
-            e.contact[i] = if sched[i].stance { 1.0 } else { 0.0 };
-        }
+        let e = estimate_on_schedule(planner, tick, 0.28, v);
         let plan = planner.step(&e, &cmd);
         for i in 0..4 {
             if !plan.stance[i] {
@@ -447,11 +440,7 @@ fn the_speed_loop_gives_a_lagging_robot_more_than_its_command_but_not_com_drivin
         let mut last = 0.0;
         for k in 0..1000 {
             let tick = 2 * k;
-            let mut e = estimate(&planner, tick, 0.28, 1.5);
-            let sched = planner.gait().at(tick as f64 * 1e-3);
-            for i in 0..4 {
-                e.contact[i] = if sched[i].stance { 1.0 } else { 0.0 };
-            }
+            let e = estimate_on_schedule(&planner, tick, 0.28, 1.5);
             let plan = planner.step(&e, &cmd);
             if let Some(i) = (0..4).find(|&i| plan.stance[i]) {
                 last = f64::from(plan.v_hip_des_world_mps[i][0]);

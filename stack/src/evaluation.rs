@@ -79,8 +79,8 @@ pub struct Series {
     /// velocity, rad/s: from A1_STATE's joint angles and the last SIM_TRUTH's motion
     /// ([`crate::joint_speed_causes`]). `None` before two SIM_TRUTHs, or for a straight leg.
     pub fastest_causes: Vec<Option<[f32; 5]>>,
-    /// Each stance leg's thigh at each A1_STATE: what the plan's force asked of it and what
-    /// its motor gave ([`crate::stance_torque`]).
+    /// Each stance leg's thigh and calf at each A1_STATE: what the plan's force asked of them
+    /// and what their motors gave ([`crate::stance_torque`]).
     pub stance_joints: Vec<crate::stance_torque::StanceSample>,
     /// The fastest joint's |dq| among the legs in swing, and among those in stance, rad/s.
     pub joint_speed_swing: Vec<(f64, f64)>,
@@ -131,7 +131,7 @@ pub fn read_series(log: &Path) -> Result<Series, EvaluationError> {
     let (front_hip, rear_hip) = ((hips[0] + hips[1]) / 2.0, (hips[2] + hips[3]) / 2.0);
     let mut s = Series::default();
     let mut stance = [true; 4];
-    // The plan in force's ground forces (world frame, N), for the stance thighs.
+    // The plan in force's ground forces (world frame, N), for the stance joints' torque.
     let mut plan_f_world_n = [[0.0f32; 3]; 4];
     // The last SIM_TRUTH's time, contact and foot positions, for the touchdowns.
     let mut last_truth: Option<(f64, [bool; 4], [[f32; 3]; 4])> = None;

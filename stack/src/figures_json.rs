@@ -67,7 +67,8 @@ fn causes_json(c: &MeanCauses) -> Value {
 }
 
 /// `{"forward", "lateral", "vertical", "asked", "given", "available", "at_curve_share",
-/// "speed_radps", "samples"}`, N m (signed along the joint's velocity: positive drives).
+/// "at_effort_share", "driving_share", "speed_radps", "samples"}`, N m (signed along the
+/// joint's velocity: positive drives).
 fn stance_torque_json(t: &StanceTorque) -> Value {
     json!({
         "forward": t.by_axis_nm[0],

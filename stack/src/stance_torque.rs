@@ -44,16 +44,17 @@ pub fn stance_sample(robot: &Robot, a: &A1State, leg: Leg, f_world_n: &[f32; 3],
     let q = [0, 1, 2].map(|k| f64::from(a.q[3 * i + k]));
     let rot = UnitQuaternion::from_quaternion(Quaternion::new(a.quat[0], a.quat[1], a.quat[2], a.quat[3]).cast());
     let jt = robot.foot_jacobian(leg, q).transpose();
-    let dq_radps = JOINTS.map(|j| a.dq[3 * i + j]);
-    let by_axis_nm = [0, 1].map(|n| {
-        let sign = dq_radps[n].signum();
-        [0, 1, 2].map(|k| {
-            let mut f = Vector3::zeros();
-            f[k] = f64::from(f_world_n[k]);
-            (-(jt * (rot.inverse() * f))[JOINTS[n]]) as f32 * sign
-        })
+    let r_t = rot.inverse();
+    // Each world component of the force through the leg: its torque on all three joints.
+    let tau_by_axis: [Vector3<f64>; 3] = [0, 1, 2].map(|k| {
+        let mut f = Vector3::zeros();
+        f[k] = f64::from(f_world_n[k]);
+        -(jt * (r_t * f))
     });
-    let given_nm = [0, 1].map(|n| a.tau_est[3 * i + JOINTS[n]] * dq_radps[n].signum());
+    let dq_radps = JOINTS.map(|j| a.dq[3 * i + j]);
+    let sign = dq_radps.map(f32::signum);
+    let by_axis_nm = [0, 1].map(|n| tau_by_axis.map(|tau| tau[JOINTS[n]] as f32 * sign[n]));
+    let given_nm = [0, 1].map(|n| a.tau_est[3 * i + JOINTS[n]] * sign[n]);
     StanceSample { t_s, rear: !leg.is_front(), by_axis_nm, given_nm, dq_radps }
 }
 

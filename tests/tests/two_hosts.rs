@@ -53,7 +53,10 @@ impl Link {
         let own = std::fs::read_link("/proc/self/ns/net").unwrap();
         let deadline = Instant::now() + Duration::from_secs_f64(LINK_WAIT_S);
         while std::fs::read_link(format!("/proc/{}/ns/net", remote.id())).ok().is_none_or(|ns| ns == own) {
-            assert!(Instant::now() < deadline, "the planner's process has no namespace of its own after {LINK_WAIT_S} s");
+            assert!(
+                Instant::now() < deadline,
+                "the planner's process has no namespace of its own after {LINK_WAIT_S} s"
+            );
             std::thread::sleep(Duration::from_millis(10));
         }
         sh(&format!("ip link add veth-a type veth peer name veth-b netns {}", remote.id()));
