@@ -95,8 +95,10 @@ fn a_killed_planner_leaves_the_robot_standing_until_asked_again() {
 }
 
 /// wbc killed while bounding: the sim (as the robot behind the driver) damps after the
-/// 20 ms watchdog and the robot sits down without tipping over; the restarted wbc stands
-/// it up but does not bound on the old request.
+/// 20 ms watchdog and the robot sits down without tipping over; the restarted wbc gets it
+/// up (once it is at rest, folding legs a landing swept back: `[wbc.get_up]`) but does not
+/// bound on the old request. (stack/tests/get_up.rs covers every phase of the stride in
+/// process; here the kill lands wherever the real-time stride is.)
 #[test]
 fn a_killed_wbc_lets_the_robot_sit_down_damped() {
     require_private_netns();
@@ -113,7 +115,9 @@ fn a_killed_wbc_lets_the_robot_sit_down_damped() {
             user(UserCommand::MODE_BOUND, BOUND_MPS)
         }
     };
-    let d = drive_with(&lcm, 11.0, schedule, |t, d| {
+    // The fall, the wait for rest, a fold and the stand-up: up to about 4 s after the kill.
+    const END_S: f64 = 12.5;
+    let d = drive_with(&lcm, END_S, schedule, |t, d| {
         if t >= KILL_S
             && d.status_at("launch", t).is_some_and(|l| !l.detail.contains("last:"))
             && d.status_at("wbc", t).is_some()
@@ -126,7 +130,7 @@ fn a_killed_wbc_lets_the_robot_sit_down_damped() {
     });
     let sim = d.status_at("sim", 8.5).expect("sim heartbeats");
     let worst_tilt = d
-        .between(KILL_S, 11.0)
+        .between(KILL_S, END_S)
         .map(|s| {
             let (p, r) = pitch_roll(s);
             p.abs().max(r.abs())
@@ -139,7 +143,7 @@ fn a_killed_wbc_lets_the_robot_sit_down_damped() {
     );
     assert!(counter(sim, "watchdog_trips") >= 1, "{sim:?}");
     assert!(worst_tilt < 0.6, "did not tip: worst tilt {worst_tilt:.2} rad");
-    let wbc = d.status_at("wbc", 11.0).expect("a restarted wbc");
+    let wbc = d.status_at("wbc", END_S).expect("a restarted wbc");
     assert!(wbc.detail.starts_with("Standing; bound again on a new request"), "{wbc:?}");
 }
 

@@ -57,6 +57,8 @@ pub struct WbcConfig {
     pub contact_force_raw: std::collections::BTreeMap<String, f64>,
     /// How contact is decided from force, kinematics and the plan's phase: `[wbc.contact]`.
     pub contact: crate::contact::ContactConfig,
+    /// What getting up from damping waits for, and the fold before it: `[wbc.get_up]`.
+    pub get_up: crate::get_up::GetUpConfig,
     pub swap_damping_s: f64,
     /// State sources (`A1_STATE.source`) on which a lost operator link stands the robot;
     /// on any other it damps.
@@ -86,6 +88,9 @@ impl WbcConfig {
                     .into(),
             });
         }
+        w.get_up
+            .check()
+            .map_err(|message| bound_config::ConfigError::Section { section: "wbc.get_up".into(), message })?;
         if !(w.stand_up_s > 0.0 && w.plan_stale_ms > 0.0 && w.source_lost_ms > 0.0) {
             return Err(bound_config::ConfigError::Section {
                 section: "wbc".into(),

@@ -2,8 +2,9 @@
 //! function `(a1_state_t, leg_plan_t, user_command_t) -> (a1_command_t,
 //! state_estimate_t)`.
 //!
-//! Modes, driven by `USER_COMMAND`: damping; stand up (a smooth joint
-//! interpolation from wherever the legs are to the stand pose, then hold);
+//! Modes, driven by `USER_COMMAND`: damping; get up ([`get_up`]: once the
+//! robot is at rest and not on its side, fold legs that are not under the
+//! hips, then a smooth joint interpolation to the stand pose, then hold);
 //! bound (track the planner: stance legs push with `-Jᵀ f` plus the eq 7
 //! compensation, swing legs follow the plan's swing curve (the authors' cycloid by default) with the eq 8 foot PD).
 //! Safety before everything: a non-finite or absurd state means damping; a
@@ -18,6 +19,7 @@
 mod config;
 pub mod contact;
 pub mod estimator;
+pub mod get_up;
 pub mod process;
 
 pub use config::WbcConfig;
@@ -32,6 +34,13 @@ use nalgebra::{Matrix3, Vector3};
 #[derive(Debug, Clone, PartialEq)]
 pub enum Mode {
     Damping,
+    /// Folding the legs from `from` to `[wbc.get_up] fold_q_rad` since `start_utime`,
+    /// for `duration_s`, before standing up ([`get_up`]).
+    Folding {
+        from: [f64; NUM_JOINTS],
+        start_utime: i64,
+        duration_s: f64,
+    },
     /// Interpolating from `from` to the stand pose since `start_utime`.
     StandingUp {
         from: [f64; NUM_JOINTS],
@@ -48,6 +57,7 @@ impl Mode {
     pub fn name(&self) -> &'static str {
         match self {
             Mode::Damping => "Damping",
+            Mode::Folding { .. } => "Folding",
             Mode::StandingUp { .. } => "StandingUp",
             Mode::Standing => "Standing",
             Mode::Bounding { .. } => "Bounding",
@@ -109,6 +119,10 @@ pub struct Wbc {
     /// After the planner or the source was lost: bound only once the operator asks anew.
     bound_latched: bool,
     stance_ticks: [u32; 4],
+    /// Since when the robot has been at rest (a get-up waits for it).
+    rest: get_up::RestWatch,
+    /// Why a get-up the operator asks for waits, while it does.
+    get_up_hold: Option<get_up::Hold>,
     /// The operator's command, checked (bound_planner::command_gate).
     gate: bound_planner::CommandGate,
     pub stats: WbcStats,
@@ -125,6 +139,19 @@ fn joint_rates(
 ) -> Vector3<f64> {
     let f_dot = v_rel_body - w_body.cross(foot_body);
     bound_model::foot_jacobian_inverse(jac).map_or(Vector3::zeros(), |inv| inv * f_dot)
+}
+
+/// Seconds from `start_utime` to the state's time.
+fn elapsed_s(s: &A1State, start_utime: i64) -> f64 {
+    (s.utime - start_utime) as f64 * 1e-6
+}
+
+/// The pose a share `a` (clamped to 0..1) of the way from `from` to `to`, on a smoothstep
+/// (zero joint speed at both ends).
+fn smooth_between(from: &[f64; NUM_JOINTS], to: &[f64; NUM_JOINTS], a: f64) -> [f64; NUM_JOINTS] {
+    let a = if a.is_finite() { a.clamp(0.0, 1.0) } else { 1.0 };
+    let smooth = a * a * (3.0 - 2.0 * a);
+    std::array::from_fn(|i| from[i] + smooth * (to[i] - from[i]))
 }
 
 fn v3(a: &[f32; 3]) -> Vector3<f64> {
@@ -152,6 +179,8 @@ impl Wbc {
             // A controller (re)started under an old bound request does not bound until asked anew.
             bound_latched: true,
             stance_ticks: [0; 4],
+            rest: get_up::RestWatch::default(),
+            get_up_hold: None,
             stats: WbcStats::default(),
         }
     }
@@ -275,6 +304,7 @@ impl Wbc {
         if jumped || switched {
             self.stats.source_changes += 1;
             self.estimator.reset();
+            self.rest.reset();
             self.mode = Mode::Damping;
             self.damp_until_utime = Some(s.utime + (self.cfg.swap_damping_s * 1e6) as i64);
         }
@@ -289,13 +319,16 @@ impl Wbc {
         }
         let contact = self.contacts(s, plan);
         let est = self.estimator.update(&self.robot, s, &contact);
+        self.rest.observe(&self.cfg.get_up, s);
         self.transition(s, cmd);
         let command = match &self.mode {
             Mode::Damping => self.damping(s),
+            Mode::Folding { from, start_utime, duration_s } => {
+                let q = smooth_between(from, &self.cfg.get_up.fold_q_all(), elapsed_s(s, *start_utime) / duration_s);
+                self.hold(s, &q)
+            }
             Mode::StandingUp { from, start_utime } => {
-                let a = (((s.utime - start_utime) as f64 * 1e-6) / self.cfg.stand_up_s).clamp(0.0, 1.0);
-                let smooth = a * a * (3.0 - 2.0 * a);
-                let q: [f64; NUM_JOINTS] = std::array::from_fn(|i| from[i] + smooth * (self.stand_q[i] - from[i]));
+                let q = smooth_between(from, &self.stand_q, elapsed_s(s, *start_utime) / self.cfg.stand_up_s);
                 self.hold(s, &q)
             }
             Mode::Standing => {
@@ -327,6 +360,7 @@ impl Wbc {
     }
 
     fn transition(&mut self, s: &A1State, cmd: &UserCommand) {
+        self.get_up_hold = None;
         if let Some(until) = self.damp_until_utime {
             if s.utime < until {
                 self.mode = Mode::Damping;
@@ -334,9 +368,14 @@ impl Wbc {
             }
             self.damp_until_utime = None;
         }
-        let standing_up_done = matches!(&self.mode, Mode::StandingUp { start_utime, .. } if (s.utime - start_utime) as f64 * 1e-6 >= self.cfg.stand_up_s);
-        if standing_up_done {
-            self.mode = Mode::Standing;
+        match &self.mode {
+            Mode::Folding { start_utime, duration_s, .. } if elapsed_s(s, *start_utime) >= *duration_s => {
+                self.mode = Mode::StandingUp { from: self.cfg.get_up.fold_q_all(), start_utime: s.utime };
+            }
+            Mode::StandingUp { start_utime, .. } if elapsed_s(s, *start_utime) >= self.cfg.stand_up_s => {
+                self.mode = Mode::Standing;
+            }
+            _ => {}
         }
         let q_now: [f64; NUM_JOINTS] = std::array::from_fn(|i| s.q[i].into());
         // Only an explicit stand request clears it: a process that has heard no operator yet
@@ -347,13 +386,32 @@ impl Wbc {
         self.mode = match (&self.mode, cmd.mode) {
             (Mode::Standing, UserCommand::MODE_BOUND) if self.bound_latched => Mode::Standing,
             (_, UserCommand::MODE_DAMPING) => Mode::Damping,
-            (Mode::Damping, UserCommand::MODE_STAND | UserCommand::MODE_BOUND) => {
-                Mode::StandingUp { from: q_now, start_utime: s.utime }
-            }
+            (Mode::Damping, UserCommand::MODE_STAND | UserCommand::MODE_BOUND) => self.get_up(s, q_now),
             (Mode::Bounding { .. }, UserCommand::MODE_STAND) => Mode::Standing,
             (Mode::Standing, UserCommand::MODE_BOUND) => Mode::Bounding { start_utime: s.utime },
             (m, _) => m.clone(),
         };
+    }
+
+    /// From damping on a stand or bound request: what [`get_up::start`] decides (a wait
+    /// stays damping, its reason kept for the heartbeat).
+    fn get_up(&mut self, s: &A1State, q_now: [f64; NUM_JOINTS]) -> Mode {
+        let g = &self.cfg.get_up;
+        match get_up::start(g, &self.robot, &self.rest, s, &q_now) {
+            get_up::Start::Wait(hold) => {
+                self.get_up_hold = Some(hold);
+                Mode::Damping
+            }
+            get_up::Start::Fold => {
+                Mode::Folding { from: q_now, start_utime: s.utime, duration_s: g.fold_duration_s(&q_now) }
+            }
+            get_up::Start::StandUp => Mode::StandingUp { from: q_now, start_utime: s.utime },
+        }
+    }
+
+    /// Why a stand or bound request waits in damping, while it does (the heartbeat's detail).
+    pub fn get_up_hold(&self) -> Option<get_up::Hold> {
+        self.get_up_hold
     }
 
     /// Moves the standing height toward the operator's, at `stand_height_rate_mps`

@@ -355,6 +355,8 @@ impl<'a> WbcLoop<'a> {
         status.detail.push_str(self.wbc.mode().name());
         if self.source_silent {
             status.detail.push_str("; no A1_STATE");
+        } else if let Some(hold) = self.wbc.get_up_hold() {
+            status.detail.push_str(&format!("; {hold}"));
         } else if self.fallback.is_some() {
             status.detail.push_str("; operator lost (deadman)");
         } else if self.wbc.bound_latched() {

@@ -26,6 +26,12 @@ fn run_with(st: &mut Stack, steps: usize, user: impl Fn(usize) -> UserCommand, m
     }
 }
 
+/// Ticks for a robot with its feet under its hips (the sim's stand or lie start) to stand
+/// up: the stand-up (no fold, no wait: `[wbc.get_up]`) and 0.2 s to settle.
+fn stood_up_ticks() -> usize {
+    ((WbcConfig::defaults().stand_up_s + 0.2) * 1000.0).round() as usize
+}
+
 /// `run_with` under one fixed command.
 fn run(st: &mut Stack, user: &UserCommand, steps: usize) {
     run_with(st, steps, |_| user.clone(), |_, _| {});
@@ -109,7 +115,7 @@ fn a_nan_or_absurd_state_means_damping() {
     for _ in 0..10 {
         state = sim.step(&wbc.step(&state, None, &user).0);
     }
-    assert!(matches!(wbc.mode(), Mode::StandingUp { .. }));
+    assert!(matches!(wbc.mode(), Mode::StandingUp { .. }), "{:?}", wbc.mode());
     let mut bad = state.clone();
     bad.tick += 1;
     bad.dq[4] = f32::NAN;
@@ -125,7 +131,7 @@ fn a_nan_or_absurd_state_means_damping() {
 #[test]
 fn a_stale_plan_is_never_tracked() {
     let mut st = stack(Sim::a1_default(), Wbc::a1_default());
-    run(&mut st, &cmd(UserCommand::MODE_STAND), 1700);
+    run(&mut st, &cmd(UserCommand::MODE_STAND), stood_up_ticks());
     let Stack { sim, wbc, planner, .. } = &mut st;
     assert_eq!(wbc.mode(), &Mode::Standing);
     let bound = cmd(UserCommand::MODE_BOUND);
@@ -191,7 +197,7 @@ fn a_new_state_source_resets_to_damping() {
 fn stance_force_mapping_has_the_right_sign() {
     let height_after = |sign: f32| {
         let mut st = stack(Sim::a1_default(), Wbc::a1_default());
-        run(&mut st, &cmd(UserCommand::MODE_STAND), 1700);
+        run(&mut st, &cmd(UserCommand::MODE_STAND), stood_up_ticks());
         let Stack { sim, wbc, planner, .. } = &mut st;
         let bound = cmd(UserCommand::MODE_BOUND);
         let s0 = sim.state();
@@ -226,7 +232,7 @@ fn stance_joint_rates_follow_the_planned_hip_velocity() {
     let dq_des_with = |rates: bool| {
         let cfg = WbcConfig { stance_joint_rates: rates, ..WbcConfig::defaults() };
         let mut st = stack(Sim::a1_default(), Wbc::new(cfg, Robot::a1()));
-        run(&mut st, &cmd(UserCommand::MODE_STAND), 1700);
+        run(&mut st, &cmd(UserCommand::MODE_STAND), stood_up_ticks());
         let Stack { sim, wbc, .. } = &mut st;
         let state = sim.state();
         let mut plan = all_stance_plan(&state, UserCommand::TEMPLATE_COM, 0.5);
@@ -302,7 +308,7 @@ fn com_driving_can_skip_the_force_ramp_in() {
     let first_stance_tau = |template_id: i8, com_force_ramp: bool| {
         let cfg = WbcConfig { com_force_ramp, ..WbcConfig::defaults() };
         let mut st = stack(Sim::a1_default(), Wbc::new(cfg, Robot::a1()));
-        run(&mut st, &cmd(UserCommand::MODE_STAND), 1700);
+        run(&mut st, &cmd(UserCommand::MODE_STAND), stood_up_ticks());
         let Stack { sim, wbc, .. } = &mut st;
         let bound = UserCommand { mode: UserCommand::MODE_BOUND, template_id, ..Default::default() };
         // One tick with every leg in swing, so the next one is the first of a stance.
@@ -501,7 +507,8 @@ fn a_lost_source_means_damping_and_a_new_request_to_bound() {
     assert_eq!(st.wbc.mode(), &Mode::Damping);
     assert_eq!(st.wbc.stats.source_losses, 1);
     let bound = slip_ramp(1.0)(3000);
-    run(&mut st, &bound, 2000);
+    // Damped mid-bound, it lands anyhow: the get-up waits for rest and may fold first.
+    run(&mut st, &bound, 5000);
     assert_eq!(st.wbc.mode(), &Mode::Standing, "stood up, not bounding: {:?}", st.wbc.mode());
     run(&mut st, &cmd(UserCommand::MODE_STAND), 50);
     run(&mut st, &bound, 50);
