@@ -4,6 +4,7 @@
 
 pub mod live;
 pub mod sample;
+pub mod stalls;
 
 pub use bound_bus::isolation::require_private_netns;
 use std::path::{Path, PathBuf};

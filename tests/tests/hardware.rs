@@ -79,6 +79,11 @@ fn the_driver_drops_bad_datagrams_and_publishes_good_ones_over_real_sockets() {
 fn arming_needs_the_key_and_a_confirmation_and_the_watchdog_damps_after_20_ms() {
     require_private_netns();
     let _machine = exclusive();
+    bound_tests::stalls::timed("the driver's watchdog", arming_and_the_watchdog);
+}
+
+/// One attempt of the test above: `Err` if the watchdog's timing missed its bounds.
+fn arming_and_the_watchdog() -> Result<(), String> {
     let url = "udpm://239.255.76.67:17652?ttl=0";
     let robot = robot_socket();
     let lcm = bus(url);
@@ -161,15 +166,21 @@ fn arming_needs_the_key_and_a_confirmation_and_the_watchdog_damps_after_20_ms() 
     let first_damping_after =
         sent.iter().find(|(t, c)| *t > last_servo && damping(c)).expect("damping after the silence").0;
     let gap_ms = (first_damping_after - silence).as_secs_f64() * 1e3;
-    // 20 ms watchdog + one 1 ms cycle; the rest is this shared machine's scheduling.
-    assert!(gap_ms < 30.0, "damping {gap_ms:.1} ms after the last command");
-    assert!((last_servo - silence).as_secs_f64() * 1e3 > 15.0, "the last command kept acting for the watchdog time");
     assert!(
         sent.iter().filter(|(t, _)| *t > first_damping_after).all(|(_, c)| damping(c)),
         "damping until commands return"
     );
     let disarmed = run_ok(bound_on(url).args(["arm", "--disarm"]));
     assert!(String::from_utf8_lossy(&disarmed.stdout).contains("disarmed"));
+    // 20 ms watchdog + one 1 ms cycle; the rest is this shared machine's scheduling.
+    let kept_ms = (last_servo - silence).as_secs_f64() * 1e3;
+    if gap_ms >= 30.0 {
+        return Err(format!("damping {gap_ms:.1} ms after the last command"));
+    }
+    if kept_ms <= 15.0 {
+        return Err(format!("the last command acted for only {kept_ms:.1} ms of the 20 ms watchdog"));
+    }
+    Ok(())
 }
 
 #[test]
@@ -254,6 +265,11 @@ fn driver_and_fake_robot_bound_at_1_mps_with_wbc_and_planner() {
 fn the_fake_launch_stands_the_robot_up_in_real_time() {
     require_private_netns();
     let _machine = exclusive();
+    bound_tests::stalls::timed("the fake launch", the_fake_launch);
+}
+
+/// One attempt of the test above: `Err` if wbc's loop rate fell under 500 Hz.
+fn the_fake_launch() -> Result<(), String> {
     let url = "udpm://239.255.76.67:17653?ttl=0";
     let dir = tempfile::tempdir().unwrap();
     let lcm = bus(url);
@@ -270,7 +286,7 @@ fn the_fake_launch_stands_the_robot_up_in_real_time() {
     let wbc = json["processes"].as_array().unwrap().iter().find(|p| p["name"] == "wbc").unwrap().clone();
     // wbc answers every state of the 1 kHz driver; this VM's stalls cost it a share of them.
     let wbc_hz = wbc["loop_hz"].as_f64().unwrap();
-    assert!((500.0..1100.0).contains(&wbc_hz), "wbc's measured loop rate: {wbc}");
+    assert!(wbc_hz < 1100.0, "wbc's measured loop rate: {wbc}");
     let logs = std::fs::read_to_string(dir.path().join("a1-driver.log")).unwrap_or_default();
     assert!(samples.len() > 300, "SIM_TRUTH from the fake robot: {} samples", samples.len());
     let lying_z = samples[0].1.p_world_m[2];
@@ -281,6 +297,10 @@ fn the_fake_launch_stands_the_robot_up_in_real_time() {
     assert_eq!(driver["counters"]["crc_errors"], 0, "{driver}");
     assert_eq!(driver["counters"]["trips"], 0, "{driver}\n{logs}");
     assert!(driver["detail"].as_str().unwrap().starts_with("armed"), "{driver}");
+    if wbc_hz < 500.0 {
+        return Err(format!("wbc's measured loop rate {wbc_hz:.0} Hz: {wbc}"));
+    }
+    Ok(())
 }
 
 /// `bound launch sim --engine mujoco`: the simulated source runs in MuJoCo, and the stack

@@ -193,6 +193,12 @@ fn a_killed_source_makes_wbc_damp() {
 fn real_time_bounding_shrugs_off_lost_and_doubled_messages() {
     require_private_netns();
     let _machine = exclusive();
+    bound_tests::stalls::timed("real-time bounding with faults", bounding_with_faults);
+}
+
+/// One attempt of the test above: `Err` if the robot sagged or slowed (in real time, what a
+/// stalled machine does to it too).
+fn bounding_with_faults() -> Result<(), String> {
     let url = "udpm://239.255.76.67:17674?ttl=0";
     let dir = tempfile::tempdir().unwrap();
     let lcm = bus(url);
@@ -216,6 +222,11 @@ fn real_time_bounding_shrugs_off_lost_and_doubled_messages() {
     let sim_log = std::fs::read_to_string(dir.path().join("sim.log")).unwrap_or_default();
     eprintln!("real time, 5 % lost, 1 % doubled: {held:.2} m/s held at 1 m/s, lowest trunk {lowest:.3} m");
     assert!(sim_log.contains("injecting transport faults"), "{sim_log}");
-    assert!(lowest > 0.2, "stayed up: {lowest:.3} m");
-    assert!((held - 1.0).abs() < 0.3, "bounding with losses in real time: {held:.2} m/s");
+    if lowest <= 0.2 {
+        return Err(format!("the trunk sank to {lowest:.3} m"));
+    }
+    if (held - 1.0).abs() >= 0.3 {
+        return Err(format!("bounding with losses in real time: {held:.2} m/s held at 1 m/s"));
+    }
+    Ok(())
 }

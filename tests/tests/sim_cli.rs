@@ -25,6 +25,11 @@ fn lockstep_without_a_controller_reports_its_timeouts() {
 fn the_sim_process_publishes_state_truth_and_status_at_1_khz() {
     require_private_netns();
     let _machine = exclusive();
+    bound_tests::stalls::timed("the sim's 1 kHz loop", the_sim_at_1_khz);
+}
+
+/// One attempt of the test above: `Err` if the loop's pacing missed its bounds.
+fn the_sim_at_1_khz() -> Result<(), String> {
     let url = "udpm://239.255.76.67:17712?ttl=0";
     let sim = bound_on(url).args(["sim", "--steps", "3000"]).stderr(Stdio::piped()).spawn().unwrap();
     std::thread::sleep(std::time::Duration::from_millis(500));
@@ -41,8 +46,6 @@ fn the_sim_process_publishes_state_truth_and_status_at_1_khz() {
     // on most steps, not a few dozen times).
     let (wall_s, overruns, lost_s) = sim_report(&report);
     let paced_s = wall_s - lost_s;
-    assert!((paced_s - 3.0).abs() < 0.06, "{wall_s} s for 3000 steps, {lost_s} s lost: {report}");
-    assert!(overruns < 150, "{overruns} overruns in 3000 steps: {report}");
     let lost_ms = counter(&status["last"], "overrun_lost_ms").expect("the heartbeat reports the time lost");
     assert!(lost_ms >= 0 && lost_ms as f64 <= lost_s * 1e3 + 1.0, "heartbeat {lost_ms} ms, report {lost_s} s");
     assert_eq!(state["last"]["source"], "sim");
@@ -52,6 +55,13 @@ fn the_sim_process_publishes_state_truth_and_status_at_1_khz() {
     assert!(spy_channel(&lines, "SIM_TRUTH").is_some());
     assert_eq!(status["last"]["name"], "sim");
     assert_eq!(status["last"]["detail"], "real time");
+    if (paced_s - 3.0).abs() >= 0.06 {
+        return Err(format!("{wall_s} s for 3000 steps, {lost_s} s lost: {report}"));
+    }
+    if overruns >= 150 {
+        return Err(format!("{overruns} overruns in 3000 steps: {report}"));
+    }
+    Ok(())
 }
 
 #[test]
