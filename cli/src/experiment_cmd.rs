@@ -215,13 +215,12 @@ fn paper_in(args: &PaperArgs, cfg: &bound_config::Config, dir: &Path) -> Result<
     }
     runs.sort_by_key(|r| TEMPLATES.iter().position(|t| *t == r.name));
     let planner_cfg = bound_planner::PlannerConfig::from_config(cfg)?;
-    let (period_s, gravity_mps2) = (planner_cfg.period_s, planner_cfg.gravity_mps2);
-    let actuator = bound_sim::SimConfig::from_config(cfg)?.actuator;
+    let settings = FigureSettings::from_config(cfg)?;
     let analysed: Vec<(TemplateRun, Series, Figures)> = runs
         .into_iter()
         .map(|r| {
             let s = report_cmd::read_series(&r.log)?;
-            let f = figures(&s, r.fell_at, args.stand, period_s, gravity_mps2, actuator);
+            let f = figures(&s, r.fell_at, args.stand, &settings);
             Ok((r, s, f))
         })
         .collect::<Result<_>>()?;
@@ -234,7 +233,7 @@ fn paper_in(args: &PaperArgs, cfg: &bound_config::Config, dir: &Path) -> Result<
     draw(dir, &analysed)?;
     draw_joint_speeds(dir, &analysed, &planner_cfg)?;
     draw_joint_speed_causes(dir, &analysed)?;
-    draw_torque_speed(dir, &analysed, actuator)?;
+    draw_torque_speed(dir, &analysed, settings.actuator)?;
     print!("{md}");
     Ok(summary)
 }

@@ -178,16 +178,8 @@ fn plots_of(s: &Series, log: &Path, out: &Path) -> Result<Vec<PathBuf>> {
 /// one), as written to `figures.json`.
 pub fn figures_of(s: &Series, config: Option<&Path>) -> Result<serde_json::Value> {
     let cfg = bound_config::Config::load(config)?;
-    let planner = bound_planner::PlannerConfig::from_config(&cfg)?;
-    let actuator = bound_sim::SimConfig::from_config(&cfg)?.actuator;
-    let f = bound_stack::evaluation::figures(
-        s,
-        s.fell_at_s,
-        s.bounding_from_s(),
-        planner.period_s,
-        planner.gravity_mps2,
-        actuator,
-    );
+    let settings = bound_stack::evaluation::FigureSettings::from_config(&cfg)?;
+    let f = bound_stack::evaluation::figures(s, s.fell_at_s, s.bounding_from_s(), &settings);
     Ok(bound_stack::figures_json(&f))
 }
 

@@ -507,15 +507,29 @@ fn fastest_joint(s: &Series, w: (f64, f64)) -> Option<FastestJoint> {
     })
 }
 
+/// What [`figures`] needs of the run's configuration.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FigureSettings {
+    /// The gait's stride period, s (`[planner] period_s`): speeds are averaged over it.
+    pub period_s: f64,
+    /// Gravity, m/s² (`[planner] gravity_mps2`), for the cost of transport.
+    pub gravity_mps2: f64,
+    /// The joints' torque-speed curve (`[sim] actuator`).
+    pub actuator: bound_model::motor::ActuatorModel,
+}
+
+impl FigureSettings {
+    /// The settings of the merged configuration `cfg`.
+    pub fn from_config(cfg: &bound_config::Config) -> Result<FigureSettings, bound_config::ConfigError> {
+        let planner = bound_planner::PlannerConfig::from_config(cfg)?;
+        let actuator = bound_sim::SimConfig::from_config(cfg)?.actuator;
+        Ok(FigureSettings { period_s: planner.period_s, gravity_mps2: planner.gravity_mps2, actuator })
+    }
+}
+
 /// The figures of a run from its series.
-pub fn figures(
-    s: &Series,
-    fell_at: Option<f64>,
-    stand_s: f64,
-    period_s: f64,
-    gravity_mps2: f64,
-    actuator: bound_model::motor::ActuatorModel,
-) -> Figures {
+pub fn figures(s: &Series, fell_at: Option<f64>, stand_s: f64, settings: &FigureSettings) -> Figures {
+    let FigureSettings { period_s, gravity_mps2, actuator } = *settings;
     let speed = trailing_mean(&s.speed, period_s);
     let (top, window) = top_tracked(&speed, &s.t_cmd);
     // Without a tracked window, the figures are taken over the last strides before the end.
