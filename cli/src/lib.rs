@@ -12,6 +12,7 @@ mod experiment_cmd;
 mod fuzz_cmd;
 mod gait_gif;
 mod launch_cmd;
+mod legend;
 mod log_cmd;
 mod model_cmd;
 mod planner_cmd;

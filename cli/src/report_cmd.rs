@@ -7,6 +7,7 @@
 //! of the run ([`bound_stack::figures_json`]), summed up on stderr. Times are the messages' own (simulated)
 //! time stamps, so a log recorded over LCM plots like one written in process.
 
+use crate::legend;
 use anyhow::{Context, Result};
 pub use bound_stack::evaluation::read_series;
 use bound_stack::evaluation::Series;
@@ -85,6 +86,14 @@ pub fn panels_against(path: &Path, size: (u32, u32), x_label: &str, panels: &[(&
     Ok(())
 }
 
+/// Margin around a panel's chart, px.
+const PANEL_MARGIN_PX: u32 = 12;
+/// Height of the panel's x labels and of its caption, px.
+const X_LABEL_PX: u32 = 40;
+const CAPTION_PX: u32 = 30;
+/// Width of the y labels, px.
+const Y_LABEL_PX: u32 = 60;
+
 fn panel<DB: DrawingBackend>(
     area: &DrawingArea<DB, plotters::coord::Shift>,
     title: &str,
@@ -100,11 +109,24 @@ where
         return Ok(());
     }
     let (x0, x1, y0, y1) = range(&all);
+    let (w, h) = area.dim_in_pixel();
+    let plot_px = (
+        w.saturating_sub(2 * PANEL_MARGIN_PX + Y_LABEL_PX),
+        h.saturating_sub(2 * PANEL_MARGIN_PX + X_LABEL_PX + CAPTION_PX),
+    );
+    let labels: Vec<&str> = lines.iter().map(|l| l.0).collect();
+    let shapes: Vec<(&[(f64, f64)], bool)> = lines.iter().map(|l| (l.1, l.3)).collect();
+    let placement = legend::place(&shapes, &labels, (x0, x1, y0, y1), plot_px);
+    let beside_px = match placement {
+        legend::Placement::Beside { width_px } => width_px + PANEL_MARGIN_PX,
+        legend::Placement::Inside(_) => 0,
+    };
     let mut chart = ChartBuilder::on(area)
         .caption(title, ("sans-serif", 22))
-        .margin(12)
-        .x_label_area_size(40)
-        .y_label_area_size(60)
+        .margin(PANEL_MARGIN_PX)
+        .margin_right(PANEL_MARGIN_PX + beside_px)
+        .x_label_area_size(X_LABEL_PX)
+        .y_label_area_size(Y_LABEL_PX)
         .build_cartesian_2d(x0..x1, y0..y1)?;
     chart.configure_mesh().x_desc(x_label).y_desc(y_label).label_style(("sans-serif", 14)).draw()?;
     for (name, data, color, dots) in lines {
@@ -121,13 +143,48 @@ where
                 .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], style));
         }
     }
+    let corner = match placement {
+        legend::Placement::Inside(corner) => corner,
+        legend::Placement::Beside { .. } => return legend_beside(area, lines, beside_px),
+    };
+    let position = match corner {
+        legend::Corner::UpperLeft => SeriesLabelPosition::UpperLeft,
+        legend::Corner::UpperRight => SeriesLabelPosition::UpperRight,
+        legend::Corner::LowerLeft => SeriesLabelPosition::LowerLeft,
+        legend::Corner::LowerRight => SeriesLabelPosition::LowerRight,
+    };
     chart
         .configure_series_labels()
-        .position(SeriesLabelPosition::UpperLeft)
+        .position(position)
         .background_style(WHITE.mix(0.8))
         .border_style(BLACK)
         .label_font(("sans-serif", 14))
         .draw()?;
+    Ok(())
+}
+
+/// The legend of `lines` in the panel's right margin, `width_px` wide, from the plot's top.
+fn legend_beside<DB: DrawingBackend>(
+    area: &DrawingArea<DB, plotters::coord::Shift>,
+    lines: &[Line],
+    width_px: u32,
+) -> Result<()>
+where
+    DB::ErrorType: 'static,
+{
+    let (w, _) = area.dim_in_pixel();
+    let x = (w - width_px) as i32;
+    let top = (PANEL_MARGIN_PX + CAPTION_PX) as i32;
+    for (k, (name, _, color, dots)) in lines.iter().enumerate() {
+        let y = top + (legend::ROW_PX as i32) * k as i32 + legend::ROW_PX as i32 / 2;
+        let style = ShapeStyle::from(color).stroke_width(2);
+        if *dots {
+            area.draw(&Circle::new((x + 10, y), 3, style.filled()))?;
+        } else {
+            area.draw(&PathElement::new(vec![(x, y), (x + 20, y)], style))?;
+        }
+        area.draw(&Text::new(name.to_string(), (x + 28, y - 8), ("sans-serif", 14).into_font()))?;
+    }
     Ok(())
 }
 
