@@ -33,7 +33,7 @@ pub enum ExperimentCommand {
     Push(crate::push_cmd::PushArgs),
 }
 
-#[derive(Args, Debug)]
+#[derive(Args, Debug, Clone)]
 pub struct PaperArgs {
     /// Also write summary.json here.
     #[arg(long, value_name = "FILE")]
@@ -72,6 +72,11 @@ pub struct PaperArgs {
     /// Settings over the conditions.
     #[arg(long, value_name = "FILE")]
     config: Option<PathBuf>,
+    /// Run the experiment this many times, each draw starting to bound one tick later than
+    /// the one before, and write how far the figures spread (spread.json, spread.md; each
+    /// draw in draw-K/). A bound is chaotic: compare settings by their spreads.
+    #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u32).range(1..))]
+    draws: u32,
 }
 
 #[derive(clap::ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
@@ -163,31 +168,126 @@ fn paper(args: PaperArgs) -> Result<()> {
     let dir =
         args.out.clone().unwrap_or_else(|| PathBuf::from(format!("runs/paper-{}", bound_bus::now_utime() / 1_000_000)));
     std::fs::create_dir_all(&dir).with_context(|| format!("cannot create {}", dir.display()))?;
-    let engines = args.engine.engines();
-    let mut summaries = Vec::new();
-    for &engine in &engines {
-        let cfg = crate::with_engine(base.clone(), Some(engine))?;
-        let edir = if engines.len() > 1 { dir.join(engine.name()) } else { dir.clone() };
-        std::fs::create_dir_all(&edir).with_context(|| format!("cannot create {}", edir.display()))?;
-        eprintln!("experiment paper: com, lip, slip in {engine}; {}; in {}", command_text(&args), edir.display());
-        summaries.push((engine, paper_in(&args, &cfg, &edir)?));
-    }
-    let summary = if summaries.len() == 1 {
-        summaries.pop().expect("one engine").1
-    } else {
-        let both = json!({ "engines": summaries.iter().map(|(e, s)| (e.name().to_string(), s.clone())).collect::<serde_json::Map<_, _>>() });
-        std::fs::write(dir.join("summary.json"), serde_json::to_string_pretty(&both)? + "\n")?;
-        let md = engines_md(&both);
-        std::fs::write(dir.join("summary.md"), &md)?;
-        print!("{md}");
-        both
-    };
+    let summary = if args.draws > 1 { paper_draws(&args, &base, &dir)? } else { paper_engines(&args, &base, &dir)? };
     if let Some(j) = &args.json {
         std::fs::write(j, serde_json::to_string_pretty(&summary)? + "\n")
             .with_context(|| format!("cannot write {}", j.display()))?;
     }
     eprintln!("experiment paper: figures and logs in {}", dir.display());
     Ok(())
+}
+
+/// The experiment in each engine asked for, into `dir` (one folder per engine when there
+/// are two, and a summary of both); its summary.
+fn paper_engines(args: &PaperArgs, base: &bound_config::Config, dir: &Path) -> Result<Value> {
+    let engines = args.engine.engines();
+    let mut summaries = Vec::new();
+    for &engine in &engines {
+        let cfg = crate::with_engine(base.clone(), Some(engine))?;
+        let edir = if engines.len() > 1 { dir.join(engine.name()) } else { dir.to_path_buf() };
+        std::fs::create_dir_all(&edir).with_context(|| format!("cannot create {}", edir.display()))?;
+        eprintln!("experiment paper: com, lip, slip in {engine}; {}; in {}", command_text(args), edir.display());
+        summaries.push((engine, paper_in(args, &cfg, &edir)?));
+    }
+    if summaries.len() == 1 {
+        return Ok(summaries.pop().expect("one engine").1);
+    }
+    let both = json!({ "engines": summaries.iter().map(|(e, s)| (e.name().to_string(), s.clone())).collect::<serde_json::Map<_, _>>() });
+    std::fs::write(dir.join("summary.json"), serde_json::to_string_pretty(&both)? + "\n")?;
+    let md = engines_md(&both);
+    std::fs::write(dir.join("summary.md"), &md)?;
+    print!("{md}");
+    Ok(both)
+}
+
+/// `--draws N`: the experiment N times into `dir`/draw-K, draw K bounding K ticks later than
+/// asked; the spread of the figures over the draws (written to spread.json and spread.md).
+fn paper_draws(args: &PaperArgs, base: &bound_config::Config, dir: &Path) -> Result<Value> {
+    let tick_s = bound_sim::SimConfig::from_config(base)?.dt_s;
+    let mut summaries = Vec::new();
+    for k in 0..args.draws {
+        let draw = PaperArgs { stand: args.stand + f64::from(k) * tick_s, ..args.clone() };
+        let ddir = dir.join(format!("draw-{k}"));
+        std::fs::create_dir_all(&ddir).with_context(|| format!("cannot create {}", ddir.display()))?;
+        eprintln!("experiment paper: draw {} of {}, bounding from {:.3} s", k + 1, args.draws, draw.stand);
+        summaries.push(paper_engines(&draw, base, &ddir)?);
+    }
+    let spread = spread_json(&summaries, tick_s)?;
+    std::fs::write(dir.join("spread.json"), serde_json::to_string_pretty(&spread)? + "\n")?;
+    let md = spread_md(&spread);
+    std::fs::write(dir.join("spread.md"), &md)?;
+    print!("{md}");
+    Ok(spread)
+}
+
+/// Each engine's template figures of a summary (one engine's, or both engines').
+fn templates_by_engine(summary: &Value) -> Result<Vec<(String, &serde_json::Map<String, Value>)>> {
+    fn one(s: &Value) -> Result<&serde_json::Map<String, Value>> {
+        s["templates"].as_object().context("a summary without templates")
+    }
+    match summary.get("engines").and_then(Value::as_object) {
+        Some(engines) => engines.iter().map(|(e, s)| Ok((e.clone(), one(s)?))).collect(),
+        None => {
+            let engine = summary["settings"]["engine"].as_str().unwrap_or("bullet").to_string();
+            Ok(vec![(engine, one(summary)?)])
+        }
+    }
+}
+
+fn spread_json(summaries: &[Value], tick_s: f64) -> Result<Value> {
+    let per_draw = summaries.iter().map(templates_by_engine).collect::<Result<Vec<_>>>()?;
+    let mut engines = serde_json::Map::new();
+    for (i, (engine, _)) in per_draw[0].iter().enumerate() {
+        let draws: Vec<&serde_json::Map<String, Value>> = per_draw.iter().map(|d| d[i].1).collect();
+        engines.insert(engine.clone(), Value::Object(bound_stack::spread::of_templates(&draws)));
+    }
+    Ok(json!({
+        "draws": summaries.len(),
+        "later_start_per_draw_s": tick_s,
+        "command": summaries[0].pointer("/settings/command").or_else(|| summaries[0].pointer("/engines/bullet/settings/command")),
+        "engines": engines,
+    }))
+}
+
+/// The headline figures of `spread.md`: key, column, scale for display.
+const SPREAD_COLUMNS: [(&str, &str, f64); 7] = [
+    ("top_speed_mps", "tracked m/s", 1.0),
+    ("fell_at_s", "fell at s", 1.0),
+    ("joint_speed_p999_radps", "p99.9 rad/s", 1.0),
+    ("joint_speed_over_limit_share", "over the limit %", 100.0),
+    ("hip_rmse_front_m", "hips front cm", 100.0),
+    ("hip_rmse_rear_m", "hips rear cm", 100.0),
+    ("cot", "CoT", 1.0),
+];
+
+fn spread_md(spread: &Value) -> String {
+    let n = spread["draws"].as_u64().unwrap_or(0);
+    let mut md = format!(
+        "# Spread over {n} draws (each bounding one tick later; min / median / max)\n\n| engine | template | {} |\n|{}\n",
+        SPREAD_COLUMNS.map(|c| c.1).join(" | "),
+        "---|".repeat(SPREAD_COLUMNS.len() + 2)
+    );
+    for (engine, templates) in spread["engines"].as_object().into_iter().flatten() {
+        for (template, fields) in templates.as_object().into_iter().flatten() {
+            let cells = SPREAD_COLUMNS.map(|(key, _, scale)| spread_cell(&fields[key], key == "fell_at_s", n, scale));
+            md += &format!("| {engine} | {template} | {} |\n", cells.join(" | "));
+        }
+    }
+    md
+}
+
+/// "4.05 / 4.06 / 4.07"; for a fall, how many of the draws fell and when.
+fn spread_cell(s: &Value, fall: bool, draws: u64, scale: f64) -> String {
+    let at = |k: &str| s[k].as_f64().map(|v| v * scale);
+    let range = match (at("min"), at("median"), at("max")) {
+        (Some(a), Some(m), Some(b)) => format!("{a:.2} / {m:.2} / {b:.2}"),
+        _ => "-".into(),
+    };
+    match (fall, s["count"].as_u64()) {
+        (true, Some(0)) => format!("none of {draws}"),
+        (true, Some(c)) => format!("{c} of {draws}: {range}"),
+        _ => range,
+    }
 }
 
 /// The three templates in the engine of `cfg`: runs, summary (returned, and written with

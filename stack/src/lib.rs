@@ -17,6 +17,7 @@ pub mod push;
 mod record;
 mod scenario;
 pub mod scene;
+pub mod spread;
 mod stack;
 pub mod stance_torque;
 

@@ -156,3 +156,40 @@ fn the_a1_conditions_run_and_say_so() {
         assert!(rear["available"].as_f64().unwrap() < 33.5, "{t}: {rear}");
     }
 }
+
+/// `--draws`: the experiment again, each draw bounding one tick later, and the spread of
+/// every figure over the draws, each value the one its draw's summary holds.
+#[test]
+fn draws_run_the_experiment_again_one_tick_later_and_give_the_spread() {
+    let _machine = exclusive();
+    let dir = tempfile::tempdir().unwrap();
+    let json = dir.path().join("spread-copy.json");
+    let short = ["--engine", "mujoco", "--top", "1", "--ramp", "0.5", "--hold", "1", "--draws", "2"];
+    let out =
+        run_ok(bound().args(["experiment", "paper"]).args(short).arg("--out").arg(dir.path()).arg("--json").arg(&json));
+    let read = |p: &std::path::Path| -> serde_json::Value {
+        serde_json::from_str(&std::fs::read_to_string(p).unwrap_or_else(|e| panic!("{}: {e}", p.display()))).unwrap()
+    };
+    let spread = read(&dir.path().join("spread.json"));
+    assert_eq!(spread, read(&json), "--json holds the spread");
+    assert_eq!(spread["draws"], 2);
+    let draws: Vec<serde_json::Value> =
+        (0..2).map(|k| read(&dir.path().join(format!("draw-{k}/summary.json")))).collect();
+    assert!(draws[0]["settings"]["command"].as_str().unwrap().starts_with("stand 2 s"), "{}", draws[0]["settings"]);
+    assert!(draws[1]["settings"]["command"].as_str().unwrap().starts_with("stand 2.001 s"), "{}", draws[1]["settings"]);
+    for t in ["com", "lip", "slip"] {
+        for key in ["reached_mps", "joint_speed_p999_radps", "hip_rmse_front_m", "cot", "fell_at_s"] {
+            let s = &spread["engines"]["mujoco"][t][key];
+            let values: Vec<&serde_json::Value> = draws.iter().map(|d| &d["templates"][t][key]).collect();
+            assert_eq!(s["values"].as_array().unwrap().iter().collect::<Vec<_>>(), values, "{t}.{key}: {s}");
+            if let (Some(lo), Some(mid), Some(hi)) = (s["min"].as_f64(), s["median"].as_f64(), s["max"].as_f64()) {
+                assert!(lo <= mid && mid <= hi, "{t}.{key}: {s}");
+            }
+        }
+    }
+    let md = std::fs::read_to_string(dir.path().join("spread.md")).unwrap();
+    assert!(String::from_utf8_lossy(&out.stdout).contains(&md), "the spread is printed");
+    for t in ["com", "lip", "slip"] {
+        assert!(md.contains(&format!("| mujoco | {t} |")), "{md}");
+    }
+}
