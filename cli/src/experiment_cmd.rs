@@ -220,31 +220,28 @@ fn paper_draws(args: &PaperArgs, base: &bound_config::Config, dir: &Path) -> Res
     Ok(spread)
 }
 
-/// Each engine's template figures of a summary (one engine's, or both engines').
-fn templates_by_engine(summary: &Value) -> Result<Vec<(String, &serde_json::Map<String, Value>)>> {
-    fn one(s: &Value) -> Result<&serde_json::Map<String, Value>> {
-        s["templates"].as_object().context("a summary without templates")
-    }
+/// Each engine's summary in a summary of one engine or of both, by engine name.
+fn engine_summaries(summary: &Value) -> Vec<(String, &Value)> {
     match summary.get("engines").and_then(Value::as_object) {
-        Some(engines) => engines.iter().map(|(e, s)| Ok((e.clone(), one(s)?))).collect(),
-        None => {
-            let engine = summary["settings"]["engine"].as_str().unwrap_or("bullet").to_string();
-            Ok(vec![(engine, one(summary)?)])
-        }
+        Some(engines) => engines.iter().map(|(e, s)| (e.clone(), s)).collect(),
+        None => vec![(summary["settings"]["engine"].as_str().unwrap_or("bullet").to_string(), summary)],
     }
 }
 
 fn spread_json(summaries: &[Value], tick_s: f64) -> Result<Value> {
-    let per_draw = summaries.iter().map(templates_by_engine).collect::<Result<Vec<_>>>()?;
+    let per_draw: Vec<Vec<(String, &Value)>> = summaries.iter().map(engine_summaries).collect();
     let mut engines = serde_json::Map::new();
     for (i, (engine, _)) in per_draw[0].iter().enumerate() {
-        let draws: Vec<&serde_json::Map<String, Value>> = per_draw.iter().map(|d| d[i].1).collect();
+        let draws = per_draw
+            .iter()
+            .map(|d| d[i].1["templates"].as_object().context("a summary without templates"))
+            .collect::<Result<Vec<_>>>()?;
         engines.insert(engine.clone(), Value::Object(bound_stack::spread::of_templates(&draws)));
     }
     Ok(json!({
         "draws": summaries.len(),
         "later_start_per_draw_s": tick_s,
-        "command": summaries[0].pointer("/settings/command").or_else(|| summaries[0].pointer("/engines/bullet/settings/command")),
+        "command": per_draw[0][0].1["settings"]["command"],
         "engines": engines,
     }))
 }

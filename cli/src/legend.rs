@@ -9,7 +9,7 @@ const PAD_PX: u32 = 10;
 const CHAR_PX: f64 = 7.5;
 /// The swatch and the space around it before a label, px.
 const SWATCH_PX: u32 = 40;
-/// A legend taller than this share of the plot's height goes beside the plot.
+/// A legend taller or wider than this share of the plot goes beside it.
 const MAX_INSIDE_SHARE: f64 = 0.5;
 /// Samples taken along a line per plot width (or height) of its length.
 const SAMPLES_PER_SPAN: f64 = 200.0;
@@ -88,8 +88,8 @@ fn covers(corner: Corner, share: (f64, f64), p: Unit) -> bool {
 }
 
 /// Where the legend of `lines` (points, dotted) goes on a plotting area of `plot_px`
-/// showing `range`: beside the plot when it is taller than half the area, else in the
-/// corner it would hide the fewest line samples in.
+/// showing `range`: beside the plot when it is taller or wider than half the area, else in
+/// the corner it would hide the fewest line samples in.
 pub fn place(
     lines: &[(&[(f64, f64)], bool)],
     labels: &[&str],

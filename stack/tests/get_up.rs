@@ -55,7 +55,8 @@ fn outage(engine: Engine, overlay: &str, kill_s: f64) -> Outcome {
     let watchdog_ms: f64 = cfg.key("driver", "watchdog_ms").unwrap();
     let damping = A1Command { mode: A1Command::MODE_DAMPING, ..Default::default() };
     for i in 0..(RESTART_AFTER_S / TICK_S) as usize {
-        st.sim.step(if (i as f64) < watchdog_ms { &last } else { &damping });
+        let since_kill_ms = i as f64 * TICK_S * 1e3;
+        st.sim.step(if since_kill_ms < watchdog_ms { &last } else { &damping });
     }
     st.wbc = Wbc::new(WbcConfig::from_config(&cfg).unwrap(), Robot::a1());
     st.resync();

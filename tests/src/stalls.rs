@@ -173,7 +173,7 @@ mod tests {
         std::thread::sleep(Duration::from_millis(200));
         let r = probe.finish();
         // 200 ms of 1 ms sleeps: well over 50 wake-ups even on a busy machine.
-        assert!(r.wakeups > 50 && r.worst_ms >= 0.0, "{r:?}");
+        assert!(r.wakeups > 50, "{r:?}");
     }
 
     #[test]

@@ -82,6 +82,11 @@ pub fn tilt_rad(quat_wxyz: &[f32; 4]) -> f64 {
     r_zz.clamp(-1.0, 1.0).acos()
 }
 
+/// The IMU's angular rate, rad/s (the norm of `A1State.gyro`).
+fn gyro_radps(s: &A1State) -> f64 {
+    s.gyro.iter().map(|g| f64::from(*g).powi(2)).sum::<f64>().sqrt()
+}
+
 /// Why a get-up asked for now waits.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Hold {
@@ -110,8 +115,7 @@ pub struct RestWatch {
 impl RestWatch {
     /// Takes in one state.
     pub fn observe(&mut self, cfg: &GetUpConfig, s: &A1State) {
-        let gyro = s.gyro.iter().map(|g| f64::from(*g).powi(2)).sum::<f64>().sqrt();
-        let still = gyro < cfg.rest_gyro_radps && s.dq.iter().all(|d| f64::from(d.abs()) < cfg.rest_dq_radps);
+        let still = gyro_radps(s) < cfg.rest_gyro_radps && s.dq.iter().all(|d| f64::from(d.abs()) < cfg.rest_dq_radps);
         // A state from before the last (a new source) starts the watch again.
         let back = self.last_utime.is_some_and(|t| s.utime < t);
         self.last_utime = Some(s.utime);
@@ -150,10 +154,9 @@ pub enum Start {
 /// sits down); legs that need folding fold once the robot has been at rest for `rest_s`.
 pub fn start(cfg: &GetUpConfig, robot: &Robot, rest: &RestWatch, s: &A1State, q: &[f64; NUM_JOINTS]) -> Start {
     let tilt = tilt_rad(&s.quat);
-    let gyro = s.gyro.iter().map(|g| f64::from(*g).powi(2)).sum::<f64>().sqrt();
     if tilt > cfg.max_tilt_rad {
         Start::Wait(Hold::Tilted(tilt))
-    } else if gyro >= cfg.rest_gyro_radps {
+    } else if gyro_radps(s) >= cfg.rest_gyro_radps {
         Start::Wait(Hold::Moving)
     } else if !cfg.needs_fold(robot, q) {
         Start::StandUp
