@@ -6,7 +6,9 @@
 //! [`crate::gait`]) leaves the robot running below its command by a steady error.
 //! [`SpeedTrim`] integrates the error of the stride-averaged speed and adds it to the speed
 //! the templates and footholds are given, within `speed_trim_max_mps` of the command: an
-//! integral term over the proportional one of the body PD.
+//! integral term over the proportional one of the body PD. The command is averaged the same
+//! way as the speed before the two are compared, so that a ramp the robot follows (the average
+//! lagging it by a stride) does not read as a loss and wind the trim up into an overshoot.
 
 /// The speed loop's state: the stride-averaged forward speed and the trim added to the command.
 #[derive(Debug, Clone, PartialEq)]
@@ -21,17 +23,19 @@ pub struct SpeedTrim {
     /// Below this commanded speed the trim decays to zero instead of integrating, m/s.
     pub min_command_mps: f64,
     average_mps: Option<f64>,
+    average_command_mps: Option<f64>,
     trim_mps: f64,
 }
 
 impl SpeedTrim {
     pub fn new(gain_per_s: f64, max_mps: f64, average_s: f64, min_command_mps: f64) -> Self {
-        Self { gain_per_s, max_mps, average_s, min_command_mps, average_mps: None, trim_mps: 0.0 }
+        Self { gain_per_s, max_mps, average_s, min_command_mps, average_mps: None, average_command_mps: None, trim_mps: 0.0 }
     }
 
     /// Forgets the averaged speed and the trim (a gait starting over, standing).
     pub fn reset(&mut self) {
         self.average_mps = None;
+        self.average_command_mps = None;
         self.trim_mps = 0.0;
     }
 
@@ -48,20 +52,28 @@ impl SpeedTrim {
         }
         let dt_s = dt_s.max(0.0);
         let blend = (dt_s / self.average_s.max(dt_s)).min(1.0);
-        let average = match self.average_mps {
-            None => measured_mps,
-            Some(a) => a + blend * (measured_mps - a),
-        };
-        self.average_mps = Some(average);
+        let average = follow(&mut self.average_mps, measured_mps, blend);
+        let average_command = follow(&mut self.average_command_mps, command_mps, blend);
         if command_mps.abs() < self.min_command_mps {
             // Slowing down to a stop: let the trim go rather than hold it.
             self.trim_mps *= 1.0 - blend;
         } else {
-            self.trim_mps += self.gain_per_s * (command_mps - average) * dt_s;
+            self.trim_mps += self.gain_per_s * (average_command - average) * dt_s;
         }
         self.trim_mps = self.trim_mps.clamp(-self.max_mps, self.max_mps);
         command_mps + self.trim_mps
     }
+}
+
+/// One step of a first-order average toward `value` (`blend`: dt over the time constant); the
+/// first value starts it.
+fn follow(average: &mut Option<f64>, value: f64, blend: f64) -> f64 {
+    let next = match *average {
+        None => value,
+        Some(a) => a + blend * (value - a),
+    };
+    *average = Some(next);
+    next
 }
 
 #[cfg(test)]
@@ -89,6 +101,21 @@ mod tests {
         let tracked = run(&mut on, 3.0, 0.3, 20.0);
         assert!((tracked - 3.0).abs() < 0.01, "the loop makes it up: {tracked}");
         assert!((on.trim_mps() - 0.3).abs() < 0.01, "by trimming 0.3 m/s: {}", on.trim_mps());
+    }
+
+    #[test]
+    fn a_ramp_followed_exactly_builds_no_trim() {
+        // A robot at the command at every step, the command ramping at 0.25 m/s^2 to 3 m/s: the
+        // stride average lags the ramp by 0.065 m/s, which compared with the command itself
+        // would wind the trim up to its bound and overshoot at the top.
+        let mut on = SpeedTrim::new(0.5, 0.1, 0.26, 0.1);
+        let mut largest = 0.0_f64;
+        for k in 0..(12.0 / DT_S) as usize {
+            let command = (0.25 * k as f64 * DT_S).min(3.0);
+            on.step(command, command, DT_S);
+            largest = largest.max(on.trim_mps().abs());
+        }
+        assert!(largest < 1e-9, "trim {largest} m/s with no loss");
     }
 
     #[test]

@@ -472,9 +472,12 @@ fn the_speed_loop_gives_a_lagging_robot_more_than_its_command_but_not_com_drivin
     };
     let slip = UserCommand::TEMPLATE_SLIP;
     let on = "[planner]\nspeed_trim_gain_per_s = 0.5\nspeed_trim_max_mps = 0.4\n";
-    assert!((hip_speed_target("", slip) - 2.0).abs() < 1e-3, "off: the command");
+    let off = "[planner]\nspeed_trim_gain_per_s = 0.0\n";
+    assert!((hip_speed_target(off, slip) - 2.0).abs() < 1e-3, "off: the command");
     // 0.5 /s x 0.5 m/s x 2 s = 0.5 m/s, held to the 0.4 m/s bound.
     assert!((hip_speed_target(on, slip) - 2.4).abs() < 1e-3, "{}", hip_speed_target(on, slip));
+    // The defaults: the same gain, bounded at 0.1 m/s.
+    assert!((hip_speed_target("", slip) - 2.1).abs() < 1e-3, "{}", hip_speed_target("", slip));
     let com = UserCommand::TEMPLATE_COM;
-    assert!((hip_speed_target(on, com) - hip_speed_target("", com)).abs() < 1e-6, "CoM driving untrimmed");
+    assert!((hip_speed_target(on, com) - hip_speed_target(off, com)).abs() < 1e-6, "CoM driving untrimmed");
 }
