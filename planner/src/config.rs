@@ -116,6 +116,8 @@ pub struct PlannerConfig {
     pub pitch_reference: PitchReference,
     pub pitch_mean_scale: f64,
     pub pitch_amplitude_scale: f64,
+    /// The cosine's phase moved later by this, rad of the stride (0: the authors').
+    pub pitch_phase_shift_rad: f64,
     pub hip_height_with_pitch: HipHeightWithPitch,
     /// The share of the pitch mean's rise the named pairs' templates take (1: all of it).
     pub hip_rise_share: f64,
@@ -193,6 +195,9 @@ impl PlannerConfig {
         }
         if !(0.0..=1.0).contains(&p.hip_rise_share) {
             return Err(bad("hip_rise_share must be in [0, 1] (1: the whole rise)"));
+        }
+        if !p.pitch_phase_shift_rad.is_finite() {
+            return Err(bad("pitch_phase_shift_rad must be a finite number of radians (0: the authors' phase)"));
         }
         if !p.rear_foothold_back_m.is_finite() {
             return Err(bad("rear_foothold_back_m must be a finite number of metres"));

@@ -579,13 +579,12 @@ impl Planner {
             (Template::Com, _) => (UnitQuaternion::from_euler_angles(0.0, 0.0, yaw_des), false),
             (_, PitchReference::Free) => (UnitQuaternion::from_euler_angles(0.0, 0.0, yaw_des), true),
             (_, PitchReference::Cosine) => {
-                let theta = templates::cosine_pitch(
-                    v_com.x,
-                    t_now - self.front_touchdown_t,
-                    self.gait.period_s,
-                    c.pitch_mean_scale,
-                    c.pitch_amplitude_scale,
-                );
+                let shape = templates::PitchShape {
+                    mean_scale: c.pitch_mean_scale,
+                    amplitude_scale: c.pitch_amplitude_scale,
+                    phase_shift_rad: c.pitch_phase_shift_rad,
+                };
+                let theta = templates::cosine_pitch(v_com.x, t_now - self.front_touchdown_t, self.gait.period_s, shape);
                 (UnitQuaternion::from_euler_angles(0.0, theta, yaw_des), false)
             }
         };

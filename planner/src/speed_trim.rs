@@ -29,7 +29,15 @@ pub struct SpeedTrim {
 
 impl SpeedTrim {
     pub fn new(gain_per_s: f64, max_mps: f64, average_s: f64, min_command_mps: f64) -> Self {
-        Self { gain_per_s, max_mps, average_s, min_command_mps, average_mps: None, average_command_mps: None, trim_mps: 0.0 }
+        Self {
+            gain_per_s,
+            max_mps,
+            average_s,
+            min_command_mps,
+            average_mps: None,
+            average_command_mps: None,
+            trim_mps: 0.0,
+        }
     }
 
     /// Forgets the averaged speed and the trim (a gait starting over, standing).

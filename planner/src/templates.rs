@@ -156,11 +156,28 @@ pub fn hip_reference(
 /// The authors' cosine pitch reference (control.md), rad, `t_s` since the last front touchdown,
 /// its mean (nose-up, -0.05 v below 2 m/s, -0.1 - 0.01 (v - 2) above) scaled by `mean_scale`
 /// (1: the authors'; 0: the same cosine about level), its amplitude (0.05 + 0.015 v below
-/// 2 m/s, 0.08 + 0.03 (v - 2) above) by `amplitude_scale` (1: the authors'; 0: no oscillation).
-pub fn cosine_pitch(v_mps: f64, t_s: f64, period_s: f64, mean_scale: f64, amplitude_scale: f64) -> f64 {
+/// 2 m/s, 0.08 + 0.03 (v - 2) above) by `shape.amplitude_scale` (1: the authors'; 0: no
+/// oscillation), its phase moved later by `shape.phase_shift_rad` (0: the authors').
+pub fn cosine_pitch(v_mps: f64, t_s: f64, period_s: f64, shape: PitchShape) -> f64 {
     let w = std::f64::consts::TAU / period_s;
     let (mean, amplitude, lag) = cosine_pitch_terms(v_mps);
-    mean_scale * mean + amplitude_scale * amplitude * (w * t_s - lag).cos()
+    shape.mean_scale * mean + shape.amplitude_scale * amplitude * (w * t_s - lag - shape.phase_shift_rad).cos()
+}
+
+/// How the cosine pitch reference departs from the authors' (all three 1, 1, 0 for theirs).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PitchShape {
+    pub mean_scale: f64,
+    pub amplitude_scale: f64,
+    /// Rad of the stride, later.
+    pub phase_shift_rad: f64,
+}
+
+impl PitchShape {
+    /// The authors' reference times `mean_scale` and `amplitude_scale`, at their phase.
+    pub fn scaled(mean_scale: f64, amplitude_scale: f64) -> Self {
+        Self { mean_scale, amplitude_scale, phase_shift_rad: 0.0 }
+    }
 }
 
 /// The authors' cosine pitch reference's mean and amplitude, rad, and its lag behind the
@@ -235,7 +252,10 @@ mod tests {
     fn the_cosine_pitch_means_the_authors_offset_times_its_scale() {
         let mean = |v: f64, scale: f64| {
             let n = 1000;
-            (0..n).map(|k| cosine_pitch(v, 0.26 * k as f64 / n as f64, 0.26, scale, 1.0)).sum::<f64>() / n as f64
+            (0..n)
+                .map(|k| cosine_pitch(v, 0.26 * k as f64 / n as f64, 0.26, PitchShape::scaled(scale, 1.0)))
+                .sum::<f64>()
+                / n as f64
         };
         for (v, authors) in [(1.0, -0.05), (3.0, -0.11), (4.0, -0.12)] {
             assert!((mean(v, 1.0) - authors).abs() < 1e-9, "{v}: {}", mean(v, 1.0));
@@ -243,14 +263,33 @@ mod tests {
             assert!((mean(v, 0.5) - authors / 2.0).abs() < 1e-9);
         }
         // The oscillation itself is the authors' whatever the scale.
-        let swing = |scale: f64| cosine_pitch(3.0, 0.05, 0.26, scale, 1.0) - cosine_pitch(3.0, 0.0, 0.26, scale, 1.0);
+        let swing = |scale: f64| {
+            cosine_pitch(3.0, 0.05, 0.26, PitchShape::scaled(scale, 1.0))
+                - cosine_pitch(3.0, 0.0, 0.26, PitchShape::scaled(scale, 1.0))
+        };
         assert!((swing(1.0) - swing(0.0)).abs() < 1e-12);
         // The amplitude's scale: 0 leaves the mean alone, 0.5 halves the deviation from it.
         for t in [0.0, 0.05, 0.1, 0.2] {
             let mean_4 = -0.12;
-            assert!((cosine_pitch(4.0, t, 0.26, 1.0, 0.0) - mean_4).abs() < 1e-12);
-            let full = cosine_pitch(4.0, t, 0.26, 1.0, 1.0) - mean_4;
-            assert!((cosine_pitch(4.0, t, 0.26, 1.0, 0.5) - mean_4 - full / 2.0).abs() < 1e-12);
+            assert!((cosine_pitch(4.0, t, 0.26, PitchShape::scaled(1.0, 0.0)) - mean_4).abs() < 1e-12);
+            let full = cosine_pitch(4.0, t, 0.26, PitchShape::scaled(1.0, 1.0)) - mean_4;
+            assert!((cosine_pitch(4.0, t, 0.26, PitchShape::scaled(1.0, 0.5)) - mean_4 - full / 2.0).abs() < 1e-12);
+        }
+    }
+
+    #[test]
+    fn a_phase_shift_moves_the_cosine_later_by_that_much_of_the_stride() {
+        let authors = PitchShape::scaled(1.0, 1.0);
+        let quarter = PitchShape { phase_shift_rad: std::f64::consts::FRAC_PI_2, ..authors };
+        for t in [0.0, 0.03, 0.1, 0.2] {
+            // A quarter stride later: the shifted reference at t + T/4 is the authors' at t.
+            let later = cosine_pitch(4.0, t + 0.065, 0.26, quarter);
+            assert!((later - cosine_pitch(4.0, t, 0.26, authors)).abs() < 1e-12, "t {t}");
+            // Half a stride of shift mirrors the oscillation about the mean.
+            let half = PitchShape { phase_shift_rad: std::f64::consts::PI, ..authors };
+            let mean_4 = -0.12;
+            let mirrored = cosine_pitch(4.0, t, 0.26, half) - mean_4;
+            assert!((mirrored + (cosine_pitch(4.0, t, 0.26, authors) - mean_4)).abs() < 1e-12, "t {t}");
         }
     }
 
