@@ -325,7 +325,9 @@ impl Planner {
             let forward_mps = v_com.x * yaw.cos() + v_com.y * yaw.sin();
             self.gait.follow_speed(forward_mps, self.bound_start_utime.map(|_| dt));
             if template != Template::Com {
-                vx_cmd = self.speed_trim.step(vx_cmd, forward_mps, dt);
+                let commanded = vx_cmd;
+                vx_cmd = self.speed_trim.step(commanded, forward_mps, dt);
+                plan.vx_trim_mps = (vx_cmd - commanded) as f32;
             }
             let start = *self.bound_start_utime.get_or_insert(est.utime);
             let t = (est.utime - start) as f64 * 1e-6;

@@ -466,6 +466,9 @@ fn the_speed_loop_gives_a_lagging_robot_more_than_its_command_but_not_com_drivin
             let plan = planner.step(&e, &cmd);
             if let Some(i) = (0..4).find(|&i| plan.stance[i]) {
                 last = f64::from(plan.v_hip_des_world_mps[i][0]);
+                // LEG_PLAN says what the loop added: the stance hips run at command + trim.
+                let given = 2.0 + f64::from(plan.vx_trim_mps);
+                assert!((last - given).abs() < 1e-3, "hip {last} m/s against 2 + trim {}", plan.vx_trim_mps);
             }
         }
         last
