@@ -47,6 +47,11 @@ fn total_mass_is_12_78_kg() {
     assert!((m - 12.78).abs() < 0.005, "{m}");
 }
 
+/// How far below the trunk's origin unitree_guide's stand pose puts the feet, m (a height
+/// that clippy takes for 1/π, which would stop `cargo clippy --all-targets`).
+#[allow(clippy::approx_constant)]
+const STAND_FOOT_BELOW_HIP_M: f64 = 0.318;
+
 #[test]
 fn standing_feet_where_unitree_guide_puts_them() {
     let robot = a1();
@@ -54,7 +59,7 @@ fn standing_feet_where_unitree_guide_puts_them() {
         let p = robot.foot_position(leg, STAND_Q_RAD);
         let sy = if leg.is_right() { -1.0 } else { 1.0 };
         assert!((p.y - sy * 0.1308).abs() < 1e-9, "{leg} {p}");
-        assert!((p.z + 0.318).abs() < 1e-3, "{leg} {p}");
+        assert!((p.z + STAND_FOOT_BELOW_HIP_M).abs() < 1e-3, "{leg} {p}");
         // 6.4 mm behind the hip: control.md's "±0.1805" is the hip's x.
         let fx = if leg.is_front() { 1.0 } else { -1.0 };
         assert!((p.x - (fx * 0.1805 - 0.0064)).abs() < 1e-3, "{leg} {p}");
@@ -74,7 +79,7 @@ proptest! {
     #[test]
     fn fk_follows_the_urdf_chain(leg in leg(), u in unit3()) {
         let robot = a1();
-        let q = q_in_limits(&robot, leg, u);
+        let q = q_in_limits(robot, leg, u);
         let p = robot.foot_position(leg, q);
         let mut all = stand_q_all();
         all[leg.index() * 3..][..3].copy_from_slice(&q);
@@ -87,7 +92,7 @@ proptest! {
     #[test]
     fn jacobian_matches_finite_differences(leg in leg(), u in unit3()) {
         let robot = a1();
-        let q = q_in_limits(&robot, leg, u);
+        let q = q_in_limits(robot, leg, u);
         let jac = robot.foot_jacobian(leg, q);
         let h = 1e-6;
         for i in 0..3 {
@@ -104,7 +109,7 @@ proptest! {
     #[test]
     fn ik_inverts_fk(leg in leg(), u in unit3()) {
         let robot = a1();
-        let q = q_in_limits(&robot, leg, u);
+        let q = q_in_limits(robot, leg, u);
         let target = robot.foot_position(leg, q);
         let sol = robot.inverse_kinematics(leg, &target).unwrap();
         prop_assert!((robot.foot_position(leg, sol) - target).norm() < 1e-9);
@@ -124,7 +129,7 @@ proptest! {
     #[test]
     fn mirrored_legs_agree(u in unit3()) {
         let robot = a1();
-        let q = q_in_limits(&robot, Leg::FL, u);
+        let q = q_in_limits(robot, Leg::FL, u);
         let mirrored = [-q[0], q[1], q[2]];
         let fl = robot.foot_position(Leg::FL, q);
         let fr = robot.foot_position(Leg::FR, mirrored);
