@@ -15,7 +15,14 @@
 //! assert_eq!(A1Command::decode(&bytes).unwrap(), cmd);
 //! ```
 
-include!(concat!(env!("OUT_DIR"), "/types.rs"));
+// The generated code writes every field through one pattern, whatever its shape (`*&self.x`
+// for a scalar as for an array element, `&` before an already borrowed array), and writes
+// `Default` by hand for structs with constants; it is read by tests, not by people.
+#[allow(clippy::deref_addrof, clippy::needless_borrow, clippy::derivable_impls)]
+mod generated {
+    include!(concat!(env!("OUT_DIR"), "/types.rs"));
+}
+pub use generated::*;
 
 pub use lcm_codec::{DecodeError, EncodeError, Message, TypeInfo};
 

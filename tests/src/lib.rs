@@ -10,7 +10,9 @@ pub use bound_bus::isolation::require_private_netns;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
-/// Types generated from `../shared/testdata/lcm` (package `exlcm`).
+/// Types generated from `../shared/testdata/lcm` (package `exlcm`). The generator's patterns
+/// are allowed past clippy as in `bound_types`.
+#[allow(clippy::deref_addrof, clippy::needless_borrow, clippy::derivable_impls)]
 pub mod testdata {
     include!(concat!(env!("OUT_DIR"), "/testdata_types.rs"));
 }
