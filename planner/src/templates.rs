@@ -173,13 +173,6 @@ pub struct PitchShape {
     pub phase_shift_rad: f64,
 }
 
-impl PitchShape {
-    /// The authors' reference times `mean_scale` and `amplitude_scale`, at their phase.
-    pub fn scaled(mean_scale: f64, amplitude_scale: f64) -> Self {
-        Self { mean_scale, amplitude_scale, phase_shift_rad: 0.0 }
-    }
-}
-
 /// The authors' cosine pitch reference's mean and amplitude, rad, and its lag behind the
 /// front touchdown, rad of the stride, at `v_mps`.
 fn cosine_pitch_terms(v_mps: f64) -> (f64, f64, f64) {
@@ -202,6 +195,11 @@ pub fn pitch_mean_hip_rise_m(v_mps: f64, mean_scale: f64, x_body_m: f64) -> f64 
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The authors' reference times `mean_scale` and `amplitude_scale`, at their phase.
+    fn scaled(mean_scale: f64, amplitude_scale: f64) -> PitchShape {
+        PitchShape { mean_scale, amplitude_scale, phase_shift_rad: 0.0 }
+    }
 
     /// The closed form against a fine RK4 integration of eq 2.
     #[test]
@@ -252,9 +250,7 @@ mod tests {
     fn the_cosine_pitch_means_the_authors_offset_times_its_scale() {
         let mean = |v: f64, scale: f64| {
             let n = 1000;
-            (0..n)
-                .map(|k| cosine_pitch(v, 0.26 * k as f64 / n as f64, 0.26, PitchShape::scaled(scale, 1.0)))
-                .sum::<f64>()
+            (0..n).map(|k| cosine_pitch(v, 0.26 * k as f64 / n as f64, 0.26, scaled(scale, 1.0))).sum::<f64>()
                 / n as f64
         };
         for (v, authors) in [(1.0, -0.05), (3.0, -0.11), (4.0, -0.12)] {
@@ -264,22 +260,21 @@ mod tests {
         }
         // The oscillation itself is the authors' whatever the scale.
         let swing = |scale: f64| {
-            cosine_pitch(3.0, 0.05, 0.26, PitchShape::scaled(scale, 1.0))
-                - cosine_pitch(3.0, 0.0, 0.26, PitchShape::scaled(scale, 1.0))
+            cosine_pitch(3.0, 0.05, 0.26, scaled(scale, 1.0)) - cosine_pitch(3.0, 0.0, 0.26, scaled(scale, 1.0))
         };
         assert!((swing(1.0) - swing(0.0)).abs() < 1e-12);
         // The amplitude's scale: 0 leaves the mean alone, 0.5 halves the deviation from it.
         for t in [0.0, 0.05, 0.1, 0.2] {
             let mean_4 = -0.12;
-            assert!((cosine_pitch(4.0, t, 0.26, PitchShape::scaled(1.0, 0.0)) - mean_4).abs() < 1e-12);
-            let full = cosine_pitch(4.0, t, 0.26, PitchShape::scaled(1.0, 1.0)) - mean_4;
-            assert!((cosine_pitch(4.0, t, 0.26, PitchShape::scaled(1.0, 0.5)) - mean_4 - full / 2.0).abs() < 1e-12);
+            assert!((cosine_pitch(4.0, t, 0.26, scaled(1.0, 0.0)) - mean_4).abs() < 1e-12);
+            let full = cosine_pitch(4.0, t, 0.26, scaled(1.0, 1.0)) - mean_4;
+            assert!((cosine_pitch(4.0, t, 0.26, scaled(1.0, 0.5)) - mean_4 - full / 2.0).abs() < 1e-12);
         }
     }
 
     #[test]
     fn a_phase_shift_moves_the_cosine_later_by_that_much_of_the_stride() {
-        let authors = PitchShape::scaled(1.0, 1.0);
+        let authors = scaled(1.0, 1.0);
         let quarter = PitchShape { phase_shift_rad: std::f64::consts::FRAC_PI_2, ..authors };
         for t in [0.0, 0.03, 0.1, 0.2] {
             // A quarter stride later: the shifted reference at t + T/4 is the authors' at t.
