@@ -121,6 +121,11 @@ pub struct PlannerConfig {
     pub hip_height_with_pitch: HipHeightWithPitch,
     /// The share of the pitch mean's rise the named pairs' templates take (1: all of it).
     pub hip_rise_share: f64,
+    /// The templates whose hips rise with the pitch mean (LIP and SLIP; never CoM driving).
+    pub hip_rise_templates: Vec<crate::templates::Template>,
+    /// Each pair's rise only as far as a steady swing stays within the joints' velocity limit
+    /// ([`crate::hip_rise`]).
+    pub hip_rise_within_joint_limits: bool,
     pub late_stance_phase: f64,
     pub kp_pos_early: [f64; 3],
     pub kd_pos_early: [f64; 3],
@@ -193,6 +198,11 @@ impl PlannerConfig {
         if !(p.stance_sweep_max_m >= 0.0 && p.stance_min_s > 0.0 && p.gait_speed_rate_mps2 > 0.0) {
             return Err(bad("stance_sweep_max_m must be >= 0 (0: off), stance_min_s and gait_speed_rate_mps2 > 0"));
         }
+        if p.hip_rise_templates.contains(&crate::templates::Template::Com) {
+            return Err(bad(
+                "hip_rise_templates takes \"lip\" and \"slip\"; CoM driving keeps the authors' constant height",
+            ));
+        }
         if !(0.0..=1.0).contains(&p.hip_rise_share) {
             return Err(bad("hip_rise_share must be in [0, 1] (1: the whole rise)"));
         }
@@ -252,5 +262,22 @@ fn describe(v_mps: f64, max_mps: f64) -> String {
         format!("bound's top command is {max_mps:.1} m/s ([planner] max_speed_mps)")
     } else {
         format!("bound takes forward speeds from 0 to {max_mps:.1} m/s ([planner] max_speed_mps)")
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn with(overlay: &str) -> Result<PlannerConfig, bound_config::ConfigError> {
+        PlannerConfig::from_config(&bound_config::Config::defaults().overlaid(overlay, "test").unwrap())
+    }
+
+    #[test]
+    fn the_hip_rise_takes_lip_and_slip_but_not_com_driving() {
+        assert_eq!(with("[planner]\nhip_rise_templates = [\"lip\", \"slip\"]\n").unwrap().hip_rise_templates.len(), 2);
+        let err = with("[planner]\nhip_rise_templates = [\"com\"]\n").unwrap_err().to_string();
+        assert!(err.contains("hip_rise_templates") && err.contains("CoM driving"), "{err}");
+        assert!(with("[planner]\nhip_rise_templates = [\"trot\"]\n").is_err(), "an unknown template is an error");
     }
 }

@@ -77,6 +77,73 @@ impl Swing<'_> {
     }
 }
 
+/// A steady swing of `leg` at `speed_mps` over a level trunk whose hip stands `hip_height_m`
+/// above the ground: lift-off half a stance behind the hip, touchdown at the neutral foothold
+/// (half a stance ahead of where the hip will be), the foot at the stand pose's width. What
+/// the planner asks of a swing at that speed and height once the bound is steady.
+pub struct SteadySwing<'a> {
+    pub robot: &'a Robot,
+    pub leg: Leg,
+    pub speed_mps: f64,
+    pub hip_height_m: f64,
+    pub swing_s: f64,
+    pub stance_s: f64,
+    pub swing_height_m: f64,
+}
+
+impl SteadySwing<'_> {
+    /// The lowest predicted peak joint rate of this swing over the ramps up to `max_ramp`, rad/s.
+    pub fn lowest_peak_joint_speed(&self, max_ramp: f64) -> f64 {
+        let leg = self.robot.leg(self.leg);
+        let hip = leg.hip_position();
+        let foot_radius = self.robot.foot_radius_m(self.leg);
+        let width = leg.foot_position(bound_model::STAND_Q_RAD).y;
+        let under_hip = Vector3::new(hip.x, width, foot_radius);
+        let v = self.speed_mps;
+        let swing = Swing {
+            robot: self.robot,
+            leg: self.leg,
+            p_base_m: Vector3::new(0.0, 0.0, self.hip_height_m - hip.z),
+            r_base: Rotation3::identity(),
+            v_hip_mps: Vector3::new(v, 0.0, 0.0),
+            start_m: under_hip - Vector3::new(v * self.stance_s / 2.0, 0.0, 0.0),
+            end_m: under_hip + Vector3::new(v * (self.swing_s + self.stance_s / 2.0), 0.0, 0.0),
+            height_m: self.swing_height_m,
+            duration_s: self.swing_s,
+        };
+        RAMPS
+            .into_iter()
+            .chain(std::iter::once(max_ramp))
+            .filter(|&r| r <= max_ramp)
+            .map(|r| swing.peak_joint_speed(r))
+            .fold(f64::INFINITY, f64::min)
+    }
+}
+
+/// Bisection steps for [`largest_fraction_within`]: the fraction to 1/1024.
+const FRACTION_BISECTIONS: usize = 10;
+
+/// The largest fraction k in [0, 1] with `peak(k) <= limit`, for a `peak` that grows with k:
+/// 1 if the whole passes, 0 if none does (not even k = 0), else found by bisection.
+pub fn largest_fraction_within(limit: f64, peak: impl Fn(f64) -> f64) -> f64 {
+    if peak(1.0) <= limit {
+        return 1.0;
+    }
+    if peak(0.0) > limit {
+        return 0.0;
+    }
+    let (mut lo, mut hi) = (0.0, 1.0);
+    for _ in 0..FRACTION_BISECTIONS {
+        let mid = 0.5 * (lo + hi);
+        if peak(mid) <= limit {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    lo
+}
+
 /// Stance phases at which an ideal stance's joint rates are computed.
 const STANCE_SAMPLES: usize = 21;
 
@@ -212,6 +279,36 @@ mod tests {
         let robot = Robot::a1();
         let (ramp, peak) = swing_at(&robot, 1.0).ramp_within(0.5, 21.0);
         assert_eq!(ramp, 0.5, "within the limit already ({peak:.1} rad/s)");
+    }
+
+    #[test]
+    fn the_largest_fraction_within_a_limit_is_found_to_a_thousandth() {
+        // peak = 10 + 20 k passes 21 up to k = 0.55.
+        let k = largest_fraction_within(21.0, |k| 10.0 + 20.0 * k);
+        assert!(k <= 0.55 && k > 0.55 - 1e-3, "{k}");
+        assert_eq!(largest_fraction_within(40.0, |k| 10.0 + 20.0 * k), 1.0);
+        assert_eq!(largest_fraction_within(9.0, |k| 10.0 + 20.0 * k), 0.0);
+    }
+
+    #[test]
+    fn a_steady_swing_from_a_higher_hip_turns_faster_at_speed() {
+        let robot = Robot::a1();
+        let at = |v: f64, h: f64| {
+            SteadySwing {
+                robot: &robot,
+                leg: Leg::FR,
+                speed_mps: v,
+                hip_height_m: h,
+                swing_s: 0.156,
+                stance_s: 0.104,
+                swing_height_m: 0.08,
+            }
+            .lowest_peak_joint_speed(0.5)
+        };
+        let (low, high) = (at(4.0, 0.26), at(4.0, 0.29));
+        eprintln!("4 m/s front swing: {low:.1} rad/s from a 0.26 m hip, {high:.1} from 0.29 m");
+        assert!(low > 21.0 && high > low + 1.0, "{low:.1} {high:.1}");
+        assert!(at(2.0, 0.27) < 21.0);
     }
 
     fn grid(from: f64, to: f64, step: f64) -> Vec<f64> {

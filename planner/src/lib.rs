@@ -15,6 +15,7 @@ pub mod command_gate;
 pub mod config;
 pub mod deadman;
 pub mod gait;
+pub mod hip_rise;
 pub mod joint_speed;
 mod planner;
 pub mod process;

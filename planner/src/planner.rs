@@ -1,7 +1,8 @@
 //! The planner's step: `(state estimate, user command) -> leg plan`.
 
-use crate::config::{HipHeightWithPitch, InertiaSource, PitchReference, PlannerConfig, StanceGains};
+use crate::config::{InertiaSource, PitchReference, PlannerConfig, StanceGains};
 use crate::gait::{self, Gait, LegPhase};
+use crate::hip_rise::HipRise;
 use crate::qp::{FootTorques, ForceRequest, Qp, QpOutcome, QpSolver, QpWeights};
 use crate::speed_trim::SpeedTrim;
 use crate::swing;
@@ -103,6 +104,8 @@ pub struct Planner {
     robot: Robot,
     /// The forward speed loop of LIP and SLIP (`[planner] speed_trim_gain_per_s`).
     speed_trim: SpeedTrim,
+    /// The hip templates' rise with the pitch mean (`[planner] hip_height_with_pitch`).
+    hip_rise: HipRise,
     f_prev: [Vector3<f64>; 4],
     yaw_des: Option<f64>,
     last_utime: Option<i64>,
@@ -194,8 +197,12 @@ impl Planner {
         let gate = crate::CommandGate::new(crate::CommandLimits::from_config(&cfg));
         let speed_trim =
             SpeedTrim::new(cfg.speed_trim_gain_per_s, cfg.speed_trim_max_mps, cfg.period_s, SPEED_TRIM_MIN_COMMAND_MPS);
+        let model = BodyModel::from_robot(robot, &cfg);
+        let hip_ahead_of_com_m =
+            PAIRS.map(|pair| (model.hips_body_m[pair[0]].x + model.hips_body_m[pair[1]].x) / 2.0 - model.com_body_m.x);
+        let hip_rise = HipRise::new(hip_ahead_of_com_m);
         Planner {
-            model: BodyModel::from_robot(robot, &cfg),
+            model,
             gait: Gait::bounding(&cfg),
             gravity: cfg.gravity_mps2,
             cfg,
@@ -209,6 +216,7 @@ impl Planner {
             swing_ramp: [None; 4],
             robot: robot.clone(),
             speed_trim,
+            hip_rise,
             f_prev: [Vector3::zeros(); 4],
             yaw_des: None,
             last_utime: None,
@@ -324,6 +332,7 @@ impl Planner {
         let (scheduled, phases): ([LegPhase; 4], [LegPhase; 4]) = if bounding {
             let forward_mps = v_com.x * yaw.cos() + v_com.y * yaw.sin();
             self.gait.follow_speed(forward_mps, self.bound_start_utime.map(|_| dt));
+            self.hip_rise.update(&self.cfg, &self.robot, &self.gait, template);
             if template != Template::Com {
                 let commanded = vx_cmd;
                 vx_cmd = self.speed_trim.step(commanded, forward_mps, dt);
@@ -573,7 +582,7 @@ impl Planner {
             if self.touchdown[pi].is_some() { (t_now - self.touchdown_t[pi]).max(0.0) } else { t_s };
         let when = StanceTime { since_touchdown_s, scheduled_s: t_s, stance_s: self.gait.stance_s(pi) };
         let href = templates::hip_reference(c, template, &td, when, v_cmd.x, v_com.x, hip_now.x, self.gravity);
-        let z_des_m = href.z_m + self.pitched_hip_rise_m(template, pi, v_com.x);
+        let z_des_m = href.z_m + self.hip_rise.rise_m(c, template, pi, v_com.x);
         let hip_des =
             Vector3::new(href.x_m, hip_now.y + (v_cmd.y * t_s).clamp(-c.lateral_clamp_m, c.lateral_clamp_m), z_des_m);
         let hip_vdes = Vector3::new(href.vx_mps, v_cmd.y, href.vz_mps);
@@ -634,24 +643,6 @@ impl Planner {
             kd_rot,
             a_ff_world_mps2,
         })
-    }
-
-    /// How far pair `pi`'s hip template rises (front) or sinks (rear) to where the cosine pitch
-    /// reference's mean puts those hips (`[planner] hip_height_with_pitch`), m.
-    fn pitched_hip_rise_m(&self, template: Template, pi: usize, v_mps: f64) -> f64 {
-        let c = &self.cfg;
-        let raised = match c.hip_height_with_pitch {
-            HipHeightWithPitch::Off => false,
-            HipHeightWithPitch::Front => pi == 0,
-            HipHeightWithPitch::Both => true,
-        };
-        if !raised || template == Template::Com || c.pitch_reference != PitchReference::Cosine {
-            return 0.0;
-        }
-        let pair = &PAIRS[pi];
-        let hips_body = (self.model.hips_body_m[pair[0]] + self.model.hips_body_m[pair[1]]) / 2.0;
-        c.hip_rise_share
-            * templates::pitch_mean_hip_rise_m(v_mps, c.pitch_mean_scale, hips_body.x - self.model.com_body_m.x)
     }
 
     /// Desired linear and angular accelerations, clamped (control.md).

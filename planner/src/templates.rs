@@ -3,7 +3,8 @@
 use crate::config::{LipVariant, PlannerConfig};
 
 /// Which template drives the stance hips (the `user_command_t.TEMPLATE_*` values).
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Deserialize)]
+#[serde(rename_all = "lowercase")]
 pub enum Template {
     Com,
     Lip,
@@ -83,6 +84,16 @@ pub fn slip_height(cfg: &PlannerConfig, v_mps: f64, t_s: f64, stance_s: f64) -> 
     let amp = cfg.slip_amp_m + cfg.slip_amp_per_mps * v_mps;
     let w = std::f64::consts::PI / stance_s;
     (-amp * (w * t_s).sin() + cfg.slip_z0_m + cfg.slip_z0_per_mps * v_mps, -amp * w * (w * t_s).cos())
+}
+
+/// The hip's height in `template`'s reference at lift-off, m (LIP and CoM driving hold
+/// theirs; SLIP's returns to its eq 3 offset at the stance's end).
+pub fn liftoff_hip_height_m(cfg: &PlannerConfig, template: Template, v_mps: f64, stance_s: f64) -> f64 {
+    match template {
+        Template::Com => cfg.com_hip_height_m,
+        Template::Lip => cfg.lip_height_m,
+        Template::Slip => slip_height(cfg, v_mps, stance_s, stance_s).0,
+    }
 }
 
 /// The vertical acceleration beside the body PD that carries the trunk through the flights,

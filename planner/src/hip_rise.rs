@@ -1,0 +1,148 @@
+//! The hip templates moved to where the cosine pitch reference's mean puts the hips
+//! (`[planner] hip_height_with_pitch`), as far as the swings stay within the joints'
+//! velocity limit (`[planner] hip_rise_within_joint_limits`).
+//!
+//! With the authors' nose-up mean the front hips sit above the CoM, and a front template
+//! at the rear's height asks for a pose the pitch reference does not allow (issue 15: the
+//! front hips 2.3 cm off at 3 m/s). Raising the front template fixes that, but a higher
+//! front hip stretches the front legs, and their swings then turn the joints faster: at
+//! 4 m/s, where no swing profile keeps the joints within 21 rad/s already, the rise made the
+//! front calves the fastest joints. So the planner gives each pair the largest share of
+//! its rise for which a steady swing at the gait's speed ([`SteadySwing`]) stays within
+//! the limit, and none where that swing passes it even without a rise.
+
+use crate::config::{HipHeightWithPitch, PitchReference, PlannerConfig};
+use crate::gait::Gait;
+use crate::joint_speed::{largest_fraction_within, SteadySwing};
+use crate::templates::{self, Template};
+use bound_model::{Leg, Robot};
+
+/// The gate is worked out again when the gait's speed has moved this far, m/s.
+const GATE_SPEED_STEP_MPS: f64 = 0.01;
+
+/// A leg standing for each pair in the steady-swing prediction (the pairs are symmetric).
+const PAIR_LEGS: [Leg; 2] = [Leg::FR, Leg::RR];
+
+/// The pitch mean's rise of each pair's hip template, and how much of it the joints allow.
+#[derive(Debug, Clone)]
+pub struct HipRise {
+    /// Each pair's hips ahead of the CoM, body frame, m (front, rear).
+    hip_ahead_of_com_m: [f64; 2],
+    /// The template and gait speed the fractions were worked out for.
+    gated_for: Option<(Template, f64)>,
+    /// The share of each pair's rise the joints allow, 0..1.
+    fraction: [f64; 2],
+}
+
+impl HipRise {
+    pub fn new(hip_ahead_of_com_m: [f64; 2]) -> HipRise {
+        HipRise { hip_ahead_of_com_m, gated_for: None, fraction: [1.0; 2] }
+    }
+
+    /// Pair `pi`'s template rise (front, > 0) or sinking (rear, < 0) at forward speed
+    /// `v_mps`, with the share the joints allow, m.
+    pub fn rise_m(&self, cfg: &PlannerConfig, template: Template, pi: usize, v_mps: f64) -> f64 {
+        self.fraction[pi] * full_rise_m(cfg, template, pi, v_mps, self.hip_ahead_of_com_m[pi])
+    }
+
+    /// The share of each pair's rise the joints allow at the gait's speed (1 without
+    /// `hip_rise_within_joint_limits`).
+    pub fn fraction(&self) -> [f64; 2] {
+        self.fraction
+    }
+
+    /// Works the shares out for `template` at the gait's speed, if it has moved.
+    pub fn update(&mut self, cfg: &PlannerConfig, robot: &Robot, gait: &Gait, template: Template) {
+        let speed = gait.speed_mps();
+        let fresh = self.gated_for.is_some_and(|(t, v)| t == template && (v - speed).abs() < GATE_SPEED_STEP_MPS);
+        if fresh {
+            return;
+        }
+        self.gated_for = Some((template, speed));
+        for (pi, leg) in PAIR_LEGS.into_iter().enumerate() {
+            let full = full_rise_m(cfg, template, pi, speed, self.hip_ahead_of_com_m[pi]);
+            self.fraction[pi] = if !cfg.hip_rise_within_joint_limits || full == 0.0 {
+                1.0
+            } else {
+                fraction_within_limit(cfg, robot, gait, template, pi, leg, full)
+            };
+        }
+    }
+}
+
+/// The largest share of pair `pi`'s rise `full_m` for which a steady swing of `leg` at the
+/// gait's speed stays within the leg's velocity limit (times `swing_joint_speed_margin`).
+fn fraction_within_limit(
+    cfg: &PlannerConfig,
+    robot: &Robot,
+    gait: &Gait,
+    template: Template,
+    pi: usize,
+    leg: Leg,
+    full_m: f64,
+) -> f64 {
+    let speed = gait.speed_mps();
+    let limit = robot.leg_velocity_limit_radps(leg) * cfg.swing_joint_speed_margin;
+    let base_height = templates::liftoff_hip_height_m(cfg, template, speed, gait.stance_s(pi));
+    let swing = |k: f64| SteadySwing {
+        robot,
+        leg,
+        speed_mps: speed,
+        hip_height_m: base_height + k * full_m,
+        swing_s: gait.swing_s(pi),
+        stance_s: gait.stance_s(pi),
+        swing_height_m: cfg.swing_height_m,
+    };
+    largest_fraction_within(limit, |k| swing(k).lowest_peak_joint_speed(cfg.swing_ramp))
+}
+
+/// The whole rise of pair `pi` (hips `x_ahead_m` ahead of the CoM) that the configuration
+/// asks for, m: 0 for pairs and templates it leaves alone (CoM driving always), and without
+/// the cosine pitch.
+fn full_rise_m(cfg: &PlannerConfig, template: Template, pi: usize, v_mps: f64, x_ahead_m: f64) -> f64 {
+    let raised = match cfg.hip_height_with_pitch {
+        HipHeightWithPitch::Off => false,
+        HipHeightWithPitch::Front => pi == 0,
+        HipHeightWithPitch::Both => true,
+    };
+    if !raised || !cfg.hip_rise_templates.contains(&template) || cfg.pitch_reference != PitchReference::Cosine {
+        return 0.0;
+    }
+    cfg.hip_rise_share * templates::pitch_mean_hip_rise_m(v_mps, cfg.pitch_mean_scale, x_ahead_m)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const HIPS_AHEAD_M: [f64; 2] = [0.18, -0.18];
+
+    fn front_raised() -> PlannerConfig {
+        PlannerConfig { hip_height_with_pitch: HipHeightWithPitch::Front, ..PlannerConfig::defaults() }
+    }
+
+    /// The shares at gait speed `v`.
+    fn fractions(cfg: &PlannerConfig, v: f64) -> [f64; 2] {
+        let mut gait = Gait::bounding(cfg);
+        gait.follow_speed(v, None);
+        let mut rise = HipRise::new(HIPS_AHEAD_M);
+        rise.update(cfg, &Robot::a1(), &gait, Template::Slip);
+        rise.fraction()
+    }
+
+    #[test]
+    fn the_front_rises_fully_at_3_mps_and_not_at_4() {
+        let cfg = front_raised();
+        let mut last = 1.0;
+        for k in 0..=30 {
+            let v = 2.5 + 0.05 * k as f64;
+            let [front, rear] = fractions(&cfg, v);
+            eprintln!("{v:.2} m/s: front share {front:.3}");
+            assert_eq!(rear, 1.0, "no rear rise asked, nothing to gate");
+            assert!(front <= last + 1e-9, "{v:.2} m/s: {front} after {last}");
+            last = front;
+        }
+        assert_eq!(fractions(&cfg, 3.0)[0], 1.0);
+        assert_eq!(fractions(&cfg, 4.0)[0], 0.0);
+    }
+}
