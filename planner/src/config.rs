@@ -84,6 +84,7 @@ pub struct PlannerConfig {
     pub rear_duty: f64,
     pub offsets: [f64; 4],
     pub stance_sweep_max_m: f64,
+    pub rear_stance_sweep_max_m: f64,
     pub stance_min_s: f64,
     pub gait_speed_rate_mps2: f64,
     /// The forward speed loop ([`crate::speed_trim`]): integral gain, 1/s (0: off), and bound, m/s.
@@ -195,8 +196,12 @@ impl PlannerConfig {
         if !(p.qp_torque_fraction > 0.0 && p.qp_torque_fraction <= 1.0) {
             return Err(bad("qp_torque_fraction must be in (0, 1]"));
         }
-        if !(p.stance_sweep_max_m >= 0.0 && p.stance_min_s > 0.0 && p.gait_speed_rate_mps2 > 0.0) {
-            return Err(bad("stance_sweep_max_m must be >= 0 (0: off), stance_min_s and gait_speed_rate_mps2 > 0"));
+        if !(p.stance_sweep_max_m >= 0.0
+            && p.rear_stance_sweep_max_m >= 0.0
+            && p.stance_min_s > 0.0
+            && p.gait_speed_rate_mps2 > 0.0)
+        {
+            return Err(bad("stance_sweep_max_m and rear_stance_sweep_max_m must be >= 0 (0: off), stance_min_s and gait_speed_rate_mps2 > 0"));
         }
         if p.hip_rise_templates.contains(&crate::templates::Template::Com) {
             return Err(bad(

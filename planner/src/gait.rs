@@ -23,6 +23,8 @@ pub struct Gait {
     pub offsets: [f64; 4],
     /// The longest hip travel over a stance foot, m; 0: the stance never shortens.
     pub stance_sweep_max_m: f64,
+    /// The same for the rear pair alone, m; 0: as `stance_sweep_max_m`.
+    pub rear_stance_sweep_max_m: f64,
     /// The shortest stance, s.
     pub stance_min_s: f64,
     /// How fast the gait's speed follows the measured speed, m/s².
@@ -52,6 +54,7 @@ impl Gait {
             rear_duty: cfg.rear_duty,
             offsets: cfg.offsets,
             stance_sweep_max_m: cfg.stance_sweep_max_m,
+            rear_stance_sweep_max_m: cfg.rear_stance_sweep_max_m,
             stance_min_s: cfg.stance_min_s,
             speed_rate_mps2: cfg.gait_speed_rate_mps2,
             speed_mps: 0.0,
@@ -86,12 +89,22 @@ impl Gait {
         }
     }
 
+    /// The longest hip travel over a stance foot of pair `pair`, m (0: no limit).
+    pub fn pair_sweep_max_m(&self, pair: usize) -> f64 {
+        if pair == 1 && self.rear_stance_sweep_max_m > 0.0 {
+            self.rear_stance_sweep_max_m
+        } else {
+            self.stance_sweep_max_m
+        }
+    }
+
     /// The stance duration of pair `pair` (0 front, 1 rear) at `speed_mps`, s.
     pub fn stance_s_at(&self, pair: usize, speed_mps: f64) -> f64 {
         let nominal = self.period_s * self.pair_duty(pair);
         let v = speed_mps.abs();
-        if self.stance_sweep_max_m > 0.0 && v * nominal > self.stance_sweep_max_m {
-            (self.stance_sweep_max_m / v).clamp(self.stance_min_s.min(nominal), nominal)
+        let sweep_max = self.pair_sweep_max_m(pair);
+        if sweep_max > 0.0 && v * nominal > sweep_max {
+            (sweep_max / v).clamp(self.stance_min_s.min(nominal), nominal)
         } else {
             nominal
         }
@@ -257,6 +270,12 @@ mod tests {
         let capped = Gait { stance_sweep_max_m: 0.3, ..g };
         assert!((capped.stance_s_at(1, 3.0) - 0.1).abs() < 1e-12, "{}", capped.stance_s_at(1, 3.0));
         assert!((capped.stance_s_at(0, 3.0) - 0.091).abs() < 1e-12, "the front's 0.091 s sweeps 0.27 m: kept");
+        // A cap on the rear alone leaves the front's stance.
+        let rear_capped = Gait { rear_stance_sweep_max_m: 0.3, ..g };
+        assert!((rear_capped.stance_s_at(1, 3.0) - 0.1).abs() < 1e-12);
+        assert!((rear_capped.stance_s_at(0, 4.0) - 0.091).abs() < 1e-12, "the front uncapped at 4 m/s");
+        let both = Gait { rear_stance_sweep_max_m: 0.35, ..capped };
+        assert!((both.stance_s_at(0, 4.0) - 0.075).abs() < 1e-12 && (both.stance_s_at(1, 4.0) - 0.0875).abs() < 1e-12);
     }
 
     #[test]
