@@ -59,6 +59,62 @@ enum ModelAction {
         #[arg(long)]
         json: bool,
     },
+    /// How far the planner raises each pair's hip template with the cosine pitch's mean at
+    /// each steady speed (`[planner] hip_height_with_pitch`), and the share of it the joints
+    /// allow (`hip_rise_within_joint_limits`: a steady swing within the URDF's velocity
+    /// limit; bound_planner::hip_rise).
+    HipRise {
+        /// Hip template: lip or slip (CoM driving never rises).
+        #[arg(long, default_value = "slip", value_parser = ["lip", "slip"])]
+        template: String,
+        /// Forward speeds, m/s.
+        #[arg(long, num_args = 1.., default_values_t = [1.0, 2.0, 3.0, 3.5, 3.55, 3.6, 3.65, 3.7, 4.0], value_parser = crate::arg_checks::finite)]
+        speed: Vec<f64>,
+        /// Settings over config/bound.toml.
+        #[arg(long, value_name = "FILE")]
+        config: Option<PathBuf>,
+        #[arg(long)]
+        json: bool,
+    },
+}
+
+fn hip_rise_table(
+    robot: &Robot,
+    template: &str,
+    speeds: &[f64],
+    config: Option<&std::path::Path>,
+    json_out: bool,
+) -> Result<()> {
+    use bound_planner::templates::Template;
+    let cfg = bound_planner::PlannerConfig::from_config(&bound_config::Config::load(config)?)?;
+    let template = if template == "lip" { Template::Lip } else { Template::Slip };
+    let mut rise = bound_planner::hip_rise::HipRise::for_body(&bound_planner::BodyModel::from_robot(robot, &cfg));
+    let mut rows = Vec::new();
+    if !json_out {
+        println!("{}: hip template rise with the pitch's mean, front / rear", template.name());
+        println!("  speed m/s  whole rise cm  share allowed  rise cm");
+    }
+    for &v in speeds {
+        let pairs: Vec<(f64, f64)> = (0..2).map(|pi| rise.at_steady_speed(&cfg, robot, template, pi, v)).collect();
+        if json_out {
+            let pair =
+                |(full, share): (f64, f64)| json!({ "whole_rise_m": full, "share": share, "rise_m": full * share });
+            rows.push(json!({ "speed_mps": v, "front": pair(pairs[0]), "rear": pair(pairs[1]) }));
+        } else {
+            let [(ff, fs), (rf, rs)] = [pairs[0], pairs[1]];
+            println!(
+                "  {v:9.2}  {:+5.2} / {:+5.2}  {fs:5.3} / {rs:5.3}  {:+5.2} / {:+5.2}",
+                ff * 100.0,
+                rf * 100.0,
+                ff * fs * 100.0,
+                rf * rs * 100.0
+            );
+        }
+    }
+    if json_out {
+        println!("{}", json!({ "template": template.name(), "speeds": rows }));
+    }
+    Ok(())
 }
 
 fn stance_table(robot: &Robot, leg: Leg, speeds: &[f64], stances: &[f64], json_out: bool) -> Result<()> {
@@ -160,6 +216,12 @@ pub fn run(args: ModelArgs) -> Result<()> {
                 anyhow::bail!("--stance-s {bad}: a stance time must be > 0 s");
             }
             stance_table(&robot, leg, &speed, &stance_s, json)?;
+        }
+        Some(ModelAction::HipRise { template, speed, config, json }) => {
+            if let Some(bad) = speed.iter().find(|&&v| v < 0.0) {
+                anyhow::bail!("--speed {bad}: a forward speed must be >= 0 m/s");
+            }
+            hip_rise_table(&robot, &template, &speed, config.as_deref(), json)?;
         }
         Some(ModelAction::Ik { leg, p, json }) => {
             let q = robot.inverse_kinematics(leg, &Vector3::new(p[0], p[1], p[2]))?;

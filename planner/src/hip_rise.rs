@@ -15,6 +15,7 @@ use crate::config::{HipHeightWithPitch, PitchReference, PlannerConfig};
 use crate::gait::Gait;
 use crate::joint_speed::{largest_fraction_within, SteadySwing};
 use crate::templates::{self, Template};
+use crate::BodyModel;
 use bound_model::{Leg, Robot};
 
 /// The gate is worked out again when the gait's speed has moved this far, m/s.
@@ -37,6 +38,28 @@ pub struct HipRise {
 impl HipRise {
     pub fn new(hip_ahead_of_com_m: [f64; 2]) -> HipRise {
         HipRise { hip_ahead_of_com_m, gated_for: None, fraction: [1.0; 2] }
+    }
+
+    /// For the trunk of `model`: each pair's hips (FR and FL, RR and RL) ahead of its CoM.
+    pub fn for_body(model: &BodyModel) -> HipRise {
+        let ahead = |a: usize, b: usize| (model.hips_body_m[a].x + model.hips_body_m[b].x) / 2.0 - model.com_body_m.x;
+        HipRise::new([ahead(0, 1), ahead(2, 3)])
+    }
+
+    /// What the configuration makes of pair `pi` at a steady gait speed `v_mps`:
+    /// (the whole rise m, the share the joints allow).
+    pub fn at_steady_speed(
+        &mut self,
+        cfg: &PlannerConfig,
+        robot: &Robot,
+        template: Template,
+        pi: usize,
+        v_mps: f64,
+    ) -> (f64, f64) {
+        let mut gait = Gait::bounding(cfg);
+        gait.follow_speed(v_mps, None);
+        self.update(cfg, robot, &gait, template);
+        (full_rise_m(cfg, template, pi, v_mps, self.hip_ahead_of_com_m[pi]), self.fraction[pi])
     }
 
     /// Pair `pi`'s template rise (front, > 0) or sinking (rear, < 0) at forward speed
@@ -115,34 +138,42 @@ fn full_rise_m(cfg: &PlannerConfig, template: Template, pi: usize, v_mps: f64, x
 mod tests {
     use super::*;
 
-    const HIPS_AHEAD_M: [f64; 2] = [0.18, -0.18];
-
-    fn front_raised() -> PlannerConfig {
-        PlannerConfig { hip_height_with_pitch: HipHeightWithPitch::Front, ..PlannerConfig::defaults() }
-    }
-
-    /// The shares at gait speed `v`.
-    fn fractions(cfg: &PlannerConfig, v: f64) -> [f64; 2] {
-        let mut gait = Gait::bounding(cfg);
-        gait.follow_speed(v, None);
-        let mut rise = HipRise::new(HIPS_AHEAD_M);
-        rise.update(cfg, &Robot::a1(), &gait, Template::Slip);
-        rise.fraction()
-    }
-
     #[test]
     fn the_front_rises_fully_at_3_mps_and_not_at_4() {
-        let cfg = front_raised();
+        let cfg = PlannerConfig::defaults();
+        assert_eq!(cfg.hip_height_with_pitch, HipHeightWithPitch::Front, "the default");
+        let robot = Robot::a1();
+        let mut rise = HipRise::for_body(&BodyModel::from_robot(&robot, &cfg));
+        let mut at = |v: f64| [0, 1].map(|pi| rise.at_steady_speed(&cfg, &robot, Template::Slip, pi, v));
         let mut last = 1.0;
         for k in 0..=30 {
             let v = 2.5 + 0.05 * k as f64;
-            let [front, rear] = fractions(&cfg, v);
-            eprintln!("{v:.2} m/s: front share {front:.3}");
-            assert_eq!(rear, 1.0, "no rear rise asked, nothing to gate");
+            let [(whole, front), (rear_whole, rear)] = at(v);
+            eprintln!("{v:.2} m/s: front share {front:.3} of {:.2} cm", whole * 100.0);
+            assert!(whole > 0.015 && whole < 0.025, "{v:.2} m/s: the mean lifts the front hips {whole} m");
+            assert_eq!((rear_whole, rear), (0.0, 1.0), "no rear rise asked, nothing to gate");
             assert!(front <= last + 1e-9, "{v:.2} m/s: {front} after {last}");
             last = front;
         }
-        assert_eq!(fractions(&cfg, 3.0)[0], 1.0);
-        assert_eq!(fractions(&cfg, 4.0)[0], 0.0);
+        assert_eq!(at(3.0)[0].1, 1.0);
+        assert_eq!(at(4.0)[0].1, 0.0);
+        // CoM driving never rises; LIP is left out by default.
+        assert_eq!(at_template(&cfg, &robot, Template::Com, 3.0), 0.0);
+        assert_eq!(at_template(&cfg, &robot, Template::Lip, 3.0), 0.0);
+    }
+
+    #[test]
+    fn without_the_gate_the_whole_rise_is_taken_at_any_speed() {
+        let cfg = PlannerConfig { hip_rise_within_joint_limits: false, ..PlannerConfig::defaults() };
+        let robot = Robot::a1();
+        let mut rise = HipRise::for_body(&BodyModel::from_robot(&robot, &cfg));
+        assert_eq!(rise.at_steady_speed(&cfg, &robot, Template::Slip, 0, 4.0).1, 1.0);
+    }
+
+    /// The front pair's rise in metres for `template` at `v`.
+    fn at_template(cfg: &PlannerConfig, robot: &Robot, template: Template, v: f64) -> f64 {
+        let mut rise = HipRise::for_body(&BodyModel::from_robot(robot, cfg));
+        let (whole, share) = rise.at_steady_speed(cfg, robot, template, 0, v);
+        whole * share
     }
 }

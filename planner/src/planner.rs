@@ -198,9 +198,7 @@ impl Planner {
         let speed_trim =
             SpeedTrim::new(cfg.speed_trim_gain_per_s, cfg.speed_trim_max_mps, cfg.period_s, SPEED_TRIM_MIN_COMMAND_MPS);
         let model = BodyModel::from_robot(robot, &cfg);
-        let hip_ahead_of_com_m =
-            PAIRS.map(|pair| (model.hips_body_m[pair[0]].x + model.hips_body_m[pair[1]].x) / 2.0 - model.com_body_m.x);
-        let hip_rise = HipRise::new(hip_ahead_of_com_m);
+        let hip_rise = HipRise::for_body(&model);
         Planner {
             model,
             gait: Gait::bounding(&cfg),

@@ -90,3 +90,22 @@ fn stance_prints_the_slowest_ideal_stance_per_speed_and_stance_time() {
     assert!(!out.status.success());
     assert!(String::from_utf8_lossy(&out.stderr).contains("a stance time must be > 0 s"));
 }
+
+#[test]
+fn hip_rise_prints_the_front_rise_and_the_share_the_joints_allow() {
+    let v = json_of(&["model", "hip-rise", "--speed", "3", "4", "--json"]);
+    assert_eq!(v["template"], "slip");
+    let rows = v["speeds"].as_array().unwrap();
+    let front = |k: usize, key: &str| rows[k]["front"][key].as_f64().unwrap();
+    // At 3 m/s the whole rise (the authors' nose-up mean lifts the front hips about 2 cm); at
+    // 4 m/s, where a steady swing passes 21 rad/s already, none of it.
+    assert!(front(0, "whole_rise_m") > 0.015 && front(0, "share") == 1.0, "{rows:?}");
+    assert!(front(1, "whole_rise_m") > 0.015 && front(1, "share") == 0.0 && front(1, "rise_m") == 0.0, "{rows:?}");
+    assert_eq!(rows[0]["rear"]["rise_m"].as_f64(), Some(0.0), "the rear pair is not raised by default");
+    // A config that turns it off says so.
+    let dir = tempfile::tempdir().unwrap();
+    let off = dir.path().join("off.toml");
+    std::fs::write(&off, "[planner]\nhip_height_with_pitch = \"off\"\n").unwrap();
+    let v = json_of(&["model", "hip-rise", "--speed", "3", "--json", "--config", off.to_str().unwrap()]);
+    assert_eq!(v["speeds"][0]["front"]["rise_m"].as_f64(), Some(0.0));
+}
