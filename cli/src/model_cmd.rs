@@ -102,12 +102,14 @@ fn hip_rise_table(
             rows.push(json!({ "speed_mps": v, "front": pair(pairs[0]), "rear": pair(pairs[1]) }));
         } else {
             let [(ff, fs), (rf, rs)] = [pairs[0], pairs[1]];
+            // cm, with a zero printed as 0 (not -0).
+            let cm = |m: f64| if m == 0.0 { 0.0 } else { m * 100.0 };
             println!(
                 "  {v:9.2}  {:+5.2} / {:+5.2}  {fs:5.3} / {rs:5.3}  {:+5.2} / {:+5.2}",
-                ff * 100.0,
-                rf * 100.0,
-                ff * fs * 100.0,
-                rf * rs * 100.0
+                cm(ff),
+                cm(rf),
+                cm(ff * fs),
+                cm(rf * rs)
             );
         }
     }
