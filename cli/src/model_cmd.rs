@@ -87,7 +87,7 @@ fn hip_rise_table(
 ) -> Result<()> {
     use bound_planner::templates::Template;
     let cfg = bound_planner::PlannerConfig::from_config(&bound_config::Config::load(config)?)?;
-    let template = if template == "lip" { Template::Lip } else { Template::Slip };
+    let template = Template::from_id(crate::run_cmd::template_id(template)?).context("a known template")?;
     let mut rise = bound_planner::hip_rise::HipRise::for_body(&bound_planner::BodyModel::from_robot(robot, &cfg));
     let mut rows = Vec::new();
     if !json_out {

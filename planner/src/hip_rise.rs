@@ -14,6 +14,7 @@
 use crate::config::{HipHeightWithPitch, PitchReference, PlannerConfig};
 use crate::gait::Gait;
 use crate::joint_speed::{largest_fraction_within, SteadySwing};
+use crate::planner::PAIRS;
 use crate::templates::{self, Template};
 use crate::BodyModel;
 use bound_model::{Leg, Robot};
@@ -42,8 +43,7 @@ impl HipRise {
 
     /// For the trunk of `model`: each pair's hips (FR and FL, RR and RL) ahead of its CoM.
     pub fn for_body(model: &BodyModel) -> HipRise {
-        let ahead = |a: usize, b: usize| (model.hips_body_m[a].x + model.hips_body_m[b].x) / 2.0 - model.com_body_m.x;
-        HipRise::new([ahead(0, 1), ahead(2, 3)])
+        HipRise::new(PAIRS.map(|[a, b]| (model.hips_body_m[a].x + model.hips_body_m[b].x) / 2.0 - model.com_body_m.x))
     }
 
     /// What the configuration makes of pair `pi` at a steady gait speed `v_mps`:
@@ -66,12 +66,6 @@ impl HipRise {
     /// `v_mps`, with the share the joints allow, m.
     pub fn rise_m(&self, cfg: &PlannerConfig, template: Template, pi: usize, v_mps: f64) -> f64 {
         self.fraction[pi] * full_rise_m(cfg, template, pi, v_mps, self.hip_ahead_of_com_m[pi])
-    }
-
-    /// The share of each pair's rise the joints allow at the gait's speed (1 without
-    /// `hip_rise_within_joint_limits`).
-    pub fn fraction(&self) -> [f64; 2] {
-        self.fraction
     }
 
     /// Works the shares out for `template` at the gait's speed, if it has moved.

@@ -14,7 +14,7 @@ use nalgebra::{Matrix3, Quaternion, Rotation3, UnitQuaternion, Vector3};
 /// The unitree_guide controller's tuned body inertia (control.md), kg m².
 const UNITREE_GUIDE_INERTIA: [f64; 3] = [0.132, 0.3475, 0.3775];
 /// Leg pairs: front (FR, FL) and rear (RR, RL).
-const PAIRS: [[usize; 2]; 2] = [[0, 1], [2, 3]];
+pub(crate) const PAIRS: [[usize; 2]; 2] = [[0, 1], [2, 3]];
 
 /// The single rigid body the QP plans for, from the URDF.
 #[derive(Debug, Clone)]
