@@ -712,11 +712,14 @@ fn draw_joint_speeds(
     planner: &bound_planner::PlannerConfig,
 ) -> Result<()> {
     let robot = bound_model::Robot::a1();
-    let gait = bound_planner::gait::Gait::bounding(planner);
     let limit = robot.velocity_limit_radps();
     let rows: Vec<(String, [Vec<(f64, f64)>; 4])> = runs
         .iter()
         .map(|(r, s, f)| {
+            // The template's own stride: its period may follow the speed (`period_templates`).
+            let mut gait = bound_planner::gait::Gait::bounding(planner);
+            let template = bound_planner::templates::Template::from_name(r.name);
+            gait.set_period_follows_speed(template.is_some_and(|t| planner.period_templates.contains(&t)));
             let by = |series: &[(f64, f64)]| {
                 bound_stack::evaluation::quantile_by_speed(
                     series,

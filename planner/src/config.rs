@@ -86,6 +86,14 @@ pub struct PlannerConfig {
     pub stance_sweep_max_m: f64,
     pub rear_stance_sweep_max_m: f64,
     pub stance_min_s: f64,
+    /// The longest hip travel over a stance foot the stride period allows, m: above the speed at
+    /// which the pair with the longer duty would sweep farther, the period shortens, duty and
+    /// offsets kept ([`crate::gait`]); 0: the period is fixed.
+    pub period_sweep_max_m: f64,
+    /// The shortest stride period, s.
+    pub period_min_s: f64,
+    /// The templates whose stride period follows the speed (`period_sweep_max_m`).
+    pub period_templates: Vec<crate::templates::Template>,
     pub gait_speed_rate_mps2: f64,
     /// The forward speed loop ([`crate::speed_trim`]): integral gain, 1/s (0: off), and bound, m/s.
     pub speed_trim_gain_per_s: f64,
@@ -203,6 +211,9 @@ impl PlannerConfig {
         {
             return Err(bad("stance_sweep_max_m and rear_stance_sweep_max_m must be >= 0 (0: off), stance_min_s and gait_speed_rate_mps2 > 0"));
         }
+        if !(p.period_sweep_max_m >= 0.0 && p.period_min_s > 0.0 && p.period_min_s <= p.period_s) {
+            return Err(bad("period_sweep_max_m must be >= 0 (0: a fixed period), and period_min_s in (0, period_s]"));
+        }
         if p.hip_rise_templates.contains(&crate::templates::Template::Com) {
             return Err(bad(
                 "hip_rise_templates takes \"lip\" and \"slip\"; CoM driving keeps the authors' constant height",
@@ -284,5 +295,16 @@ mod tests {
         let err = with("[planner]\nhip_rise_templates = [\"com\"]\n").unwrap_err().to_string();
         assert!(err.contains("hip_rise_templates") && err.contains("CoM driving"), "{err}");
         assert!(with("[planner]\nhip_rise_templates = [\"trot\"]\n").is_err(), "an unknown template is an error");
+    }
+
+    #[test]
+    fn the_period_schedule_refuses_a_negative_sweep_and_a_floor_above_the_period() {
+        let ok =
+            with("[planner]\nperiod_sweep_max_m = 0.3\nperiod_templates = [\"lip\", \"slip\", \"com\"]\n").unwrap();
+        assert_eq!((ok.period_sweep_max_m, ok.period_templates.len()), (0.3, 3));
+        for bad in ["period_sweep_max_m = -0.1", "period_min_s = 0.3", "period_min_s = 0.0"] {
+            let err = with(&format!("[planner]\n{bad}\n")).unwrap_err().to_string();
+            assert!(err.contains("period_sweep_max_m") && err.contains("period_min_s"), "{bad}: {err}");
+        }
     }
 }

@@ -2,16 +2,27 @@
 
 use crate::config::PlannerConfig;
 
-/// A periodic gait whose stance may shorten with speed.
+/// A periodic gait whose stride and stance may shorten with speed.
 ///
-/// The stride period and the phase offsets are fixed; the stance lasts
-/// `period_s * duty` until the hip's travel over the stance foot at the gait's
-/// speed, `v * stance`, would pass `stance_sweep_max_m`. Above that speed the
-/// stance lasts `stance_sweep_max_m / v` (not under `stance_min_s`), the swing
-/// the rest of the period, and the two flights grow: still a bound with two
-/// flight phases per stride. The legs turn in stance at about `v / h` (hip) and,
-/// at touchdown and lift-off, as fast as the leg's length changes, `v² T_st / 2L`
-/// (knee): a shorter stance slows the knee, and the longer swing every joint.
+/// Two ways to keep the hip's travel over a stance foot, `v * stance`, short at
+/// speed, both off by default:
+/// - The stride period (`period_sweep_max_m`, for the templates in
+///   `period_templates`): above the speed at which the pair with the longer duty
+///   would sweep farther, the period shortens to `period_sweep_max_m / (v duty)`
+///   (not under `period_min_s`). Duty and offsets stay, so the stances carry the
+///   same mean force and the bound keeps its shape, only faster: stride frequency
+///   rising with speed, as in running animals.
+/// - The stance alone (`stance_sweep_max_m`): the stance lasts
+///   `stance_sweep_max_m / v` (not under `stance_min_s`), the swing the rest of the
+///   period, and the two flights grow: still a bound with two flight phases.
+///
+/// The legs turn in stance at about `v / h` (hip) and, at touchdown and lift-off,
+/// as fast as the leg's length changes, `v² T_st / 2L` (knee): a shorter stance
+/// slows the knee, and the longer swing every joint.
+///
+/// When the period changes, the stride's origin moves so that every leg goes on from
+/// where it was ([`Gait::schedule`]): no jump. With a fixed period the schedule is
+/// the same function of time as ever.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Gait {
     pub period_s: f64,
@@ -27,6 +38,17 @@ pub struct Gait {
     pub rear_stance_sweep_max_m: f64,
     /// The shortest stance, s.
     pub stance_min_s: f64,
+    /// The longest hip travel over a stance foot the period allows, m; 0: a fixed period.
+    pub period_sweep_max_m: f64,
+    /// The shortest period, s.
+    pub period_min_s: f64,
+    /// Whether the period follows the speed now (the running template is in
+    /// `period_templates`: [`Gait::set_period_follows_speed`]).
+    period_follows_speed: bool,
+    /// The time the current stride count started from, s since the gait started, and
+    /// the period it runs at (moved at each change of period: [`Gait::schedule`]).
+    stride_origin_s: f64,
+    origin_period_s: f64,
     /// How fast the gait's speed follows the measured speed, m/s².
     pub speed_rate_mps2: f64,
     /// The forward speed the stance is timed for, m/s (>= 0): the measured one, followed at
@@ -56,9 +78,58 @@ impl Gait {
             stance_sweep_max_m: cfg.stance_sweep_max_m,
             rear_stance_sweep_max_m: cfg.rear_stance_sweep_max_m,
             stance_min_s: cfg.stance_min_s,
+            period_sweep_max_m: cfg.period_sweep_max_m,
+            period_min_s: cfg.period_min_s,
+            period_follows_speed: false,
+            stride_origin_s: 0.0,
+            origin_period_s: cfg.period_s,
             speed_rate_mps2: cfg.gait_speed_rate_mps2,
             speed_mps: 0.0,
         }
+    }
+
+    /// Lets the period follow the speed (`period_sweep_max_m`) or holds it at `period_s`.
+    pub fn set_period_follows_speed(&mut self, follows: bool) {
+        self.period_follows_speed = follows;
+    }
+
+    /// The stride period at `speed_mps`, s: `period_s`, or shorter where the longer-duty
+    /// pair's stance would sweep more than `period_sweep_max_m`.
+    pub fn period_s_at(&self, speed_mps: f64) -> f64 {
+        let v_duty = speed_mps.abs() * self.duty.max(self.rear_duty);
+        if !self.period_follows_speed
+            || self.period_sweep_max_m <= 0.0
+            || v_duty * self.period_s <= self.period_sweep_max_m
+        {
+            return self.period_s;
+        }
+        (self.period_sweep_max_m / v_duty).clamp(self.period_min_s.min(self.period_s), self.period_s)
+    }
+
+    /// The stride period now, s.
+    pub fn period_now_s(&self) -> f64 {
+        self.period_s_at(self.speed_mps)
+    }
+
+    /// Starts the stride over at time 0: the front pair touching down.
+    pub fn restart_stride(&mut self) {
+        self.stride_origin_s = 0.0;
+        self.origin_period_s = self.period_now_s();
+    }
+
+    /// The schedule at time `t_s` since the gait started, for a caller whose time only
+    /// moves on (the planner): where the period has changed since the last call, the
+    /// stride's origin first moves so that the stride phase at `t_s` is the one the old
+    /// period gave there.
+    pub fn schedule(&mut self, t_s: f64) -> [LegPhase; 4] {
+        let period = self.period_now_s();
+        if period != self.origin_period_s {
+            let old = self.origin_period_s;
+            let phase = (t_s - self.stride_origin_s).rem_euclid(old) / old;
+            self.stride_origin_s = t_s - phase * period;
+            self.origin_period_s = period;
+        }
+        self.at(t_s)
     }
 
     /// Times the stance for `speed_mps` from now on: at once (`dt_s` None, a gait
@@ -100,7 +171,7 @@ impl Gait {
 
     /// The stance duration of pair `pair` (0 front, 1 rear) at `speed_mps`, s.
     pub fn stance_s_at(&self, pair: usize, speed_mps: f64) -> f64 {
-        let nominal = self.period_s * self.pair_duty(pair);
+        let nominal = self.period_s_at(speed_mps) * self.pair_duty(pair);
         let v = speed_mps.abs();
         let sweep_max = self.pair_sweep_max_m(pair);
         if sweep_max > 0.0 && v * nominal > sweep_max {
@@ -117,18 +188,20 @@ impl Gait {
 
     /// The swing duration of pair `pair` now, s.
     pub fn swing_s(&self, pair: usize) -> f64 {
-        self.period_s - self.stance_s(pair)
+        self.period_now_s() - self.stance_s(pair)
     }
 
-    /// The schedule at time `t_s` since the gait started:
-    /// p = ((t + T - T·offset) mod T) / T; stance while p < duty.
+    /// The schedule at time `t_s` since the gait started, the period in force held:
+    /// with t counted from the stride's origin, p = ((t + T - T·offset) mod T) / T;
+    /// stance while p < duty.
     pub fn at(&self, t_s: f64) -> [LegPhase; 4] {
-        let t = self.period_s;
+        let t = self.period_now_s();
+        let since_origin_s = t_s - self.stride_origin_s;
         std::array::from_fn(|i| {
             let pair = pair_of(i);
             let (stance_s, swing_s) = (self.stance_s(pair), self.swing_s(pair));
             let duty = stance_s / t;
-            let p = (t_s + t - t * self.offsets[i]).rem_euclid(t) / t;
+            let p = (since_origin_s + t - t * self.offsets[i]).rem_euclid(t) / t;
             if p < duty {
                 LegPhase { stance: true, phase: p / duty, rate_hz: 1.0 / stance_s }
             } else {
@@ -213,7 +286,7 @@ mod tests {
     /// The gait's stance and flight durations, sampled (s): front stance, rear stance, flights.
     fn sampled(g: &Gait) -> (f64, f64, f64, usize) {
         let dt = 1e-5;
-        let n = (g.period_s / dt).round() as usize;
+        let n = (g.period_now_s() / dt).round() as usize;
         let (mut front, mut rear, mut flight, mut flights, mut in_flight) = (0usize, 0usize, 0usize, 0, false);
         for k in 0..n {
             let legs = g.at(k as f64 * dt);
@@ -293,5 +366,76 @@ mod tests {
         g.follow_speed(-3.2, None);
         g.follow_speed(f64::NAN, Some(0.002));
         assert_eq!(g.speed_mps(), 3.2);
+    }
+
+    #[test]
+    fn at_speed_the_period_shortens_to_its_sweep_with_duty_and_flights_in_proportion() {
+        let cfg = PlannerConfig { period_sweep_max_m: 0.3, period_min_s: 0.16, ..PlannerConfig::defaults() };
+        let mut g = Gait::bounding(&cfg);
+        // Not following the speed (a template outside period_templates): the authors' period.
+        assert_eq!(g.period_s_at(4.0), 0.26);
+        g.set_period_follows_speed(true);
+        // Below 0.3 / (0.26 * 0.4) = 2.88 m/s: the authors' period.
+        for v in [0.0, 1.0, 2.8, -2.8] {
+            assert_eq!(g.period_s_at(v), 0.26, "{v}");
+        }
+        // Above: the stance sweeps 0.3 m, in 0.4 of a shorter stride, down to period_min_s.
+        assert!((g.period_s_at(3.75) - 0.2).abs() < 1e-12, "{}", g.period_s_at(3.75));
+        assert!((g.period_s_at(-3.75) - 0.2).abs() < 1e-12, "backwards too");
+        assert_eq!(g.period_s_at(6.0), 0.16, "period_min_s");
+        assert!((g.stance_s_at(1, 3.75) - 0.08).abs() < 1e-12 && (3.75 * g.stance_s_at(0, 3.75) - 0.3).abs() < 1e-12);
+        g.follow_speed(3.75, None);
+        let (front, rear, flight, flights) = sampled(&g);
+        assert!((front - 0.08).abs() < 1e-4 && (rear - 0.08).abs() < 1e-4, "{front} {rear}");
+        assert_eq!(flights, 2, "still a bound with two flights");
+        assert!((flight - 2.0 * 0.1 * 0.2).abs() < 1e-4, "two flights of 0.1 of the period each: {flight}");
+        assert!((g.swing_s(0) - 0.12).abs() < 1e-12);
+        // The longer duty sets it: a rear duty of 0.5 sweeps 0.3 m at 2.3 m/s.
+        let rear_long = Gait { rear_duty: 0.5, ..g.clone() };
+        assert!((rear_long.period_s_at(3.0) - 0.2).abs() < 1e-12, "{}", rear_long.period_s_at(3.0));
+        // Off (period_sweep_max_m 0, the default): the authors' period at any speed.
+        let mut authors = Gait::bounding(&PlannerConfig::defaults());
+        authors.set_period_follows_speed(true);
+        assert_eq!(authors.period_s_at(5.0), 0.26);
+    }
+
+    #[test]
+    fn a_period_that_changes_moves_every_leg_on_from_where_it_was() {
+        let cfg = PlannerConfig { period_sweep_max_m: 0.3, period_min_s: 0.16, ..PlannerConfig::defaults() };
+        let mut g = Gait::bounding(&cfg);
+        g.set_period_follows_speed(true);
+        g.follow_speed(2.0, None);
+        g.restart_stride();
+        let dt = 0.002;
+        let mut last = g.schedule(0.0);
+        let (mut touchdowns, mut periods) = (0, vec![]);
+        // 2 m/s to 4 m/s at 1 m/s² and on: the period goes 0.26 -> 0.1875 s.
+        for k in 1..3000 {
+            let t = k as f64 * dt;
+            g.follow_speed(2.0 + (t - 0.5).clamp(0.0, 2.0), Some(dt));
+            let now = g.schedule(t);
+            periods.push(g.period_now_s());
+            for (i, (a, b)) in last.iter().zip(&now).enumerate() {
+                if a.stance == b.stance {
+                    // Progress by the phase rate, never a jump (a period change rescales the
+                    // phase within its stance or swing by at most the change of duty: none here).
+                    let step = b.phase - a.phase;
+                    assert!(step > 0.0 && step < 1.5 * dt * b.rate_hz, "leg {i} at {t}: {a:?} -> {b:?}");
+                } else {
+                    assert!(
+                        a.phase > 0.95 && b.phase < 0.05,
+                        "leg {i} changes over at the end only, {t}: {a:?} -> {b:?}"
+                    );
+                    touchdowns += usize::from(b.stance);
+                }
+            }
+            last = now;
+        }
+        assert!((periods[0] - 0.26).abs() < 1e-12 && (periods.last().unwrap() - 0.1875).abs() < 1e-9, "{periods:?}");
+        // 6 s of bounding: about 6 / 0.26 .. 6 / 0.19 strides, each leg landing once a stride.
+        assert!((4 * 23..=4 * 32).contains(&touchdowns), "{touchdowns}");
+        // The front pair together, the rear pair together, half a stride apart, throughout.
+        assert_eq!(last[0].stance, last[1].stance);
+        assert_eq!(last[2].stance, last[3].stance);
     }
 }

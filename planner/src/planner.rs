@@ -329,6 +329,7 @@ impl Planner {
         let mut vx_cmd = f64::from(cmd.vx_mps).clamp(-self.cfg.max_speed_mps, self.cfg.max_speed_mps);
         let (scheduled, phases): ([LegPhase; 4], [LegPhase; 4]) = if bounding {
             let forward_mps = v_com.x * yaw.cos() + v_com.y * yaw.sin();
+            self.gait.set_period_follows_speed(self.cfg.period_templates.contains(&template));
             self.gait.follow_speed(forward_mps, self.bound_start_utime.map(|_| dt));
             self.hip_rise.update(&self.cfg, &self.robot, &self.gait, template);
             if template != Template::Com {
@@ -336,9 +337,12 @@ impl Planner {
                 vx_cmd = self.speed_trim.step(commanded, forward_mps, dt);
                 plan.vx_trim_mps = (vx_cmd - commanded) as f32;
             }
+            if self.bound_start_utime.is_none() {
+                self.gait.restart_stride();
+            }
             let start = *self.bound_start_utime.get_or_insert(est.utime);
             let t = (est.utime - start) as f64 * 1e-6;
-            let scheduled = self.gait.at(t);
+            let scheduled = self.gait.schedule(t);
             (scheduled, gait::with_contacts(&self.cfg, scheduled, &est.contact))
         } else {
             self.bound_start_utime = None;
@@ -593,7 +597,8 @@ impl Planner {
                     amplitude_scale: c.pitch_amplitude_scale,
                     phase_shift_rad: c.pitch_phase_shift_rad,
                 };
-                let theta = templates::cosine_pitch(v_com.x, t_now - self.front_touchdown_t, self.gait.period_s, shape);
+                let theta =
+                    templates::cosine_pitch(v_com.x, t_now - self.front_touchdown_t, self.gait.period_now_s(), shape);
                 (UnitQuaternion::from_euler_angles(0.0, theta, yaw_des), false)
             }
         };
@@ -626,7 +631,7 @@ impl Planner {
             Vector3::new(
                 0.0,
                 0.0,
-                templates::flight_feedforward_mps2(self.gravity, self.gait.period_s, self.gait.stance_s(pi)),
+                templates::flight_feedforward_mps2(self.gravity, self.gait.period_now_s(), self.gait.stance_s(pi)),
             )
         };
         Some(BodyTarget {

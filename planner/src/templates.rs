@@ -29,6 +29,11 @@ impl Template {
         }
     }
 
+    /// The template named `name` ("com", "lip", "slip": [`Template::name`]).
+    pub fn from_name(name: &str) -> Option<Template> {
+        [Template::Com, Template::Lip, Template::Slip].into_iter().find(|t| t.name() == name)
+    }
+
     pub fn name(self) -> &'static str {
         match self {
             Template::Com => "com",
