@@ -76,6 +76,96 @@ enum ModelAction {
         #[arg(long)]
         json: bool,
     },
+    /// The gait the planner runs at each steady speed: stride period (`[planner]
+    /// period_sweep_max_m`, for the templates in `period_templates`), each pair's stance and
+    /// swing (`stance_sweep_max_m`), the two flights, the hip's travel over a stance foot, and
+    /// the slowest an ideal level stance of that length turns the rear joints (as `bound model
+    /// stance`; bound_planner::gait).
+    Gait {
+        /// Hip template: com, lip or slip.
+        #[arg(long, default_value = "slip", value_parser = ["com", "lip", "slip"])]
+        template: String,
+        /// Forward speeds, m/s.
+        #[arg(long, num_args = 1.., default_values_t = [1.0, 2.0, 2.5, 3.0, 3.3, 3.6, 4.0], value_parser = crate::arg_checks::finite)]
+        speed: Vec<f64>,
+        /// Settings over config/bound.toml.
+        #[arg(long, value_name = "FILE")]
+        config: Option<PathBuf>,
+        #[arg(long)]
+        json: bool,
+    },
+}
+
+/// One steady speed of [`gait_table`]: times in s, sweeps in m, the ideal stance's rad/s.
+fn gait_row(robot: &Robot, cfg: &bound_planner::PlannerConfig, gait: &bound_planner::gait::Gait, v: f64) -> Value {
+    let stance = [gait.stance_s(0), gait.stance_s(1)];
+    let period = gait.period_now_s();
+    // Front stance, flight, rear stance, flight: the offsets put the rear's touchdown at
+    // offsets[2] of the stride.
+    let rear_start = cfg.offsets[2] * period;
+    let flights = [rear_start - stance[0], period - rear_start - stance[1]];
+    let ideal = bound_planner::joint_speed::slowest_level_stance(robot, Leg::RR, v, stance[1], cfg.body_height_range_m);
+    json!({
+        "speed_mps": v,
+        "period_s": period,
+        "stance_s": { "front": stance[0], "rear": stance[1] },
+        "swing_s": { "front": gait.swing_s(0), "rear": gait.swing_s(1) },
+        "flights_s": flights,
+        "sweep_m": { "front": v * stance[0], "rear": v * stance[1] },
+        "rear_ideal_stance_radps": ideal.map(|(_, peak)| peak),
+    })
+}
+
+fn gait_table(
+    robot: &Robot,
+    template: &str,
+    speeds: &[f64],
+    config: Option<&std::path::Path>,
+    json_out: bool,
+) -> Result<()> {
+    use bound_planner::templates::Template;
+    let cfg = bound_planner::PlannerConfig::from_config(&bound_config::Config::load(config)?)?;
+    let template = Template::from_id(crate::run_cmd::template_id(template)?).context("a known template")?;
+    let mut gait = bound_planner::gait::Gait::bounding(&cfg);
+    gait.set_period_follows_speed(cfg.period_templates.contains(&template));
+    let rows: Vec<Value> = speeds
+        .iter()
+        .map(|&v| {
+            gait.follow_speed(v, None);
+            gait_row(robot, &cfg, &gait, v)
+        })
+        .collect();
+    if json_out {
+        println!(
+            "{}",
+            json!({ "template": template.name(), "velocity_limit_radps": robot.velocity_limit_radps(), "speeds": rows })
+        );
+        return Ok(());
+    }
+    println!(
+        "{}: the planner's gait at steady speeds (velocity limit {:.1} rad/s, URDF)",
+        template.name(),
+        robot.velocity_limit_radps()
+    );
+    println!(
+        "  speed m/s  period s  stance front / rear s  flights s      sweep front / rear m  rear ideal stance rad/s"
+    );
+    for r in &rows {
+        let f = |k: &str, sub: &str| r[k][sub].as_f64().unwrap_or(f64::NAN);
+        let ideal = r["rear_ideal_stance_radps"].as_f64().map_or("unreachable".to_string(), |p| format!("{p:.1}"));
+        println!(
+            "  {:9.2}  {:8.3}  {:.3} / {:.3}          {:.3} / {:.3}  {:.3} / {:.3}         {ideal}",
+            r["speed_mps"].as_f64().unwrap_or(f64::NAN),
+            r["period_s"].as_f64().unwrap_or(f64::NAN),
+            f("stance_s", "front"),
+            f("stance_s", "rear"),
+            r["flights_s"][0].as_f64().unwrap_or(f64::NAN),
+            r["flights_s"][1].as_f64().unwrap_or(f64::NAN),
+            f("sweep_m", "front"),
+            f("sweep_m", "rear"),
+        );
+    }
+    Ok(())
 }
 
 fn hip_rise_table(
@@ -224,6 +314,12 @@ pub fn run(args: ModelArgs) -> Result<()> {
                 anyhow::bail!("--speed {bad}: a forward speed must be >= 0 m/s");
             }
             hip_rise_table(&robot, &template, &speed, config.as_deref(), json)?;
+        }
+        Some(ModelAction::Gait { template, speed, config, json }) => {
+            if let Some(bad) = speed.iter().find(|&&v| v < 0.0) {
+                anyhow::bail!("--speed {bad}: a forward speed must be >= 0 m/s");
+            }
+            gait_table(&robot, &template, &speed, config.as_deref(), json)?;
         }
         Some(ModelAction::Ik { leg, p, json }) => {
             let q = robot.inverse_kinematics(leg, &Vector3::new(p[0], p[1], p[2]))?;

@@ -343,6 +343,7 @@ impl Planner {
             let start = *self.bound_start_utime.get_or_insert(est.utime);
             let t = (est.utime - start) as f64 * 1e-6;
             let scheduled = self.gait.schedule(t);
+            plan.period_s = self.gait.period_now_s() as f32;
             (scheduled, gait::with_contacts(&self.cfg, scheduled, &est.contact))
         } else {
             self.bound_start_utime = None;

@@ -484,3 +484,34 @@ fn the_speed_loop_gives_a_lagging_robot_more_than_its_command_but_not_com_drivin
     let com = UserCommand::TEMPLATE_COM;
     assert!((hip_speed_target(on, com) - hip_speed_target(off, com)).abs() < 1e-6, "CoM driving untrimmed");
 }
+
+#[test]
+fn at_speed_slip_strides_faster_and_leg_plan_says_at_what_period() {
+    // A robot at 3.75 m/s: with period_sweep_max_m 0.3 SLIP's stride is 0.3 / (3.75 x 0.4) =
+    // 0.2 s; CoM driving (not in period_templates) keeps the authors' 0.26 s.
+    let strides = |template: i8| {
+        let mut planner = planner_with("[planner]\nperiod_sweep_max_m = 0.3\n");
+        let stand = planner.step(&estimate(&planner, 0, 0.28, 0.0), &UserCommand::default());
+        assert_eq!(stand.period_s, 0.0, "standing: no stride");
+        let cmd =
+            UserCommand { mode: UserCommand::MODE_BOUND, template_id: template, vx_mps: 3.75, ..Default::default() };
+        let (mut periods, mut touchdowns, mut was_stance) = (vec![], vec![], true);
+        for k in 1..1000 {
+            let tick = 2 * k;
+            let plan = planner.step(&estimate_on_schedule(&planner, tick, 0.26, 3.75), &cmd);
+            periods.push(plan.period_s);
+            if plan.stance[0] && !was_stance {
+                touchdowns.push(tick as f64 * 1e-3);
+            }
+            was_stance = plan.stance[0];
+        }
+        let gaps: Vec<f64> = touchdowns.windows(2).map(|w| w[1] - w[0]).collect();
+        (periods, gaps)
+    };
+    let (slip, slip_gaps) = strides(UserCommand::TEMPLATE_SLIP);
+    assert!(slip.iter().all(|p| (p - 0.2).abs() < 1e-6), "{:?}", &slip[..5]);
+    assert!(slip_gaps.len() > 5 && slip_gaps.iter().all(|g| (g - 0.2).abs() < 0.0025), "{slip_gaps:?}");
+    let (com, com_gaps) = strides(UserCommand::TEMPLATE_COM);
+    assert!(com.iter().all(|p| (p - 0.26).abs() < 1e-6));
+    assert!(com_gaps.iter().all(|g| (g - 0.26).abs() < 0.0025), "{com_gaps:?}");
+}

@@ -110,6 +110,8 @@ pub struct Series {
     /// Each foot's touchdown (its contact turning on), front and rear pair: (time s,
     /// the foot's horizontal speed over the ground in the step before, m/s).
     pub touchdown_foot_speed: [Vec<(f64, f64)>; 2],
+    /// The stride period in force (LEG_PLAN.period_s while bounding), s.
+    pub period: Vec<(f64, f64)>,
     /// The first motion sample that counts as fallen ([`crate::Fall::of_pose`]), s.
     pub fell_at_s: Option<f64>,
     /// Where the trunk's and the feet's motion came from: the simulator's truth, or wbc's
@@ -226,6 +228,9 @@ pub fn read_series_from(log: &Path, choice: MotionChoice) -> Result<Series, Eval
                 stance = p.stance;
                 plan_f_world_n = p.f_world_n;
                 let x = secs(p.utime);
+                if p.period_s > 0.0 {
+                    s.period.push((x, p.period_s.into()));
+                }
                 if p.stance[0] && p.stance[1] {
                     s.hip_ref_front.push((x, f64::from(p.p_hip_des_world_m[0][2] + p.p_hip_des_world_m[1][2]) / 2.0));
                     s.hip_ref_phase_front.push((p.phase[0].into(), p.phase_rate_hz[0].into()));
@@ -468,17 +473,45 @@ const TEMPLATE_MEDIAN: usize = 5;
 
 /// `y` averaged over the `window_s` before each sample (samples in time order).
 pub fn trailing_mean(series: &[(f64, f64)], window_s: f64) -> Vec<(f64, f64)> {
+    trailing_mean_by(series, |_| window_s)
+}
+
+/// `y` averaged over the `window_at(t)` s before each sample `t` (samples in time order): a
+/// window that changes along the run, such as the stride period in force.
+pub fn trailing_mean_by(series: &[(f64, f64)], window_at: impl Fn(f64) -> f64) -> Vec<(f64, f64)> {
     let (mut sum, mut start) = (0.0, 0);
     let mut out = Vec::with_capacity(series.len());
     for (i, &(t, y)) in series.iter().enumerate() {
         sum += y;
-        while series[start].0 < t - window_s {
+        let from = t - window_at(t);
+        // A window that grew takes back the samples it now covers.
+        while start > 0 && series[start - 1].0 >= from {
+            start -= 1;
+            sum += series[start].1;
+        }
+        while series[start].0 < from {
             sum -= series[start].1;
             start += 1;
         }
         out.push((t, sum / (i + 1 - start) as f64));
     }
     out
+}
+
+/// The stride-averaged forward speed: each sample's mean over the stride period in force
+/// (`s.period`, from the plans), or over `period_s` where the log has none (before it
+/// bounds, or a log older than LEG_PLAN.period_s).
+pub fn stride_speed(s: &Series, period_s: f64) -> Vec<(f64, f64)> {
+    trailing_mean_by(&s.speed, |t| stride_period_s(s, t, period_s))
+}
+
+/// The stride period in force at `t`, s: the plans' (a float on the wire, so one that rounds
+/// to `period_s` is `period_s`), else `period_s`.
+fn stride_period_s(s: &Series, t: f64, period_s: f64) -> f64 {
+    match at(&s.period, t) {
+        Some(p) if p > 0.0 && (p - period_s).abs() > f64::from(f32::EPSILON) * period_s => p,
+        _ => period_s,
+    }
 }
 
 /// The value of a step-wise series at `t` (the last sample at or before it).
@@ -630,7 +663,7 @@ impl FigureSettings {
 /// The figures of a run from its series.
 pub fn figures(s: &Series, fell_at: Option<f64>, stand_s: f64, settings: &FigureSettings) -> Figures {
     let FigureSettings { period_s, gravity_mps2, actuator } = *settings;
-    let speed = trailing_mean(&s.speed, period_s);
+    let speed = stride_speed(s, period_s);
     let (top, window) = top_tracked(&speed, &s.t_cmd);
     // Without a tracked window, the figures are taken over the last strides before the end.
     let end = s.speed.last().map_or(0.0, |p| p.0);
@@ -655,7 +688,10 @@ pub fn figures(s: &Series, fell_at: Option<f64>, stand_s: f64, settings: &Figure
     let grf_template_rmse_n = against.each_ref().map(|p| mean(p.iter().map(|(m, f)| (m - f).powi(2))).sqrt());
     let grf_over_template = against.each_ref().map(|p| mean(p.iter().map(|q| q.0)) / mean(p.iter().map(|q| q.1)));
     let touchdown_foot_speed_mps = s.touchdown_foot_speed.each_ref().map(|td| mean(in_window(td, w)));
-    let stance_loaded_s = measured.map(|fz| loaded_s(fz, w) * period_s / (w.1 - w.0).max(period_s));
+    // Per stride: at the mean period the plans ran in the window.
+    let periods: Vec<f64> = in_window_pairs(&s.period, w).map(|(t, _)| stride_period_s(s, t, period_s)).collect();
+    let stride_s = if periods.iter().all(|p| *p == period_s) { period_s } else { mean(periods.iter().copied()) };
+    let stance_loaded_s = measured.map(|fz| loaded_s(fz, w) * stride_s / (w.1 - w.0).max(stride_s));
     let limit_radps = robot.velocity_limit_radps();
     let (over_limit_share, over_limit_at_touchdown_share) = over_limit(s, w, limit_radps);
     Figures {
@@ -869,6 +905,34 @@ mod tests {
         let m = trailing_mean(&s, 2.0);
         assert_eq!(m[0].1, 0.0);
         assert_eq!(m[5].1, 4.0); // mean of 3, 4, 5
+    }
+
+    #[test]
+    fn a_window_that_changes_along_the_run_averages_what_it_covers_at_each_sample() {
+        let s: Vec<(f64, f64)> = (0..10).map(|k| (k as f64, k as f64)).collect();
+        // 2 s up to t = 4, then 0 s, then 4 s from t = 7: the window shrinks and grows back.
+        let m = trailing_mean_by(&s, |t| {
+            if t <= 4.0 {
+                2.0
+            } else if t < 7.0 {
+                0.0
+            } else {
+                4.0
+            }
+        });
+        assert_eq!(m[4].1, 3.0, "2, 3, 4");
+        assert_eq!(m[5].1, 5.0, "the sample alone");
+        assert_eq!(m[7].1, 5.0, "3 to 7, taken back");
+        assert_eq!(m[9].1, 7.0, "5 to 9");
+        // A stride period from the plans sets the speed's average; rounding to the configured
+        // period on the wire reads as it.
+        let mut series = Series { speed: s.clone(), ..Series::default() };
+        series.period = vec![(0.0, f64::from(2.0f32)), (5.0, 4.0)];
+        let v = stride_speed(&series, 2.0);
+        assert_eq!(v[4].1, 3.0);
+        assert_eq!(v[9].1, 7.0);
+        assert_eq!(stride_period_s(&series, 4.5, 2.0), 2.0);
+        assert_eq!(stride_period_s(&Series::default(), 4.5, 2.0), 2.0, "no plans: the configured period");
     }
 }
 

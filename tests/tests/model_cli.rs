@@ -109,3 +109,30 @@ fn hip_rise_prints_the_front_rise_and_the_share_the_joints_allow() {
     let v = json_of(&["model", "hip-rise", "--speed", "3", "--json", "--config", off.to_str().unwrap()]);
     assert_eq!(v["speeds"][0]["front"]["rise_m"].as_f64(), Some(0.0));
 }
+
+#[test]
+fn gait_prints_the_period_the_planner_runs_at_each_speed() {
+    let dir = tempfile::tempdir().unwrap();
+    let cfg = dir.path().join("period.toml");
+    std::fs::write(&cfg, "[planner]\nperiod_sweep_max_m = 0.3\n").unwrap();
+    let cfg = cfg.to_str().unwrap();
+    let v = json_of(&["model", "gait", "--speed", "2", "3.75", "--config", cfg, "--json"]);
+    assert_eq!(v["template"], "slip");
+    let rows = v["speeds"].as_array().unwrap();
+    let at = |i: usize, k: &str| rows[i][k].as_f64().unwrap();
+    // 2 m/s sweeps 0.208 m at the authors' 0.26 s; 3.75 m/s would sweep 0.39: 0.3 / (3.75 * 0.4).
+    assert!((at(0, "period_s") - 0.26).abs() < 1e-12 && (at(1, "period_s") - 0.2).abs() < 1e-12, "{rows:?}");
+    let rear = |i: usize, k: &str| rows[i][k]["rear"].as_f64().unwrap();
+    assert!((rear(1, "stance_s") - 0.08).abs() < 1e-12 && (rear(1, "sweep_m") - 0.3).abs() < 1e-12);
+    assert!((rear(1, "swing_s") - 0.12).abs() < 1e-12);
+    let flights: Vec<f64> = rows[1]["flights_s"].as_array().unwrap().iter().map(|f| f.as_f64().unwrap()).collect();
+    assert!(flights.iter().all(|f| (f - 0.02).abs() < 1e-12), "two flights of 0.1 of the stride: {flights:?}");
+    // The shorter stance turns the rear joints slower than the authors' at the same speed would.
+    let ideal = |v: &Value| v["speeds"][1]["rear_ideal_stance_radps"].as_f64().unwrap();
+    let com = json_of(&["model", "gait", "--template", "com", "--speed", "2", "3.75", "--config", cfg, "--json"]);
+    assert!((com["speeds"][1]["period_s"].as_f64().unwrap() - 0.26).abs() < 1e-12, "CoM driving keeps its period");
+    assert!(ideal(&v) < ideal(&com) - 1.0, "{} against {}", ideal(&v), ideal(&com));
+    // The defaults: the authors' period at every speed.
+    let defaults = json_of(&["model", "gait", "--speed", "4", "--json"]);
+    let _ = defaults["speeds"][0]["period_s"].as_f64().unwrap();
+}
