@@ -393,10 +393,15 @@ mod tests {
         // The longer duty sets it: a rear duty of 0.5 sweeps 0.3 m at 2.3 m/s.
         let rear_long = Gait { rear_duty: 0.5, ..g.clone() };
         assert!((rear_long.period_s_at(3.0) - 0.2).abs() < 1e-12, "{}", rear_long.period_s_at(3.0));
-        // Off (period_sweep_max_m 0, the default): the authors' period at any speed.
-        let mut authors = Gait::bounding(&PlannerConfig::defaults());
+        // Off (period_sweep_max_m 0): the authors' period at any speed.
+        let mut authors = Gait::bounding(&PlannerConfig { period_sweep_max_m: 0.0, ..PlannerConfig::defaults() });
         authors.set_period_follows_speed(true);
         assert_eq!(authors.period_s_at(5.0), 0.26);
+        // The defaults (0.29 m): the authors' period to 2.79 m/s, 0.29 / (4 x 0.4) s at 4.
+        let mut defaults = Gait::bounding(&PlannerConfig::defaults());
+        defaults.set_period_follows_speed(true);
+        assert_eq!(defaults.period_s_at(2.78), 0.26);
+        assert!((defaults.period_s_at(4.0) - 0.18125).abs() < 1e-12, "{}", defaults.period_s_at(4.0));
     }
 
     #[test]

@@ -132,7 +132,8 @@ fn gait_prints_the_period_the_planner_runs_at_each_speed() {
     let com = json_of(&["model", "gait", "--template", "com", "--speed", "2", "3.75", "--config", cfg, "--json"]);
     assert!((com["speeds"][1]["period_s"].as_f64().unwrap() - 0.26).abs() < 1e-12, "CoM driving keeps its period");
     assert!(ideal(&v) < ideal(&com) - 1.0, "{} against {}", ideal(&v), ideal(&com));
-    // The defaults: the authors' period at every speed.
-    let defaults = json_of(&["model", "gait", "--speed", "4", "--json"]);
-    let _ = defaults["speeds"][0]["period_s"].as_f64().unwrap();
+    // The defaults (period_sweep_max_m 0.29): SLIP strides at 0.29 / (4 x 0.4) s at 4 m/s.
+    let defaults = json_of(&["model", "gait", "--speed", "2", "4", "--json"]);
+    assert_eq!(defaults["speeds"][0]["period_s"].as_f64(), Some(0.26));
+    assert!((defaults["speeds"][1]["period_s"].as_f64().unwrap() - 0.18125).abs() < 1e-12, "{defaults}");
 }
