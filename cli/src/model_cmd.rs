@@ -68,7 +68,7 @@ enum ModelAction {
         #[arg(long, default_value = "slip", value_parser = ["lip", "slip"])]
         template: String,
         /// Forward speeds, m/s.
-        #[arg(long, num_args = 1.., default_values_t = [1.0, 2.0, 3.0, 3.5, 3.55, 3.6, 3.65, 3.7, 4.0], value_parser = crate::arg_checks::finite)]
+        #[arg(long, num_args = 1.., default_values_t = [1.0, 2.0, 3.0, 3.5, 3.65, 3.7, 3.75, 3.8, 3.85, 4.0], value_parser = crate::arg_checks::finite)]
         speed: Vec<f64>,
         /// Settings over config/bound.toml.
         #[arg(long, value_name = "FILE")]
