@@ -5,7 +5,8 @@ use crate::config::PlannerConfig;
 /// A periodic gait whose stride and stance may shorten with speed.
 ///
 /// Two ways to keep the hip's travel over a stance foot, `v * stance`, short at
-/// speed, both off by default:
+/// speed, each off when its setting is 0 (the defaults: the stride's on for SLIP,
+/// the stance's off):
 /// - The stride period (`period_sweep_max_m`, for the templates in
 ///   `period_templates`): above the speed at which the pair with the longer duty
 ///   would sweep farther, the period shortens to `period_sweep_max_m / (v duty)`
