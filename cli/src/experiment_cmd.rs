@@ -717,9 +717,9 @@ fn draw_joint_speeds(
         .iter()
         .map(|(r, s, f)| {
             // The template's own stride: its period may follow the speed (`period_templates`).
-            let mut gait = bound_planner::gait::Gait::bounding(planner);
-            let template = bound_planner::templates::Template::from_name(r.name);
-            gait.set_period_follows_speed(template.is_some_and(|t| planner.period_templates.contains(&t)));
+            use bound_planner::{gait::Gait, templates::Template};
+            let gait =
+                Template::from_name(r.name).map_or_else(|| Gait::bounding(planner), |t| Gait::for_template(planner, t));
             let by = |series: &[(f64, f64)]| {
                 bound_stack::evaluation::quantile_by_speed(
                     series,

@@ -96,6 +96,17 @@ enum ModelAction {
     },
 }
 
+/// The planner's settings (config/bound.toml under `config`) and the template named `name`.
+fn planner_and_template(
+    config: Option<&std::path::Path>,
+    name: &str,
+) -> Result<(bound_planner::PlannerConfig, bound_planner::templates::Template)> {
+    let cfg = bound_planner::PlannerConfig::from_config(&bound_config::Config::load(config)?)?;
+    let template =
+        bound_planner::templates::Template::from_id(crate::run_cmd::template_id(name)?).context("a known template")?;
+    Ok((cfg, template))
+}
+
 /// One steady speed of [`gait_table`]: times in s, sweeps in m, the ideal stance's rad/s.
 fn gait_row(robot: &Robot, cfg: &bound_planner::PlannerConfig, gait: &bound_planner::gait::Gait, v: f64) -> Value {
     let stance = [gait.stance_s(0), gait.stance_s(1)];
@@ -123,11 +134,8 @@ fn gait_table(
     config: Option<&std::path::Path>,
     json_out: bool,
 ) -> Result<()> {
-    use bound_planner::templates::Template;
-    let cfg = bound_planner::PlannerConfig::from_config(&bound_config::Config::load(config)?)?;
-    let template = Template::from_id(crate::run_cmd::template_id(template)?).context("a known template")?;
-    let mut gait = bound_planner::gait::Gait::bounding(&cfg);
-    gait.set_period_follows_speed(cfg.period_templates.contains(&template));
+    let (cfg, template) = planner_and_template(config, template)?;
+    let mut gait = bound_planner::gait::Gait::for_template(&cfg, template);
     let rows: Vec<Value> = speeds
         .iter()
         .map(|&v| {
@@ -175,9 +183,7 @@ fn hip_rise_table(
     config: Option<&std::path::Path>,
     json_out: bool,
 ) -> Result<()> {
-    use bound_planner::templates::Template;
-    let cfg = bound_planner::PlannerConfig::from_config(&bound_config::Config::load(config)?)?;
-    let template = Template::from_id(crate::run_cmd::template_id(template)?).context("a known template")?;
+    let (cfg, template) = planner_and_template(config, template)?;
     let mut rise = bound_planner::hip_rise::HipRise::for_body(&bound_planner::BodyModel::from_robot(robot, &cfg));
     let mut rows = Vec::new();
     if !json_out {

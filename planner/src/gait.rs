@@ -1,6 +1,7 @@
 //! The gait schedule: which legs stand and where each is in its phase.
 
 use crate::config::PlannerConfig;
+use crate::templates::Template;
 
 /// A periodic gait whose stride and stance may shorten with speed.
 ///
@@ -87,6 +88,19 @@ impl Gait {
             speed_rate_mps2: cfg.gait_speed_rate_mps2,
             speed_mps: 0.0,
         }
+    }
+
+    /// The bounding gait as `template` runs it: its period follows the speed if the
+    /// template is in `period_templates`.
+    pub fn for_template(cfg: &PlannerConfig, template: Template) -> Gait {
+        let mut gait = Gait::bounding(cfg);
+        gait.follow_template(cfg, template);
+        gait
+    }
+
+    /// Runs the gait as `template` does from now on (`period_templates`).
+    pub fn follow_template(&mut self, cfg: &PlannerConfig, template: Template) {
+        self.set_period_follows_speed(cfg.period_templates.contains(&template));
     }
 
     /// Lets the period follow the speed (`period_sweep_max_m`) or holds it at `period_s`.

@@ -56,8 +56,7 @@ impl HipRise {
         pi: usize,
         v_mps: f64,
     ) -> (f64, f64) {
-        let mut gait = Gait::bounding(cfg);
-        gait.set_period_follows_speed(cfg.period_templates.contains(&template));
+        let mut gait = Gait::for_template(cfg, template);
         gait.follow_speed(v_mps, None);
         self.update(cfg, robot, &gait, template);
         (full_rise_m(cfg, template, pi, v_mps, self.hip_ahead_of_com_m[pi]), self.fraction[pi])

@@ -329,7 +329,7 @@ impl Planner {
         let mut vx_cmd = f64::from(cmd.vx_mps).clamp(-self.cfg.max_speed_mps, self.cfg.max_speed_mps);
         let (scheduled, phases): ([LegPhase; 4], [LegPhase; 4]) = if bounding {
             let forward_mps = v_com.x * yaw.cos() + v_com.y * yaw.sin();
-            self.gait.set_period_follows_speed(self.cfg.period_templates.contains(&template));
+            self.gait.follow_template(&self.cfg, template);
             self.gait.follow_speed(forward_mps, self.bound_start_utime.map(|_| dt));
             self.hip_rise.update(&self.cfg, &self.robot, &self.gait, template);
             if template != Template::Com {
