@@ -421,6 +421,8 @@ fn summary_json(
             "engine": sim.as_ref().map(|c| c.engine.name()),
             "actuator": sim.as_ref().map(|c| format!("{:?}", c.actuator).to_lowercase()),
             "command": command_text(args),
+            "gait_motor": planner.as_ref().and_then(|p| p.gait_motor_model).map(|m| format!("{m:?}").to_lowercase()),
+            "gait_falling_torque": planner.as_ref().and_then(|p| p.gait_motor_model).map(bound_planner::config::torque_falls_with_speed),
             "lip_variant": planner.as_ref().map(|p| format!("{:?}", p.lip_variant).to_lowercase()),
             "pitch_reference": planner.as_ref().map(|p| format!("{:?}", p.pitch_reference).to_lowercase()),
             "com_velocity_clamp_mps": planner.as_ref().map(|p| p.com_velocity_clamp_mps),
@@ -499,10 +501,12 @@ fn summary_md(s: &Value) -> String {
     let mut md = String::from("# The paper's experiment: CoM driving vs LIP vs SLIP\n\n");
     let set = &s["settings"];
     md += &format!(
-        "Conditions: {} (engine {}, actuator {}, pitch reference {}, LIP variant {}; CoM driving: velocity clamp {} m/s, {} gains, hip height {} m, compensation {}, ramp-in {}). {}. Tracking: {}.\n\n",
+        "Conditions: {} (engine {}, actuator {}, gait for the {} motor{}, pitch reference {}, LIP variant {}; CoM driving: velocity clamp {} m/s, {} gains, hip height {} m, compensation {}, ramp-in {}). {}. Tracking: {}.\n\n",
         set["conditions"].as_str().unwrap_or("?"),
         set["engine"].as_str().unwrap_or("?"),
         set["actuator"].as_str().unwrap_or("?"),
+        set["gait_motor"].as_str().unwrap_or("?"),
+        if set["gait_falling_torque"].as_bool() == Some(true) { " ([planner.falling_torque])" } else { "" },
         set["pitch_reference"].as_str().unwrap_or("?"),
         set["lip_variant"].as_str().unwrap_or("?"),
         fmt(&set["com_velocity_clamp_mps"][0], 1),

@@ -73,6 +73,10 @@ enum ModelAction {
         /// Settings over config/bound.toml.
         #[arg(long, value_name = "FILE")]
         config: Option<PathBuf>,
+        /// The motor curve the gait is planned for (default: `[planner] gait_motor`, the
+        /// simulated motors'): gazebo (the paper conditions), linear (the A1's) or none.
+        #[arg(long, value_parser = ["gazebo", "linear", "none"])]
+        motor: Option<String>,
         #[arg(long)]
         json: bool,
     },
@@ -91,20 +95,35 @@ enum ModelAction {
         /// Settings over config/bound.toml.
         #[arg(long, value_name = "FILE")]
         config: Option<PathBuf>,
+        /// The motor curve the gait is planned for (default: `[planner] gait_motor`, the
+        /// simulated motors'): gazebo (the paper conditions), linear (the A1's) or none.
+        #[arg(long, value_parser = ["gazebo", "linear", "none"])]
+        motor: Option<String>,
         #[arg(long)]
         json: bool,
     },
 }
 
-/// The planner's settings (config/bound.toml under `config`) and the template named `name`.
+/// The planner's settings (config/bound.toml under `config`, the gait planned for `motor`
+/// when one is named) and the template named `name`.
 fn planner_and_template(
     config: Option<&std::path::Path>,
+    motor: Option<&str>,
     name: &str,
 ) -> Result<(bound_planner::PlannerConfig, bound_planner::templates::Template)> {
-    let cfg = bound_planner::PlannerConfig::from_config(&bound_config::Config::load(config)?)?;
+    let mut merged = bound_config::Config::load(config)?;
+    if let Some(m) = motor {
+        merged = merged.overlaid(&format!("[planner]\ngait_motor = \"{m}\"\n"), "--motor")?;
+    }
+    let cfg = bound_planner::PlannerConfig::from_config(&merged)?;
     let template =
         bound_planner::templates::Template::from_id(crate::run_cmd::template_id(name)?).context("a known template")?;
     Ok((cfg, template))
+}
+
+/// The motor curve `cfg`'s gait is planned for, by its config name.
+fn motor_name(cfg: &bound_planner::PlannerConfig) -> String {
+    cfg.gait_motor_model.map_or("?".into(), |m| format!("{m:?}").to_lowercase())
 }
 
 /// One steady speed of [`gait_table`]: times in s, sweeps in m, the ideal stance's rad/s.
@@ -132,9 +151,10 @@ fn gait_table(
     template: &str,
     speeds: &[f64],
     config: Option<&std::path::Path>,
+    motor: Option<&str>,
     json_out: bool,
 ) -> Result<()> {
-    let (cfg, template) = planner_and_template(config, template)?;
+    let (cfg, template) = planner_and_template(config, motor, template)?;
     let mut gait = bound_planner::gait::Gait::for_template(&cfg, template);
     let rows: Vec<Value> = speeds
         .iter()
@@ -146,13 +166,14 @@ fn gait_table(
     if json_out {
         println!(
             "{}",
-            json!({ "template": template.name(), "velocity_limit_radps": robot.velocity_limit_radps(), "speeds": rows })
+            json!({ "template": template.name(), "gait_motor": motor_name(&cfg), "velocity_limit_radps": robot.velocity_limit_radps(), "speeds": rows })
         );
         return Ok(());
     }
     println!(
-        "{}: the planner's gait at steady speeds (velocity limit {:.1} rad/s, URDF)",
+        "{}: the planner's gait at steady speeds, for the {} motor (velocity limit {:.1} rad/s, URDF)",
         template.name(),
+        motor_name(&cfg),
         robot.velocity_limit_radps()
     );
     println!(
@@ -181,13 +202,18 @@ fn hip_rise_table(
     template: &str,
     speeds: &[f64],
     config: Option<&std::path::Path>,
+    motor: Option<&str>,
     json_out: bool,
 ) -> Result<()> {
-    let (cfg, template) = planner_and_template(config, template)?;
+    let (cfg, template) = planner_and_template(config, motor, template)?;
     let mut rise = bound_planner::hip_rise::HipRise::for_body(&bound_planner::BodyModel::from_robot(robot, &cfg));
     let mut rows = Vec::new();
     if !json_out {
-        println!("{}: hip template rise with the pitch's mean, front / rear", template.name());
+        println!(
+            "{}: hip template rise with the pitch's mean, front / rear, for the {} motor",
+            template.name(),
+            motor_name(&cfg)
+        );
         println!("  speed m/s  whole rise cm  share allowed  rise cm");
     }
     for &v in speeds {
@@ -210,7 +236,7 @@ fn hip_rise_table(
         }
     }
     if json_out {
-        println!("{}", json!({ "template": template.name(), "speeds": rows }));
+        println!("{}", json!({ "template": template.name(), "gait_motor": motor_name(&cfg), "speeds": rows }));
     }
     Ok(())
 }
@@ -315,17 +341,17 @@ pub fn run(args: ModelArgs) -> Result<()> {
             }
             stance_table(&robot, leg, &speed, &stance_s, json)?;
         }
-        Some(ModelAction::HipRise { template, speed, config, json }) => {
+        Some(ModelAction::HipRise { template, speed, config, motor, json }) => {
             if let Some(bad) = speed.iter().find(|&&v| v < 0.0) {
                 anyhow::bail!("--speed {bad}: a forward speed must be >= 0 m/s");
             }
-            hip_rise_table(&robot, &template, &speed, config.as_deref(), json)?;
+            hip_rise_table(&robot, &template, &speed, config.as_deref(), motor.as_deref(), json)?;
         }
-        Some(ModelAction::Gait { template, speed, config, json }) => {
+        Some(ModelAction::Gait { template, speed, config, motor, json }) => {
             if let Some(bad) = speed.iter().find(|&&v| v < 0.0) {
                 anyhow::bail!("--speed {bad}: a forward speed must be >= 0 m/s");
             }
-            gait_table(&robot, &template, &speed, config.as_deref(), json)?;
+            gait_table(&robot, &template, &speed, config.as_deref(), motor.as_deref(), json)?;
         }
         Some(ModelAction::Ik { leg, p, json }) => {
             let q = robot.inverse_kinematics(leg, &Vector3::new(p[0], p[1], p[2]))?;

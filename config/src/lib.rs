@@ -32,23 +32,38 @@ pub enum ConfigError {
 #[derive(Debug, Clone)]
 pub struct Config {
     table: Table,
+    /// The dotted keys (`planner.speed_trim_max_mps`) a layer over the defaults has set.
+    set_keys: std::collections::BTreeSet<String>,
 }
 
 fn parse(text: &str, source_name: &str) -> Result<Table, ConfigError> {
     text.parse::<Table>().map_err(|e| ConfigError::Syntax { source_name: source_name.into(), message: e.to_string() })
 }
 
-/// Lays `over` onto `base`: only keys the defaults know, of the same kind.
-fn overlay(base: &mut Table, over: Table, prefix: &str, source_name: &str) -> Result<(), ConfigError> {
+/// Lays `over` onto `base`: only keys the defaults know, of the same kind. Each key it sets
+/// (not a table) goes into `set`.
+fn overlay(
+    base: &mut Table,
+    over: Table,
+    prefix: &str,
+    source_name: &str,
+    set: &mut std::collections::BTreeSet<String>,
+) -> Result<(), ConfigError> {
     for (k, v) in over {
         let key = if prefix.is_empty() { k.clone() } else { format!("{prefix}.{k}") };
         let Some(slot) = base.get_mut(&k) else {
             return Err(ConfigError::UnknownKey { source_name: source_name.into(), key });
         };
         match (slot, v) {
-            (Value::Table(b), Value::Table(o)) => overlay(b, o, &key, source_name)?,
-            (Value::Float(f), Value::Integer(i)) => *f = i as f64,
-            (slot, v) if std::mem::discriminant(slot) == std::mem::discriminant(&v) => *slot = v,
+            (Value::Table(b), Value::Table(o)) => overlay(b, o, &key, source_name, set)?,
+            (Value::Float(f), Value::Integer(i)) => {
+                *f = i as f64;
+                set.insert(key);
+            }
+            (slot, v) if std::mem::discriminant(slot) == std::mem::discriminant(&v) => {
+                *slot = v;
+                set.insert(key);
+            }
             (slot, v) => {
                 return Err(ConfigError::WrongType {
                     source_name: source_name.into(),
@@ -65,7 +80,10 @@ fn overlay(base: &mut Table, over: Table, prefix: &str, source_name: &str) -> Re
 impl Config {
     /// The defaults alone.
     pub fn defaults() -> Config {
-        Config { table: parse(DEFAULTS, "config/bound.toml").expect("the bundled defaults parse (tested)") }
+        Config {
+            table: parse(DEFAULTS, "config/bound.toml").expect("the bundled defaults parse (tested)"),
+            set_keys: Default::default(),
+        }
     }
 
     /// The defaults with `text` laid over them; `source_name` labels errors.
@@ -76,8 +94,14 @@ impl Config {
     /// This configuration with `text` laid over it (a second layer: e.g. an experiment's
     /// conditions, then the user's file); `source_name` labels errors.
     pub fn overlaid(mut self, text: &str, source_name: &str) -> Result<Config, ConfigError> {
-        overlay(&mut self.table, parse(text, source_name)?, "", source_name)?;
+        overlay(&mut self.table, parse(text, source_name)?, "", source_name, &mut self.set_keys)?;
         Ok(self)
+    }
+
+    /// Whether a layer over the defaults (an experiment's conditions, a user's file) set
+    /// `key` of `section` (`section` may be dotted: `planner.falling_torque`).
+    pub fn is_set(&self, section: &str, key: &str) -> bool {
+        self.set_keys.contains(&format!("{section}.{key}"))
     }
 
     /// The defaults, with the file laid over them when one is given.
@@ -154,6 +178,8 @@ mod tests {
             .and_then(|c| c.overlaid("[sim]\nfriction = 0.7\n", "b.toml"))
             .unwrap();
         assert_eq!(two.table["sim"]["friction"].as_float(), Some(0.7));
+        assert!(two.is_set("sim", "friction") && !two.is_set("sim", "gravity_mps2"));
+        assert!(!Config::defaults().is_set("sim", "friction"), "the defaults set nothing over themselves");
         assert_eq!(two.table["sim"]["dt_s"].as_float(), Some(0.002));
         // Deserializing a section into a narrower type with deny_unknown_fields is an error.
         assert!(Config::defaults().section::<Probe>("sim").is_err());

@@ -67,6 +67,39 @@ pub enum TorqueCurve {
     None,
 }
 
+/// Which motor curve the gait is planned for (`[planner] gait_motor`).
+#[derive(Debug, Clone, Copy, Deserialize, PartialEq, Eq)]
+#[serde(rename_all = "lowercase")]
+pub enum GaitMotor {
+    /// The simulated motors' curve, `[sim] actuator`.
+    Sim,
+    Gazebo,
+    Linear,
+    None,
+}
+
+/// The `[planner]` settings that take other values when the gait's motor gives less driving
+/// torque the faster it turns (`[planner.falling_torque]`; the `linear` curve).
+#[derive(Debug, Clone, Copy, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct FallingTorque {
+    pub slip_z0_per_mps: f64,
+    pub period_sweep_max_m: f64,
+    /// The speed loop's bound for SLIP, m/s (LIP keeps `speed_trim_max_mps`).
+    pub slip_speed_trim_max_mps: f64,
+}
+
+/// The share of its effort limit a motor still drives with at half its velocity limit, below
+/// which its torque is taken to fall with speed (`linear`: 0.5; `gazebo` and `none`: 1).
+const FALLING_TORQUE_SHARE_AT_HALF_SPEED: f64 = 0.99;
+
+/// Whether `model`'s driving torque falls with joint speed (within the velocity limit).
+pub fn torque_falls_with_speed(model: bound_model::motor::ActuatorModel) -> bool {
+    let (effort_nm, velocity_radps) = (1.0, 1.0);
+    bound_model::motor::driving_limit_nm(model, 0.5 * velocity_radps, effort_nm, velocity_radps)
+        < FALLING_TORQUE_SHARE_AT_HALF_SPEED * effort_nm
+}
+
 #[derive(Debug, Clone, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct PlannerConfig {
@@ -117,6 +150,18 @@ pub struct PlannerConfig {
     pub slip_amp_per_mps: f64,
     pub slip_z0_m: f64,
     pub slip_z0_per_mps: f64,
+    /// The motor curve the gait is planned for ("sim": `[sim] actuator`).
+    pub gait_motor: GaitMotor,
+    /// What replaces `slip_z0_per_mps`, `period_sweep_max_m` and SLIP's speed-loop bound when
+    /// that motor's torque falls with speed ([`torque_falls_with_speed`]).
+    pub falling_torque: FallingTorque,
+    /// SLIP's speed-loop bound, m/s, where it is not `speed_trim_max_mps` (resolved from
+    /// `falling_torque`); see [`PlannerConfig::speed_trim_max_for`].
+    #[serde(skip)]
+    pub slip_speed_trim_max_mps: Option<f64>,
+    /// `gait_motor` resolved.
+    #[serde(skip)]
+    pub gait_motor_model: Option<bound_model::motor::ActuatorModel>,
     pub hip_clamp_m: f64,
     pub slip_clamp_per_mps: f64,
     pub lateral_clamp_m: f64,
@@ -201,6 +246,7 @@ impl PlannerConfig {
             TorqueCurve::Linear => Some(ActuatorModel::Linear),
             TorqueCurve::None => Some(ActuatorModel::None),
         };
+        p.apply_gait_motor(c)?;
         if !(p.qp_torque_fraction > 0.0 && p.qp_torque_fraction <= 1.0) {
             return Err(bad("qp_torque_fraction must be in (0, 1]"));
         }
@@ -249,6 +295,46 @@ impl PlannerConfig {
         Ok(p)
     }
 
+    /// Resolves `gait_motor` and, for a motor whose torque falls with speed, takes the
+    /// `[planner.falling_torque]` values of the keys a layer over the defaults did not set in
+    /// `[planner]`.
+    fn apply_gait_motor(&mut self, c: &bound_config::Config) -> Result<(), bound_config::ConfigError> {
+        use bound_model::motor::ActuatorModel;
+        let model = match self.gait_motor {
+            GaitMotor::Sim => c.key::<ActuatorModel>("sim", "actuator")?,
+            GaitMotor::Gazebo => ActuatorModel::Gazebo,
+            GaitMotor::Linear => ActuatorModel::Linear,
+            GaitMotor::None => ActuatorModel::None,
+        };
+        self.gait_motor_model = Some(model);
+        if !torque_falls_with_speed(model) {
+            return Ok(());
+        }
+        // The table's value, unless a layer over the defaults set the [planner] key itself
+        // (and not the table's): what a user writes in [planner] is what runs.
+        let take = |key: &str| !c.is_set("planner", key) || c.is_set("planner.falling_torque", key);
+        let f = self.falling_torque;
+        if take("slip_z0_per_mps") {
+            self.slip_z0_per_mps = f.slip_z0_per_mps;
+        }
+        if take("period_sweep_max_m") {
+            self.period_sweep_max_m = f.period_sweep_max_m;
+        }
+        let slip_trim_set = c.is_set("planner.falling_torque", "slip_speed_trim_max_mps");
+        if slip_trim_set || !c.is_set("planner", "speed_trim_max_mps") {
+            self.slip_speed_trim_max_mps = Some(f.slip_speed_trim_max_mps);
+        }
+        Ok(())
+    }
+
+    /// The speed loop's bound for `template`, m/s.
+    pub fn speed_trim_max_for(&self, template: crate::templates::Template) -> f64 {
+        match (template, self.slip_speed_trim_max_mps) {
+            (crate::templates::Template::Slip, Some(max)) => max,
+            _ => self.speed_trim_max_mps,
+        }
+    }
+
     /// Whether `v_mps` is a forward speed bound takes as a command; the error says
     /// the range and where it is set.
     pub fn check_speed_command(&self, v_mps: f64) -> Result<(), SpeedOutOfRange> {
@@ -262,6 +348,13 @@ impl PlannerConfig {
     pub fn defaults() -> PlannerConfig {
         PlannerConfig::from_config(&bound_config::Config::defaults())
             .expect("the bundled [planner] section is valid (tested)")
+    }
+
+    /// The defaults with the gait planned for `motor` (`[planner] gait_motor`).
+    pub fn defaults_for_motor(motor: bound_model::motor::ActuatorModel) -> PlannerConfig {
+        let text = format!("[planner]\ngait_motor = \"{}\"\n", format!("{motor:?}").to_lowercase());
+        let cfg = bound_config::Config::defaults().overlaid(&text, "defaults_for_motor").expect("a known curve");
+        PlannerConfig::from_config(&cfg).expect("the bundled [planner] section is valid (tested)")
     }
 }
 
@@ -290,6 +383,41 @@ mod tests {
     }
 
     #[test]
+    fn a_motor_whose_torque_falls_with_speed_takes_the_falling_torque_settings() {
+        use bound_model::motor::ActuatorModel;
+        assert!(torque_falls_with_speed(ActuatorModel::Linear));
+        assert!(!torque_falls_with_speed(ActuatorModel::Gazebo) && !torque_falls_with_speed(ActuatorModel::None));
+        use crate::templates::Template::{Lip, Slip};
+        let table = |p: &PlannerConfig| (p.slip_z0_per_mps, p.period_sweep_max_m, p.speed_trim_max_for(Slip));
+        let falling = with("[planner.falling_torque]\nslip_z0_per_mps = 0.003\nperiod_sweep_max_m = 0.21\nslip_speed_trim_max_mps = 0.7\n");
+        // The defaults plan for [sim] actuator, "linear".
+        let linear = falling.unwrap();
+        assert_eq!((linear.gait_motor_model, table(&linear)), (Some(ActuatorModel::Linear), (0.003, 0.21, 0.7)));
+        assert_eq!(linear.speed_trim_max_for(Lip), linear.speed_trim_max_mps, "LIP keeps [planner]'s bound");
+        // The same table, a flat curve: the [planner] values stand.
+        let gazebo = with("[sim]\nactuator = \"gazebo\"\n[planner]\nslip_z0_per_mps = -0.02\nperiod_sweep_max_m = 0.3\nspeed_trim_max_mps = 0.2\n").unwrap();
+        assert_eq!(table(&gazebo), (-0.02, 0.3, 0.2));
+        // gait_motor names the curve whatever the sim runs.
+        let named = with("[sim]\nactuator = \"gazebo\"\n[planner]\ngait_motor = \"linear\"\n").unwrap();
+        assert_eq!(named.gait_motor_model, Some(ActuatorModel::Linear));
+        assert_eq!(table(&named), table(&PlannerConfig::defaults()));
+        // A [planner] key a user sets runs, unless the user set the table's too.
+        let user = with("[planner]\nspeed_trim_max_mps = 0.2\nslip_z0_per_mps = -0.02\n[planner.falling_torque]\nslip_z0_per_mps = 0.004\n").unwrap();
+        let default_sweep = PlannerConfig::defaults().falling_torque.period_sweep_max_m;
+        assert_eq!(table(&user), (0.004, default_sweep, 0.2));
+        let user_slip =
+            with("[planner]\nspeed_trim_max_mps = 0.2\n[planner.falling_torque]\nslip_speed_trim_max_mps = 0.6\n")
+                .unwrap();
+        assert_eq!((user_slip.speed_trim_max_for(Slip), user_slip.speed_trim_max_for(Lip)), (0.6, 0.2));
+        let none = with("[planner]\ngait_motor = \"none\"\nslip_z0_per_mps = -0.01\n").unwrap();
+        assert_eq!((none.gait_motor_model, none.slip_z0_per_mps), (Some(ActuatorModel::None), -0.01));
+        // The table's values are validated like the keys they replace.
+        let err = with("[planner.falling_torque]\nperiod_sweep_max_m = -0.2\n").unwrap_err().to_string();
+        assert!(err.contains("period_sweep_max_m"), "{err}");
+        assert!(with("[planner]\ngait_motor = \"dc\"\n").is_err(), "an unknown curve is an error");
+    }
+
+    #[test]
     fn the_hip_rise_takes_lip_and_slip_but_not_com_driving() {
         assert_eq!(with("[planner]\nhip_rise_templates = [\"lip\", \"slip\"]\n").unwrap().hip_rise_templates.len(), 2);
         let err = with("[planner]\nhip_rise_templates = [\"com\"]\n").unwrap_err().to_string();
@@ -299,11 +427,11 @@ mod tests {
 
     #[test]
     fn the_period_schedule_refuses_a_negative_sweep_and_a_floor_above_the_period() {
-        let ok =
-            with("[planner]\nperiod_sweep_max_m = 0.3\nperiod_templates = [\"lip\", \"slip\", \"com\"]\n").unwrap();
+        let ok = with("[planner]\ngait_motor = \"gazebo\"\nperiod_sweep_max_m = 0.3\nperiod_templates = [\"lip\", \"slip\", \"com\"]\n")
+            .unwrap();
         assert_eq!((ok.period_sweep_max_m, ok.period_templates.len()), (0.3, 3));
         for bad in ["period_sweep_max_m = -0.1", "period_min_s = 0.3", "period_min_s = 0.0"] {
-            let err = with(&format!("[planner]\n{bad}\n")).unwrap_err().to_string();
+            let err = with(&format!("[planner]\ngait_motor = \"gazebo\"\n{bad}\n")).unwrap_err().to_string();
             assert!(err.contains("period_sweep_max_m") && err.contains("period_min_s"), "{bad}: {err}");
         }
     }

@@ -255,6 +255,7 @@ pub fn with_contacts(cfg: &PlannerConfig, scheduled: [LegPhase; 4], contact: &[f
 #[cfg(test)]
 mod tests {
     use super::*;
+    use bound_model::motor::ActuatorModel;
 
     /// Stance and flight durations of the preset, found by sampling the schedule.
     #[test]
@@ -412,11 +413,19 @@ mod tests {
         let mut authors = Gait::bounding(&PlannerConfig { period_sweep_max_m: 0.0, ..PlannerConfig::defaults() });
         authors.set_period_follows_speed(true);
         assert_eq!(authors.period_s_at(5.0), 0.26);
-        // The defaults (0.29 m): the authors' period to 2.79 m/s, 0.29 / (4 x 0.4) s at 4.
-        let mut defaults = Gait::bounding(&PlannerConfig::defaults());
-        defaults.set_period_follows_speed(true);
-        assert_eq!(defaults.period_s_at(2.78), 0.26);
-        assert!((defaults.period_s_at(4.0) - 0.18125).abs() < 1e-12, "{}", defaults.period_s_at(4.0));
+        // The defaults for a flat motor curve (0.29 m): the authors' period to 2.79 m/s, 0.29 /
+        // (4 x 0.4) s at 4.
+        let mut gazebo = Gait::bounding(&PlannerConfig::defaults_for_motor(ActuatorModel::Gazebo));
+        gazebo.set_period_follows_speed(true);
+        assert_eq!(gazebo.period_s_at(2.78), 0.26);
+        assert!((gazebo.period_s_at(4.0) - 0.18125).abs() < 1e-12, "{}", gazebo.period_s_at(4.0));
+        // For a motor whose torque falls with speed (0.27 m): from 2.60 m/s, 0.27 / (3 x 0.4) s
+        // at 3, and the floor of 0.16 s from 4.22.
+        let mut linear = Gait::bounding(&PlannerConfig::defaults_for_motor(ActuatorModel::Linear));
+        linear.set_period_follows_speed(true);
+        assert_eq!(linear.period_s_at(2.59), 0.26);
+        assert!((linear.period_s_at(3.0) - 0.27 / 1.2).abs() < 1e-12, "{}", linear.period_s_at(3.0));
+        assert_eq!(linear.period_s_at(4.5), 0.16);
     }
 
     #[test]

@@ -134,7 +134,8 @@ mod tests {
 
     #[test]
     fn the_front_rises_fully_at_3_mps_and_not_at_4() {
-        let cfg = PlannerConfig::defaults();
+        // At the stride of a flat motor curve (the paper conditions' Gazebo).
+        let cfg = PlannerConfig::defaults_for_motor(bound_model::motor::ActuatorModel::Gazebo);
         assert_eq!(cfg.hip_height_with_pitch, HipHeightWithPitch::Front, "the default");
         let robot = Robot::a1();
         let mut rise = HipRise::for_body(&BodyModel::from_robot(&robot, &cfg));

@@ -334,6 +334,7 @@ impl Planner {
             self.hip_rise.update(&self.cfg, &self.robot, &self.gait, template);
             if template != Template::Com {
                 let commanded = vx_cmd;
+                self.speed_trim.max_mps = self.cfg.speed_trim_max_for(template);
                 vx_cmd = self.speed_trim.step(commanded, forward_mps, dt);
                 plan.vx_trim_mps = (vx_cmd - commanded) as f32;
             }

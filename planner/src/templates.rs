@@ -329,7 +329,9 @@ mod tests {
 
     #[test]
     fn slip_height_is_eq_3() {
-        let cfg = PlannerConfig::defaults();
+        // The authors' offset, -0.01 m per m/s (for a motor whose torque falls with speed the
+        // offset is flat: config/bound.toml [planner.falling_torque]).
+        let cfg = PlannerConfig::defaults_for_motor(bound_model::motor::ActuatorModel::Gazebo);
         for v in [0.0, 1.0, 2.5, 4.0] {
             for i in 0..=10 {
                 let t = 0.104 * i as f64 / 10.0;

@@ -319,7 +319,9 @@ fn footholds_stay_within_the_legs_reach_and_a_late_leg_reaches_on_down() {
 #[test]
 fn a_late_leg_holds_its_foothold_in_the_world() {
     let drift = |hold: bool| {
-        let mut planner = planner_with(&format!("[planner]\nlate_touchdown_holds_foothold = {hold}\n"));
+        // The authors' stride at 3 m/s (a flat motor curve's gait).
+        let mut planner =
+            planner_with(&format!("[planner]\ngait_motor = \"gazebo\"\nlate_touchdown_holds_foothold = {hold}\n"));
         let v = 3.0;
         let cmd = UserCommand {
             mode: UserCommand::MODE_BOUND,
@@ -368,8 +370,10 @@ fn hip_targets_follow_the_pitch_means_rise_for_the_pairs_named() {
     // Mean stance hip target height, front and rear pair, over two strides.
     let targets = |setting: &str, template: i8| {
         let (setting, share) = setting.split_once(' ').unwrap_or((setting, "1.0"));
-        let mut planner =
-            planner_with(&format!("[planner]\nhip_height_with_pitch = \"{setting}\"\nhip_rise_share = {share}\n"));
+        // At a flat motor curve's stride (0.242 s at 3 m/s), where the gate allows the whole rise.
+        let mut planner = planner_with(&format!(
+            "[planner]\ngait_motor = \"gazebo\"\nhip_height_with_pitch = \"{setting}\"\nhip_rise_share = {share}\n"
+        ));
         let cmd = UserCommand {
             mode: UserCommand::MODE_BOUND,
             template_id: template,
@@ -479,8 +483,11 @@ fn the_speed_loop_gives_a_lagging_robot_more_than_its_command_but_not_com_drivin
     assert!((hip_speed_target(off, slip) - 2.0).abs() < 1e-3, "off: the command");
     // 0.5 /s x 0.5 m/s x 2 s = 0.5 m/s, held to the 0.4 m/s bound.
     assert!((hip_speed_target(on, slip) - 2.4).abs() < 1e-3, "{}", hip_speed_target(on, slip));
-    // The defaults: the same gain, bounded at 0.1 m/s.
-    assert!((hip_speed_target("", slip) - 2.1).abs() < 1e-3, "{}", hip_speed_target("", slip));
+    // The defaults: the same gain, bounded at 0.1 m/s for a flat motor curve, at 1 m/s for one
+    // whose torque falls with speed (the default [sim] actuator, "linear").
+    let gazebo = "[planner]\ngait_motor = \"gazebo\"\n";
+    assert!((hip_speed_target(gazebo, slip) - 2.1).abs() < 1e-3, "{}", hip_speed_target(gazebo, slip));
+    assert!((hip_speed_target("", slip) - 2.5).abs() < 1e-3, "{}", hip_speed_target("", slip));
     let com = UserCommand::TEMPLATE_COM;
     assert!((hip_speed_target(on, com) - hip_speed_target(off, com)).abs() < 1e-6, "CoM driving untrimmed");
 }

@@ -93,7 +93,8 @@ fn stance_prints_the_slowest_ideal_stance_per_speed_and_stance_time() {
 
 #[test]
 fn hip_rise_prints_the_front_rise_and_the_share_the_joints_allow() {
-    let v = json_of(&["model", "hip-rise", "--speed", "3", "4", "--json"]);
+    let v = json_of(&["model", "hip-rise", "--speed", "3", "4", "--motor", "gazebo", "--json"]);
+    assert_eq!(v["gait_motor"], "gazebo");
     assert_eq!(v["template"], "slip");
     let rows = v["speeds"].as_array().unwrap();
     let front = |k: usize, key: &str| rows[k]["front"][key].as_f64().unwrap();
@@ -132,8 +133,16 @@ fn gait_prints_the_period_the_planner_runs_at_each_speed() {
     let com = json_of(&["model", "gait", "--template", "com", "--speed", "2", "3.75", "--config", cfg, "--json"]);
     assert!((com["speeds"][1]["period_s"].as_f64().unwrap() - 0.26).abs() < 1e-12, "CoM driving keeps its period");
     assert!(ideal(&v) < ideal(&com) - 1.0, "{} against {}", ideal(&v), ideal(&com));
-    // The defaults (period_sweep_max_m 0.29): SLIP strides at 0.29 / (4 x 0.4) s at 4 m/s.
+    // For a flat motor curve (period_sweep_max_m 0.29): SLIP strides at 0.29 / (4 x 0.4) s at
+    // 4 m/s.
+    let gazebo = json_of(&["model", "gait", "--speed", "2", "4", "--motor", "gazebo", "--json"]);
+    assert_eq!(gazebo["speeds"][0]["period_s"].as_f64(), Some(0.26));
+    assert!((gazebo["speeds"][1]["period_s"].as_f64().unwrap() - 0.18125).abs() < 1e-12, "{gazebo}");
+    // The defaults plan for [sim] actuator, "linear", whose torque falls with speed
+    // ([planner.falling_torque] period_sweep_max_m 0.27): the authors' stride at 2 m/s,
+    // 0.27 / (4 x 0.4) s at 4.
     let defaults = json_of(&["model", "gait", "--speed", "2", "4", "--json"]);
+    assert_eq!(defaults["gait_motor"], "linear");
     assert_eq!(defaults["speeds"][0]["period_s"].as_f64(), Some(0.26));
-    assert!((defaults["speeds"][1]["period_s"].as_f64().unwrap() - 0.18125).abs() < 1e-12, "{defaults}");
+    assert!((defaults["speeds"][1]["period_s"].as_f64().unwrap() - 0.16875).abs() < 1e-12, "{defaults}");
 }
