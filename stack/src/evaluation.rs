@@ -105,7 +105,8 @@ pub struct Series {
     pub joint_speed_swing: Vec<(f64, f64)>,
     pub joint_speed_stance: Vec<(f64, f64)>,
     /// Every joint sample that drove (τ·dq > 0): (time s, |dq| rad/s, |τ| N m), for the
-    /// torque against the motor's curve.
+    /// torque against the motor's curve; dq is the state's before, the speed the torque was
+    /// clamped at (a step's impact can turn a joint by several rad/s).
     pub driving: Vec<(f64, f32, f32)>,
     /// Each foot's touchdown (its contact turning on), front and rear pair: (time s,
     /// the foot's horizontal speed over the ground in the step before, m/s).
@@ -166,6 +167,9 @@ pub fn read_series_from(log: &Path, choice: MotionChoice) -> Result<Series, Eval
     let mut plan_f_world_n = [[0.0f32; 3]; 4];
     let mut motion = MotionReader::new(&robot);
     let mut tracks = [MotionTrack::new(MotionSource::Truth), MotionTrack::new(MotionSource::Estimate)];
+    // The joint speeds of the state before: a state's tau_est acted over the step that led to
+    // it, clamped by the motor at the speeds the step started from.
+    let mut dq_before: Option<[f32; 12]> = None;
     let path = log.display().to_string();
     let reader = LogReader::open(log).map_err(|cause| EvaluationError::Log { path: path.clone(), cause })?;
     for ev in reader {
@@ -198,8 +202,11 @@ pub fn read_series_from(log: &Path, choice: MotionChoice) -> Result<Series, Eval
                     for track in &mut tracks {
                         track.joint_sample(t, joint, &a);
                     }
-                    let driving = a.tau_est.iter().zip(&a.dq).filter(|(tau, dq)| *tau * *dq > 0.0);
-                    s.driving.extend(driving.map(|(tau, dq)| (t, dq.abs(), tau.abs())));
+                    if let Some(dq_then) = dq_before {
+                        let driving = a.tau_est.iter().zip(&dq_then).filter(|(tau, dq)| *tau * *dq > 0.0);
+                        s.driving.extend(driving.map(|(tau, dq)| (t, dq.abs(), tau.abs())));
+                    }
+                    dq_before = Some(a.dq);
                     for leg in bound_model::Leg::ALL.into_iter().filter(|l| stance[l.index()]) {
                         let f = &plan_f_world_n[leg.index()];
                         s.stance_joints.push(crate::stance_torque::stance_sample(&robot, &a, leg, f, t));
