@@ -277,6 +277,11 @@ impl PlannerConfig {
         if !(p.speed_trim_gain_per_s >= 0.0 && p.speed_trim_max_mps >= 0.0) {
             return Err(bad("speed_trim_gain_per_s and speed_trim_max_mps must be >= 0 (gain 0: no speed loop)"));
         }
+        if !(p.falling_torque.slip_speed_trim_max_mps >= 0.0 && p.falling_torque.slip_z0_per_mps.is_finite()) {
+            return Err(bad(
+                "[planner.falling_torque] slip_speed_trim_max_mps must be >= 0 and slip_z0_per_mps a finite number",
+            ));
+        }
         if p.mu <= 0.0 || p.rate_hz <= 0.0 {
             return Err(bad("mu and rate_hz must be > 0"));
         }
@@ -414,6 +419,10 @@ mod tests {
         // The table's values are validated like the keys they replace.
         let err = with("[planner.falling_torque]\nperiod_sweep_max_m = -0.2\n").unwrap_err().to_string();
         assert!(err.contains("period_sweep_max_m"), "{err}");
+        for bad in ["slip_speed_trim_max_mps = -0.5", "slip_z0_per_mps = nan"] {
+            let err = with(&format!("[planner.falling_torque]\n{bad}\n")).unwrap_err().to_string();
+            assert!(err.contains("falling_torque"), "{bad}: {err}");
+        }
         assert!(with("[planner]\ngait_motor = \"dc\"\n").is_err(), "an unknown curve is an error");
     }
 
