@@ -87,6 +87,7 @@ pub struct FallingTorque {
     pub period_sweep_max_m: f64,
     /// The speed loop's bound for SLIP, m/s (LIP keeps `speed_trim_max_mps`).
     pub slip_speed_trim_max_mps: f64,
+    pub slip_swing_height_m: f64,
 }
 
 /// The share of its effort limit a motor still drives with at half its velocity limit, below
@@ -152,8 +153,8 @@ pub struct PlannerConfig {
     pub slip_z0_per_mps: f64,
     /// The motor curve the gait is planned for ("sim": `[sim] actuator`).
     pub gait_motor: GaitMotor,
-    /// What replaces `slip_z0_per_mps`, `period_sweep_max_m` and SLIP's speed-loop bound when
-    /// that motor's torque falls with speed ([`torque_falls_with_speed`]).
+    /// What replaces `slip_z0_per_mps`, `period_sweep_max_m`, `slip_swing_height_m` and SLIP's
+    /// speed-loop bound when that motor's torque falls with speed ([`torque_falls_with_speed`]).
     pub falling_torque: FallingTorque,
     /// SLIP's speed-loop bound, m/s, where it is not `speed_trim_max_mps` (resolved from
     /// `falling_torque`); see [`PlannerConfig::speed_trim_max_for`].
@@ -211,6 +212,8 @@ pub struct PlannerConfig {
     #[serde(skip)]
     pub qp_motor: Option<bound_model::motor::ActuatorModel>,
     pub swing_height_m: f64,
+    /// SLIP's swing apex, m (LIP and CoM driving: `swing_height_m`).
+    pub slip_swing_height_m: f64,
     pub swing_ramp: f64,
     pub swing_within_joint_limits: bool,
     pub swing_joint_speed_margin: f64,
@@ -291,6 +294,9 @@ impl PlannerConfig {
         if !(p.swing_joint_speed_margin > 0.0 && p.swing_joint_speed_margin <= 1.5) {
             return Err(bad("swing_joint_speed_margin must be in (0, 1.5]"));
         }
+        if !(p.swing_height_m > 0.0 && p.slip_swing_height_m > 0.0) {
+            return Err(bad("swing_height_m and slip_swing_height_m must be > 0"));
+        }
         if !(0.05..=0.5).contains(&p.swing_ramp) {
             return Err(bad("swing_ramp must be in [0.05, 0.5] (0.5: the cycloid)"));
         }
@@ -325,11 +331,22 @@ impl PlannerConfig {
         if take("period_sweep_max_m") {
             self.period_sweep_max_m = f.period_sweep_max_m;
         }
+        if take("slip_swing_height_m") {
+            self.slip_swing_height_m = f.slip_swing_height_m;
+        }
         let slip_trim_set = c.is_set("planner.falling_torque", "slip_speed_trim_max_mps");
         if slip_trim_set || !c.is_set("planner", "speed_trim_max_mps") {
             self.slip_speed_trim_max_mps = Some(f.slip_speed_trim_max_mps);
         }
         Ok(())
+    }
+
+    /// The swing's apex above the lift-off/foothold line for `template`, m.
+    pub fn swing_height_for(&self, template: crate::templates::Template) -> f64 {
+        match template {
+            crate::templates::Template::Slip => self.slip_swing_height_m,
+            _ => self.swing_height_m,
+        }
     }
 
     /// The speed loop's bound for `template`, m/s.
@@ -394,11 +411,14 @@ mod tests {
         assert!(!torque_falls_with_speed(ActuatorModel::Gazebo) && !torque_falls_with_speed(ActuatorModel::None));
         use crate::templates::Template::{Lip, Slip};
         let table = |p: &PlannerConfig| (p.slip_z0_per_mps, p.period_sweep_max_m, p.speed_trim_max_for(Slip));
-        let falling = with("[planner.falling_torque]\nslip_z0_per_mps = 0.003\nperiod_sweep_max_m = 0.21\nslip_speed_trim_max_mps = 0.7\n");
+        let falling = with("[planner.falling_torque]\nslip_z0_per_mps = 0.003\nperiod_sweep_max_m = 0.21\nslip_speed_trim_max_mps = 0.7\nslip_swing_height_m = 0.07\n");
         // The defaults plan for [sim] actuator, "linear".
         let linear = falling.unwrap();
         assert_eq!((linear.gait_motor_model, table(&linear)), (Some(ActuatorModel::Linear), (0.003, 0.21, 0.7)));
         assert_eq!(linear.speed_trim_max_for(Lip), linear.speed_trim_max_mps, "LIP keeps [planner]'s bound");
+        assert_eq!((linear.swing_height_for(Slip), linear.swing_height_for(Lip)), (0.07, linear.swing_height_m));
+        let flat = PlannerConfig::defaults_for_motor(ActuatorModel::Gazebo);
+        assert_eq!(flat.swing_height_for(Slip), flat.slip_swing_height_m, "a flat curve's SLIP apex: [planner]'s");
         // The same table, a flat curve: the [planner] values stand.
         let gazebo = with("[sim]\nactuator = \"gazebo\"\n[planner]\nslip_z0_per_mps = -0.02\nperiod_sweep_max_m = 0.3\nspeed_trim_max_mps = 0.2\n").unwrap();
         assert_eq!(table(&gazebo), (-0.02, 0.3, 0.2));

@@ -108,7 +108,7 @@ fn fraction_within_limit(
         hip_height_m: base_height + k * full_m,
         swing_s: gait.swing_s(pi),
         stance_s: gait.stance_s(pi),
-        swing_height_m: cfg.swing_height_m,
+        swing_height_m: cfg.swing_height_for(template),
     };
     largest_fraction_within(limit, |k| swing(k).lowest_peak_joint_speed(cfg.swing_ramp))
 }
@@ -134,8 +134,10 @@ mod tests {
 
     #[test]
     fn the_front_rises_fully_at_3_mps_and_not_at_4() {
-        // At the stride of a flat motor curve (the paper conditions' Gazebo).
-        let cfg = PlannerConfig::defaults_for_motor(bound_model::motor::ActuatorModel::Gazebo);
+        // At the stride of a flat motor curve (the paper conditions' Gazebo), with the authors'
+        // swing apex (0.08 m).
+        let gazebo = PlannerConfig::defaults_for_motor(bound_model::motor::ActuatorModel::Gazebo);
+        let cfg = PlannerConfig { slip_swing_height_m: 0.08, ..gazebo.clone() };
         assert_eq!(cfg.hip_height_with_pitch, HipHeightWithPitch::Front, "the default");
         let robot = Robot::a1();
         let mut rise = HipRise::for_body(&BodyModel::from_robot(&robot, &cfg));
@@ -152,6 +154,11 @@ mod tests {
         }
         assert_eq!(at(3.0)[0].1, 1.0);
         assert_eq!(at(4.0)[0].1, 0.0);
+        // SLIP's lower apex for that curve (0.06 m): a swing that stays within the limit with
+        // all of the rise at 4 m/s.
+        assert_eq!(gazebo.slip_swing_height_m, 0.06);
+        let mut low = HipRise::for_body(&BodyModel::from_robot(&robot, &gazebo));
+        assert_eq!(low.at_steady_speed(&gazebo, &robot, Template::Slip, 0, 4.0).1, 1.0);
         // CoM driving never rises; LIP is left out by default.
         assert_eq!(at_template(&cfg, &robot, Template::Com, 3.0), 0.0);
         assert_eq!(at_template(&cfg, &robot, Template::Lip, 3.0), 0.0);

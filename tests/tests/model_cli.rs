@@ -93,8 +93,9 @@ fn stance_prints_the_slowest_ideal_stance_per_speed_and_stance_time() {
 
 #[test]
 fn hip_rise_prints_the_front_rise_and_the_share_the_joints_allow() {
-    let v = json_of(&["model", "hip-rise", "--speed", "3", "4", "--motor", "gazebo", "--json"]);
-    assert_eq!(v["gait_motor"], "gazebo");
+    // The defaults' gait (the linear motor, the authors' swing apex).
+    let v = json_of(&["model", "hip-rise", "--speed", "3", "4", "--json"]);
+    assert_eq!(v["gait_motor"], "linear");
     assert_eq!(v["template"], "slip");
     let rows = v["speeds"].as_array().unwrap();
     let front = |k: usize, key: &str| rows[k]["front"][key].as_f64().unwrap();
@@ -109,6 +110,13 @@ fn hip_rise_prints_the_front_rise_and_the_share_the_joints_allow() {
     std::fs::write(&off, "[planner]\nhip_height_with_pitch = \"off\"\n").unwrap();
     let v = json_of(&["model", "hip-rise", "--speed", "3", "--json", "--config", off.to_str().unwrap()]);
     assert_eq!(v["speeds"][0]["front"]["rise_m"].as_f64(), Some(0.0));
+    // For the Gazebo curve SLIP swings lower (slip_swing_height_m 0.06), and a steady swing
+    // stays within the limit with all of the rise at 4 m/s.
+    let gazebo = json_of(&["model", "hip-rise", "--speed", "4", "--motor", "gazebo", "--json"]);
+    assert_eq!(
+        (gazebo["gait_motor"].as_str(), gazebo["speeds"][0]["front"]["share"].as_f64()),
+        (Some("gazebo"), Some(1.0))
+    );
 }
 
 #[test]
