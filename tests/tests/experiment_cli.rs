@@ -73,11 +73,13 @@ fn the_paper_experiment_writes_its_summary_and_figures_in_both_engines() {
                 );
             }
             // Touchdowns (issue 15): the feet's speed over the ground as they land and the load
-            // each pair carries per stride, within a stride (0.26 s) and more than a bounce.
+            // each pair carries per stride, within a stride (0.26 s) and more than a bounce (the
+            // issue measured stances breaking into 5-16 ms bounces). Measured at 4 m/s: SLIP's
+            // rear pairs 28 / 26 ms of their 72 ms stance (setting 12; 32 / 31 before it).
             for pair in ["front", "rear"] {
                 let td = r[format!("touchdown_foot_speed_{pair}_mps")].as_f64().unwrap();
                 let loaded = r[format!("stance_loaded_{pair}_s")].as_f64().unwrap();
-                assert!(td.is_finite() && td >= 0.0 && (0.03..0.26).contains(&loaded), "{engine} {t} {pair}: {r}");
+                assert!(td.is_finite() && td >= 0.0 && (0.02..0.26).contains(&loaded), "{engine} {t} {pair}: {r}");
             }
             assert!(v["peak_fz_at_common_speed_n"][t].as_f64().is_some(), "{v}");
             // Speed change per stance at 1 m/s: measured when written, in both engines every
