@@ -419,9 +419,9 @@ fn summary_json(
         "settings": {
             "conditions": format!("{:?}", args.conditions).to_lowercase(),
             "engine": sim.as_ref().map(|c| c.engine.name()),
-            "actuator": sim.as_ref().map(|c| format!("{:?}", c.actuator).to_lowercase()),
+            "actuator": sim.as_ref().map(|c| c.actuator.name()),
             "command": command_text(args),
-            "gait_motor": planner.as_ref().and_then(|p| p.gait_motor_model).map(|m| format!("{m:?}").to_lowercase()),
+            "gait_motor": planner.as_ref().and_then(|p| p.gait_motor_model).map(|m| m.name()),
             "gait_falling_torque": planner.as_ref().and_then(|p| p.gait_motor_model).map(bound_planner::config::torque_falls_with_speed),
             "lip_variant": planner.as_ref().map(|p| format!("{:?}", p.lip_variant).to_lowercase()),
             "pitch_reference": planner.as_ref().map(|p| format!("{:?}", p.pitch_reference).to_lowercase()),

@@ -68,15 +68,10 @@ enum ModelAction {
         #[arg(long, default_value = "slip", value_parser = ["lip", "slip"])]
         template: String,
         /// Forward speeds, m/s.
-        #[arg(long, num_args = 1.., default_values_t = [1.0, 2.0, 3.0, 3.5, 3.65, 3.7, 3.75, 3.8, 3.85, 4.0], value_parser = crate::arg_checks::finite)]
+        #[arg(long, num_args = 1.., default_values_t = [1.0, 2.0, 3.0, 3.5, 3.65, 3.7, 3.75, 3.8, 3.85, 4.0], value_parser = crate::arg_checks::non_negative)]
         speed: Vec<f64>,
-        /// Settings over config/bound.toml.
-        #[arg(long, value_name = "FILE")]
-        config: Option<PathBuf>,
-        /// The motor curve the gait is planned for (default: `[planner] gait_motor`, the
-        /// simulated motors'): gazebo (the paper conditions), linear (the A1's) or none.
-        #[arg(long, value_parser = ["gazebo", "linear", "none"])]
-        motor: Option<String>,
+        #[command(flatten)]
+        planner: PlannerSettings,
         #[arg(long)]
         json: bool,
     },
@@ -90,29 +85,35 @@ enum ModelAction {
         #[arg(long, default_value = "slip", value_parser = ["com", "lip", "slip"])]
         template: String,
         /// Forward speeds, m/s.
-        #[arg(long, num_args = 1.., default_values_t = [1.0, 2.0, 2.5, 3.0, 3.3, 3.6, 4.0], value_parser = crate::arg_checks::finite)]
+        #[arg(long, num_args = 1.., default_values_t = [1.0, 2.0, 2.5, 3.0, 3.3, 3.6, 4.0], value_parser = crate::arg_checks::non_negative)]
         speed: Vec<f64>,
-        /// Settings over config/bound.toml.
-        #[arg(long, value_name = "FILE")]
-        config: Option<PathBuf>,
-        /// The motor curve the gait is planned for (default: `[planner] gait_motor`, the
-        /// simulated motors'): gazebo (the paper conditions), linear (the A1's) or none.
-        #[arg(long, value_parser = ["gazebo", "linear", "none"])]
-        motor: Option<String>,
+        #[command(flatten)]
+        planner: PlannerSettings,
         #[arg(long)]
         json: bool,
     },
 }
 
-/// The planner's settings (config/bound.toml under `config`, the gait planned for `motor`
+/// Where `bound model gait` and `bound model hip-rise` take the planner's settings from.
+#[derive(Args, Debug)]
+struct PlannerSettings {
+    /// Settings over config/bound.toml.
+    #[arg(long, value_name = "FILE")]
+    config: Option<PathBuf>,
+    /// The motor curve the gait is planned for (default: `[planner] gait_motor`, the
+    /// simulated motors'): gazebo (the paper conditions), linear (the A1's) or none.
+    #[arg(long, value_parser = ["gazebo", "linear", "none"])]
+    motor: Option<String>,
+}
+
+/// The planner's settings (config/bound.toml under `--config`, the gait planned for `--motor`
 /// when one is named) and the template named `name`.
 fn planner_and_template(
-    config: Option<&std::path::Path>,
-    motor: Option<&str>,
+    settings: &PlannerSettings,
     name: &str,
 ) -> Result<(bound_planner::PlannerConfig, bound_planner::templates::Template)> {
-    let mut merged = bound_config::Config::load(config)?;
-    if let Some(m) = motor {
+    let mut merged = bound_config::Config::load(settings.config.as_deref())?;
+    if let Some(m) = &settings.motor {
         merged = merged.overlaid(&format!("[planner]\ngait_motor = \"{m}\"\n"), "--motor")?;
     }
     let cfg = bound_planner::PlannerConfig::from_config(&merged)?;
@@ -123,7 +124,7 @@ fn planner_and_template(
 
 /// The motor curve `cfg`'s gait is planned for, by its config name.
 fn motor_name(cfg: &bound_planner::PlannerConfig) -> String {
-    cfg.gait_motor_model.map_or("?".into(), |m| format!("{m:?}").to_lowercase())
+    cfg.gait_motor_model.map_or("?", |m| m.name()).to_string()
 }
 
 /// One steady speed of [`gait_table`]: times in s, sweeps in m, the ideal stance's rad/s.
@@ -146,15 +147,8 @@ fn gait_row(robot: &Robot, cfg: &bound_planner::PlannerConfig, gait: &bound_plan
     })
 }
 
-fn gait_table(
-    robot: &Robot,
-    template: &str,
-    speeds: &[f64],
-    config: Option<&std::path::Path>,
-    motor: Option<&str>,
-    json_out: bool,
-) -> Result<()> {
-    let (cfg, template) = planner_and_template(config, motor, template)?;
+fn gait_table(robot: &Robot, template: &str, speeds: &[f64], settings: &PlannerSettings, json_out: bool) -> Result<()> {
+    let (cfg, template) = planner_and_template(settings, template)?;
     let mut gait = bound_planner::gait::Gait::for_template(&cfg, template);
     let rows: Vec<Value> = speeds
         .iter()
@@ -201,11 +195,10 @@ fn hip_rise_table(
     robot: &Robot,
     template: &str,
     speeds: &[f64],
-    config: Option<&std::path::Path>,
-    motor: Option<&str>,
+    settings: &PlannerSettings,
     json_out: bool,
 ) -> Result<()> {
-    let (cfg, template) = planner_and_template(config, motor, template)?;
+    let (cfg, template) = planner_and_template(settings, template)?;
     let mut rise = bound_planner::hip_rise::HipRise::for_body(&bound_planner::BodyModel::from_robot(robot, &cfg));
     let mut rows = Vec::new();
     if !json_out {
@@ -341,17 +334,11 @@ pub fn run(args: ModelArgs) -> Result<()> {
             }
             stance_table(&robot, leg, &speed, &stance_s, json)?;
         }
-        Some(ModelAction::HipRise { template, speed, config, motor, json }) => {
-            if let Some(bad) = speed.iter().find(|&&v| v < 0.0) {
-                anyhow::bail!("--speed {bad}: a forward speed must be >= 0 m/s");
-            }
-            hip_rise_table(&robot, &template, &speed, config.as_deref(), motor.as_deref(), json)?;
+        Some(ModelAction::HipRise { template, speed, planner, json }) => {
+            hip_rise_table(&robot, &template, &speed, &planner, json)?;
         }
-        Some(ModelAction::Gait { template, speed, config, motor, json }) => {
-            if let Some(bad) = speed.iter().find(|&&v| v < 0.0) {
-                anyhow::bail!("--speed {bad}: a forward speed must be >= 0 m/s");
-            }
-            gait_table(&robot, &template, &speed, config.as_deref(), motor.as_deref(), json)?;
+        Some(ModelAction::Gait { template, speed, planner, json }) => {
+            gait_table(&robot, &template, &speed, &planner, json)?;
         }
         Some(ModelAction::Ik { leg, p, json }) => {
             let q = robot.inverse_kinematics(leg, &Vector3::new(p[0], p[1], p[2]))?;

@@ -21,6 +21,17 @@ pub enum ActuatorModel {
     None,
 }
 
+impl ActuatorModel {
+    /// The name config/bound.toml gives it (`[sim] actuator`, `[planner] gait_motor`).
+    pub fn name(self) -> &'static str {
+        match self {
+            ActuatorModel::Gazebo => "gazebo",
+            ActuatorModel::Linear => "linear",
+            ActuatorModel::None => "none",
+        }
+    }
+}
+
 /// The largest driving torque (τ·dq > 0) the motor gives at `dq`, N·m.
 pub fn driving_limit_nm(model: ActuatorModel, dq: f64, effort_nm: f64, velocity_radps: f64) -> f64 {
     match model {
@@ -54,6 +65,15 @@ pub fn torque_range_nm(model: ActuatorModel, dq: f64, effort_nm: f64, velocity_r
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn each_model_is_named_as_the_config_names_it() {
+        use serde::de::IntoDeserializer;
+        for model in [ActuatorModel::Gazebo, ActuatorModel::Linear, ActuatorModel::None] {
+            let de: serde::de::value::StrDeserializer<serde::de::value::Error> = model.name().into_deserializer();
+            assert_eq!(ActuatorModel::deserialize(de), Ok(model));
+        }
+    }
 
     #[test]
     fn each_actuator_model_limits_as_its_source_says() {

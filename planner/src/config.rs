@@ -374,7 +374,7 @@ impl PlannerConfig {
 
     /// The defaults with the gait planned for `motor` (`[planner] gait_motor`).
     pub fn defaults_for_motor(motor: bound_model::motor::ActuatorModel) -> PlannerConfig {
-        let text = format!("[planner]\ngait_motor = \"{}\"\n", format!("{motor:?}").to_lowercase());
+        let text = format!("[planner]\ngait_motor = \"{}\"\n", motor.name());
         let cfg = bound_config::Config::defaults().overlaid(&text, "defaults_for_motor").expect("a known curve");
         PlannerConfig::from_config(&cfg).expect("the bundled [planner] section is valid (tested)")
     }
