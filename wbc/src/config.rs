@@ -29,6 +29,13 @@ pub struct WbcConfig {
     pub stance_kp: f64,
     pub stance_kd: f64,
     pub stance_joint_rates: bool,
+    /// A stance foot that carried load and then reads below its contact threshold for this
+    /// long, ms, is unloaded: no stance force, its joints damped (0: off).
+    pub unloaded_stance_ms: f64,
+    /// From this stance phase on (earlier, a bounce after touchdown is left to the stance).
+    pub unloaded_stance_phase: f64,
+    /// The joint damping of an unloaded stance leg, N m s/rad.
+    pub unloaded_stance_kd: f64,
     pub swing_kp: [f64; 3],
     pub swing_kd: f64,
     pub swing_joint_rates: bool,
@@ -99,6 +106,16 @@ impl WbcConfig {
                 message: "stand_up_s, plan_stale_ms and source_lost_ms must be > 0".into(),
             });
         }
+        if !(w.unloaded_stance_ms >= 0.0
+            && (0.0..=1.0).contains(&w.unloaded_stance_phase)
+            && w.unloaded_stance_kd >= 0.0)
+        {
+            return Err(bound_config::ConfigError::Section {
+                section: "wbc".into(),
+                message: "unloaded_stance_ms and unloaded_stance_kd must be >= 0 (0 ms: off) and unloaded_stance_phase in [0, 1]"
+                    .into(),
+            });
+        }
         if !(w.planner_lost_ms >= w.plan_stale_ms) {
             return Err(bound_config::ConfigError::Section {
                 section: "wbc".into(),
@@ -110,5 +127,24 @@ impl WbcConfig {
 
     pub fn defaults() -> WbcConfig {
         WbcConfig::from_config(&bound_config::Config::defaults()).expect("the bundled [wbc] section is valid (tested)")
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn with(overlay: &str) -> Result<WbcConfig, bound_config::ConfigError> {
+        WbcConfig::from_config(&bound_config::Config::defaults().overlaid(overlay, "test").unwrap())
+    }
+
+    #[test]
+    fn the_unloaded_stance_keys_are_checked() {
+        assert_eq!(WbcConfig::defaults().unloaded_stance_ms, 0.0, "off by default (README, issue 15)");
+        assert!(with("[wbc]\nunloaded_stance_ms = 3.0\nunloaded_stance_kd = 3.0\n").is_ok());
+        for bad in ["unloaded_stance_ms = -1.0", "unloaded_stance_phase = 1.5", "unloaded_stance_kd = nan"] {
+            let err = with(&format!("[wbc]\n{bad}\n")).unwrap_err().to_string();
+            assert!(err.contains("unloaded_stance"), "{bad}: {err}");
+        }
     }
 }

@@ -21,6 +21,7 @@ pub mod contact;
 pub mod estimator;
 pub mod get_up;
 pub mod process;
+pub mod stance_load;
 
 pub use config::WbcConfig;
 
@@ -82,6 +83,9 @@ pub struct WbcStats {
     pub source_losses: u64,
     /// Times the operator's streamed commands stopped for their `deadman_ms` (wbc stood or damped).
     pub operator_losses: u64,
+    /// Stance-leg ticks spent unloaded: the foot off the ground before its lift-off
+    /// (`[wbc] unloaded_stance_ms`).
+    pub unloaded_stance_ticks: u64,
 }
 
 /// A tick this much later than the previous one (or not after it) is a new
@@ -119,6 +123,8 @@ pub struct Wbc {
     /// After the planner or the source was lost: bound only once the operator asks anew.
     bound_latched: bool,
     stance_ticks: [u32; 4],
+    /// Each stance foot's load since its touchdown ([`stance_load`]).
+    stance_load: [stance_load::LoadWatch; 4],
     /// Since when the robot has been at rest (a get-up waits for it).
     rest: get_up::RestWatch,
     /// Why a get-up the operator asks for waits, while it does.
@@ -179,6 +185,7 @@ impl Wbc {
             // A controller (re)started under an old bound request does not bound until asked anew.
             bound_latched: true,
             stance_ticks: [0; 4],
+            stance_load: Default::default(),
             rest: get_up::RestWatch::default(),
             get_up_hold: None,
             stats: WbcStats::default(),
@@ -226,13 +233,7 @@ impl Wbc {
     /// (advanced to this state's time). The phase never decides alone: the planner needs
     /// to see a swing foot that lands early.
     fn contacts(&self, s: &A1State, plan: Option<&LegPlan>) -> [f64; 4] {
-        let threshold = self
-            .cfg
-            .contact_force_raw
-            .get(&s.source)
-            .or_else(|| self.cfg.contact_force_raw.get(SIM_SOURCE))
-            .copied()
-            .unwrap_or(f64::INFINITY);
+        let threshold = self.force_threshold_raw(s);
         // The kinematics and the plan count only in the fusion.
         let fused = self.cfg.contact.model == contact::ContactModel::Fused;
         let heights = if fused { self.estimator.foot_heights_m(&self.robot, s) } else { None };
@@ -252,6 +253,17 @@ impl Wbc {
             };
             contact::contact_probability(&self.cfg.contact, &evidence)
         })
+    }
+
+    /// The contact threshold of the state's source, raw foot-force units (a source with none
+    /// of its own: the sim's; with neither, no force counts as contact).
+    fn force_threshold_raw(&self, s: &A1State) -> f64 {
+        self.cfg
+            .contact_force_raw
+            .get(&s.source)
+            .or_else(|| self.cfg.contact_force_raw.get(SIM_SOURCE))
+            .copied()
+            .unwrap_or(f64::INFINITY)
     }
 
     /// Whether `s` repeats a state already answered: the same source, at the
@@ -463,7 +475,9 @@ impl Wbc {
         let v = v3(&est.v_world_mps);
         let w = v3(&est.omega_world_radps);
         let since_plan_s = ((s.utime - plan.utime) as f64 * 1e-6).max(0.0);
+        let threshold_raw = self.force_threshold_raw(s);
         let c = &self.cfg;
+        let unloaded_after_ticks = (c.unloaded_stance_ms * 1e-3 / c.tick_s).round().max(1.0) as u32;
         let mut cmd = A1Command { utime: s.utime, tick: s.tick, mode: A1Command::MODE_SERVO, ..Default::default() };
         for leg in Leg::ALL {
             let i = leg.index();
@@ -471,7 +485,22 @@ impl Wbc {
             let jac = self.robot.foot_jacobian(leg, q);
             let foot_body = self.robot.foot_position(leg, q);
             let hip_body = self.robot.leg(leg).hip_position();
-            let (tau, q_des, dq_des, kp, kd) = if plan.stance[i] {
+            let stance = plan.stance[i];
+            if !stance || self.stance_ticks[i] == 0 {
+                self.stance_load[i].reset();
+            }
+            let unloaded_ticks =
+                if stance { self.stance_load[i].observe(f64::from(s.foot_force[i]), threshold_raw) } else { 0 };
+            let unloaded = stance
+                && c.unloaded_stance_ms > 0.0
+                && f64::from(plan.phase[i]) >= c.unloaded_stance_phase
+                && unloaded_ticks >= unloaded_after_ticks;
+            let (tau, q_des, dq_des, kp, kd) = if unloaded {
+                // Off the ground before its lift-off: no stance force, the joints damped where they are.
+                self.stance_ticks[i] += 1;
+                self.stats.unloaded_stance_ticks += 1;
+                (Vector3::zeros(), q, Vector3::zeros(), [0.0; 3], c.unloaded_stance_kd)
+            } else if stance {
                 self.stance_ticks[i] += 1;
                 let n_stance = (1.0 / (f64::from(plan.phase_rate_hz[i]).max(1e-3) * self.cfg.tick_s)).max(1.0);
                 let com_driving = plan.template_id == UserCommand::TEMPLATE_COM;

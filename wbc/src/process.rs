@@ -345,6 +345,7 @@ impl<'a> WbcLoop<'a> {
             st.missed_states as i64,
             st.rejected_commands as i64,
             st.operator_losses as i64,
+            st.unloaded_stance_ticks as i64,
             std::mem::take(&mut self.max_gap_us),
         ];
         let status = &mut self.status;
@@ -368,7 +369,7 @@ impl<'a> WbcLoop<'a> {
 }
 
 /// The heartbeat's counters, in order.
-const COUNTERS: [&str; 15] = [
+const COUNTERS: [&str; 16] = [
     "states",
     "lockstep_timeouts",
     "skipped_states",
@@ -383,6 +384,7 @@ const COUNTERS: [&str; 15] = [
     "missed_states",
     "rejected_commands",
     "operator_losses",
+    "unloaded_stance_ticks",
     "max_state_gap_us",
 ];
 

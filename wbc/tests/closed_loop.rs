@@ -255,6 +255,49 @@ fn stance_joint_rates_follow_the_planned_hip_velocity() {
     assert!(c.dq_des.iter().all(|&d| d == 0.0), "off: {:?}", c.dq_des);
 }
 
+/// A stance foot that pressed on the ground and then left it before its lift-off is not
+/// driven: no stance force, its joints held where they are and damped
+/// (`[wbc] unloaded_stance_ms`). One that has not landed yet keeps its stance force, and
+/// so does every leg with the setting off.
+#[test]
+fn a_stance_leg_off_the_ground_is_damped_not_driven() {
+    let command_with = |unloaded_stance_ms: f64, forces: &[i16]| {
+        let cfg = WbcConfig { unloaded_stance_ms, ..WbcConfig::defaults() };
+        let (kd, phase_from) = (cfg.unloaded_stance_kd, cfg.unloaded_stance_phase);
+        let mut st = stack(Sim::a1_default(), Wbc::new(cfg, Robot::a1()));
+        run(&mut st, &cmd(UserCommand::MODE_STAND), stood_up_ticks());
+        let Stack { sim, wbc, .. } = &mut st;
+        let mut state = sim.state();
+        let mut c = None;
+        for (k, &force) in forces.iter().enumerate() {
+            state.tick += 1;
+            state.utime += 1000;
+            state.foot_force = [force; 4];
+            let mut plan = all_stance_plan(&state, UserCommand::TEMPLATE_SLIP, phase_from as f32 + 0.01 * k as f32);
+            plan.f_world_n = [[0.0, 0.0, 30.0]; 4];
+            c = Some(wbc.step(&state, Some(&plan), &cmd(UserCommand::MODE_BOUND)).0);
+        }
+        (state, c.expect("a command"), kd, wbc.stats.unloaded_stance_ticks)
+    };
+    // Loaded for 5 ms, then 5 ms under the threshold (sim: 10 raw): unloaded from the third.
+    let off_ground = [50, 50, 50, 50, 50, 0, 0, 0, 0, 0];
+    let (state, c, kd, ticks) = command_with(3.0, &off_ground);
+    assert_eq!(ticks, 4 * 3, "3 of the 5 ticks off the ground, 4 legs");
+    for k in 0..12 {
+        assert_eq!(c.tau_ff[k], 0.0, "joint {k}: no stance torque");
+        assert_eq!((c.kp[k], c.kd[k], c.dq_des[k]), (0.0, kd as f32, 0.0), "joint {k}");
+        assert_eq!(c.q_des[k], state.q[k], "joint {k} held where it is");
+    }
+    // Off: the same states are driven.
+    let (_, c, _, ticks) = command_with(0.0, &off_ground);
+    assert_eq!(ticks, 0);
+    assert!(c.tau_ff.iter().any(|&t| t.abs() > 1.0), "off: stance torques {:?}", c.tau_ff);
+    // Never loaded (landing late): driven.
+    let (_, c, _, ticks) = command_with(3.0, &[0; 10]);
+    assert_eq!(ticks, 0);
+    assert!(c.tau_ff.iter().any(|&t| t.abs() > 1.0), "not landed yet: stance torques {:?}", c.tau_ff);
+}
+
 /// Stand, then bound with `template`, the command ramping to 1 m/s at 0.5 m/s², in
 /// `engine`: it must not fall (the stack's one definition of a fall) and it must move.
 fn bounds_at_1_mps(engine: Engine, template_id: i8) {
