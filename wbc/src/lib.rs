@@ -6,7 +6,8 @@
 //! robot is at rest and not on its side, fold legs that are not under the
 //! hips, then a smooth joint interpolation to the stand pose, then hold);
 //! bound (track the planner: stance legs push with `-Jᵀ f` plus the eq 7
-//! compensation, swing legs follow the plan's swing curve (the authors' cycloid by default) with the eq 8 foot PD).
+//! compensation, swing legs follow the plan's swing curve (the authors' cycloid by default) with the eq 8 foot PD;
+//! a stance leg whose foot left the ground before its lift-off is damped, not driven: [`stance_load`]).
 //! Safety before everything: a non-finite or absurd state means damping; a
 //! plan older than `plan_stale_ms` is never tracked (the robot stands); a
 //! new state source or a jump in ticks (a live swap) resets the estimator and
