@@ -45,6 +45,8 @@ pub struct SimConfig {
     pub accel_bias_mps2: f64,
     pub foot_force_raw_per_n: f64,
     pub foot_force_raw_offset: f64,
+    /// Gaussian noise on each foot force reading, raw units (standard deviation; 0: none).
+    pub foot_force_noise_raw: f64,
     pub lockstep_timeout_s: f64,
     pub start_pose: StartPose,
     pub lie_q_rad: [f64; 3],

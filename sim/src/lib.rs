@@ -316,7 +316,8 @@ impl Sim {
         }
         for leg in Leg::ALL {
             let f = self.foot_force_world(leg);
-            let raw = self.cfg.foot_force_raw_offset + self.cfg.foot_force_raw_per_n * f.z;
+            let noise = self.noise(self.cfg.foot_force_noise_raw);
+            let raw = self.cfg.foot_force_raw_offset + self.cfg.foot_force_raw_per_n * f.z + noise;
             s.foot_force[leg.index()] = raw.round().clamp(i16::MIN as f64, i16::MAX as f64) as i16;
         }
         s

@@ -368,6 +368,37 @@ fn sensor_biases_hold_and_foot_forces_come_in_raw_units() {
     }
 }
 
+/// Foot force noise: readings spread about the raw force by the configured deviation, the
+/// same seed draws the same noise, and none is drawn by default.
+#[test]
+fn foot_force_noise_spreads_the_readings() {
+    let c = bound_config::Config::with_overrides("[sim]\nfoot_force_noise_raw = 5.0\n", "noisy.toml").unwrap();
+    let make = || Sim::new(SimConfig::from_config(&c).unwrap(), bound_model::Robot::a1()).unwrap();
+    let (mut a, mut b) = (make(), make());
+    let cmd = stand_cmd();
+    run(&mut a, &cmd, 1000);
+    run(&mut b, &cmd, 1000);
+    let mut errs = Vec::new();
+    for _ in 0..500 {
+        let (sa, sb) = (a.step(&cmd), b.step(&cmd));
+        assert_eq!(sa.foot_force, sb.foot_force, "the same seed, the same noise");
+        for leg in Leg::ALL {
+            errs.push(f64::from(sa.foot_force[leg.index()]) - a.foot_force_world(leg).z);
+        }
+    }
+    let n = errs.len() as f64;
+    let mean = errs.iter().sum::<f64>() / n;
+    let sd = (errs.iter().map(|e| (e - mean).powi(2)).sum::<f64>() / n).sqrt();
+    assert!(mean.abs() < 0.5 && (sd - 5.0).abs() < 0.5, "noise mean {mean:.2}, deviation {sd:.2} raw (asked 5)");
+    let mut quiet = sim_in(Engine::Bullet);
+    run(&mut quiet, &cmd, 1000);
+    let s = quiet.step(&cmd);
+    for leg in Leg::ALL {
+        let err = f64::from(s.foot_force[leg.index()]) - quiet.foot_force_world(leg).z;
+        assert!(err.abs() <= 0.5, "{leg}: no noise by default, read {err} off");
+    }
+}
+
 /// `SIM_CONTROL` SET_FRICTION takes effect: on ice (0.05) the same 45 N push that the
 /// default friction holds slides the robot away.
 fn set_friction_makes_the_feet_slide(engine: Engine) {

@@ -140,7 +140,7 @@ mod tests {
 
     #[test]
     fn the_unloaded_stance_keys_are_checked() {
-        assert!(WbcConfig::defaults().unloaded_stance_ms > 0.0, "on by default (README, issue 15)");
+        assert_eq!(WbcConfig::defaults().unloaded_stance_ms, 0.0, "off by default (README, issue 15, setting 13)");
         assert!(with("[wbc]\nunloaded_stance_ms = 3.0\nunloaded_stance_kd = 3.0\n").is_ok());
         for bad in ["unloaded_stance_ms = -1.0", "unloaded_stance_phase = 1.5", "unloaded_stance_kd = nan"] {
             let err = with(&format!("[wbc]\n{bad}\n")).unwrap_err().to_string();
