@@ -104,8 +104,6 @@ pub struct Planner {
     robot: Robot,
     /// The forward speed loop of LIP and SLIP (`[planner] speed_trim_gain_per_s`).
     speed_trim: SpeedTrim,
-    /// The swing apex of the template in use, m (`PlannerConfig::swing_height_for`).
-    swing_height_m: f64,
     /// The hip templates' rise with the pitch mean (`[planner] hip_height_with_pitch`).
     hip_rise: HipRise,
     f_prev: [Vector3<f64>; 4],
@@ -201,7 +199,6 @@ impl Planner {
             SpeedTrim::new(cfg.speed_trim_gain_per_s, cfg.speed_trim_max_mps, cfg.period_s, SPEED_TRIM_MIN_COMMAND_MPS);
         let model = BodyModel::from_robot(robot, &cfg);
         let hip_rise = HipRise::for_body(&model);
-        let swing_height_m = cfg.swing_height_m;
         Planner {
             model,
             gait: Gait::bounding(&cfg),
@@ -217,7 +214,6 @@ impl Planner {
             swing_ramp: [None; 4],
             robot: robot.clone(),
             speed_trim,
-            swing_height_m,
             hip_rise,
             f_prev: [Vector3::zeros(); 4],
             yaw_des: None,
@@ -328,7 +324,7 @@ impl Planner {
         self.yaw_des = Some(yaw_des + f64::from(cmd.yaw_rate_radps) * dt);
         let template = Template::from_id(cmd.template_id).unwrap_or(Template::Slip);
         plan.template_id = template.id();
-        self.swing_height_m = self.cfg.swing_height_for(template);
+        let swing_height_m = self.cfg.swing_height_for(template);
 
         let bounding = cmd.mode == UserCommand::MODE_BOUND;
         let mut vx_cmd = f64::from(cmd.vx_mps).clamp(-self.cfg.max_speed_mps, self.cfg.max_speed_mps);
@@ -475,13 +471,13 @@ impl Planner {
             }
             put(&mut plan.swing_start_world_m[i], &start);
             put(&mut plan.swing_end_world_m[i], &end);
-            plan.swing_height_m[i] = self.swing_height_m as f32;
+            plan.swing_height_m[i] = swing_height_m as f32;
             let ramp = match self.swing_ramp[i] {
                 Some(r) => r,
                 None => {
                     let hip_v = v + w.cross(&(r * self.model.hips_body_m[i]));
                     let t_s = 1.0 / phases[i].rate_hz.max(1e-3);
-                    let chosen = self.choose_ramp(leg, &p, &r, &hip_v, &start, &end, t_s);
+                    let chosen = self.choose_ramp(leg, &p, &r, &hip_v, &start, &end, swing_height_m, t_s);
                     *self.swing_ramp[i].insert(chosen)
                 }
             };
@@ -502,6 +498,7 @@ impl Planner {
         hip_v: &Vector3<f64>,
         start: &Vector3<f64>,
         end: &Vector3<f64>,
+        height_m: f64,
         duration_s: f64,
     ) -> f64 {
         if !self.cfg.swing_within_joint_limits {
@@ -516,7 +513,7 @@ impl Planner {
             v_hip_mps: *hip_v,
             start_m: *start,
             end_m: *end,
-            height_m: self.swing_height_m,
+            height_m,
             duration_s,
         };
         let (ramp, peak) = swing.ramp_within(self.cfg.swing_ramp, limit * self.cfg.swing_joint_speed_margin);

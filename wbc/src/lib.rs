@@ -487,22 +487,24 @@ impl Wbc {
             let foot_body = self.robot.foot_position(leg, q);
             let hip_body = self.robot.leg(leg).hip_position();
             let stance = plan.stance[i];
-            if !stance || self.stance_ticks[i] == 0 {
-                self.stance_load[i].reset();
-            }
-            let unloaded_ticks =
-                if stance { self.stance_load[i].observe(f64::from(s.foot_force[i]), threshold_raw) } else { 0 };
+            let unloaded_ticks = if stance {
+                if self.stance_ticks[i] == 0 {
+                    self.stance_load[i].reset();
+                }
+                self.stance_ticks[i] += 1;
+                self.stance_load[i].observe(f64::from(s.foot_force[i]), threshold_raw)
+            } else {
+                0
+            };
             let unloaded = stance
                 && c.unloaded_stance_ms > 0.0
                 && f64::from(plan.phase[i]) >= c.unloaded_stance_phase
                 && unloaded_ticks >= unloaded_after_ticks;
             let (tau, q_des, dq_des, kp, kd) = if unloaded {
                 // Off the ground before its lift-off: no stance force, the joints damped where they are.
-                self.stance_ticks[i] += 1;
                 self.stats.unloaded_stance_ticks += 1;
                 (Vector3::zeros(), q, Vector3::zeros(), [0.0; 3], c.unloaded_stance_kd)
             } else if stance {
-                self.stance_ticks[i] += 1;
                 let n_stance = (1.0 / (f64::from(plan.phase_rate_hz[i]).max(1e-3) * self.cfg.tick_s)).max(1.0);
                 let com_driving = plan.template_id == UserCommand::TEMPLATE_COM;
                 let ramp = if com_driving && !c.com_force_ramp {
