@@ -139,6 +139,9 @@ pub struct PlannerConfig {
     pub late_touchdown_reach_max_m: f64,
     /// A late leg keeps the foothold its swing aimed at on schedule (else it follows the hip).
     pub late_touchdown_holds_foothold: bool,
+    /// How far below the expected ground each swing ends, m (a foot lagging its curve lands on
+    /// schedule); 0: on the ground.
+    pub touchdown_depth_m: f64,
     pub flight_feedforward: bool,
     pub com_hip_height_m: f64,
     pub lip_k: f64,
@@ -217,6 +220,19 @@ pub struct PlannerConfig {
     pub swing_ramp: f64,
     pub swing_within_joint_limits: bool,
     pub swing_joint_speed_margin: f64,
+    /// The templates whose speed the stance joints' rates may hold down ([`crate::speed_governor`]).
+    pub speed_governor_templates: Vec<crate::templates::Template>,
+    /// Its levels, as fractions of the URDF's velocity limit: the ceiling falls over
+    /// `speed_governor_limit` (held `speed_governor_sustain_s`) and rises after a stride under
+    /// `speed_governor_release`.
+    pub speed_governor_limit: f64,
+    pub speed_governor_release: f64,
+    pub speed_governor_sustain_s: f64,
+    /// How fast the ceiling falls and rises, m/s².
+    pub speed_governor_fall_mps2: f64,
+    pub speed_governor_rise_mps2: f64,
+    /// The share of the speed the ceiling drops at once when the joints pass the limit.
+    pub speed_governor_backoff: f64,
     pub raibert_kx_front: f64,
     pub raibert_kx_rear: f64,
     pub raibert_ky: f64,
@@ -274,6 +290,9 @@ impl PlannerConfig {
         if !p.pitch_phase_shift_rad.is_finite() {
             return Err(bad("pitch_phase_shift_rad must be a finite number of radians (0: the authors' phase)"));
         }
+        if !(0.0..=0.05).contains(&p.touchdown_depth_m) {
+            return Err(bad("touchdown_depth_m must be in [0, 0.05] m (0: swings end on the expected ground)"));
+        }
         if !p.rear_foothold_back_m.is_finite() {
             return Err(bad("rear_foothold_back_m must be a finite number of metres"));
         }
@@ -290,6 +309,23 @@ impl PlannerConfig {
         }
         if !(p.max_speed_mps.is_finite() && p.max_speed_mps > 0.0) {
             return Err(bad("max_speed_mps must be a finite number > 0"));
+        }
+        if p.speed_governor_templates.contains(&crate::templates::Template::Com) {
+            return Err(bad("speed_governor_templates takes \"lip\" and \"slip\"; CoM driving is the authors' baseline"));
+        }
+        if !(p.speed_governor_release > 0.0
+            && p.speed_governor_release <= p.speed_governor_limit
+            && p.speed_governor_limit <= 1.5)
+        {
+            return Err(bad(
+                "speed_governor_release and speed_governor_limit must satisfy 0 < release <= limit <= 1.5 (fractions of the URDF's velocity limit)",
+            ));
+        }
+        if !(p.speed_governor_sustain_s >= 0.0 && p.speed_governor_fall_mps2 > 0.0 && p.speed_governor_rise_mps2 > 0.0) {
+            return Err(bad("speed_governor_sustain_s must be >= 0 and speed_governor_fall_mps2 and speed_governor_rise_mps2 > 0"));
+        }
+        if !(0.0..0.5).contains(&p.speed_governor_backoff) {
+            return Err(bad("speed_governor_backoff must be in [0, 0.5) (a share of the speed; 0: none)"));
         }
         if !(p.swing_joint_speed_margin > 0.0 && p.swing_joint_speed_margin <= 1.5) {
             return Err(bad("swing_joint_speed_margin must be in (0, 1.5]"));
@@ -462,6 +498,30 @@ mod tests {
         for bad in ["period_sweep_max_m = -0.1", "period_min_s = 0.3", "period_min_s = 0.0"] {
             let err = with(&format!("[planner]\ngait_motor = \"gazebo\"\n{bad}\n")).unwrap_err().to_string();
             assert!(err.contains("period_sweep_max_m") && err.contains("period_min_s"), "{bad}: {err}");
+        }
+    }
+
+    #[test]
+    fn the_speed_governor_and_touchdown_depth_keys_are_checked() {
+        let ok = with("[planner]\nspeed_governor_templates = [\"lip\", \"slip\"]\ntouchdown_depth_m = 0.01\n").unwrap();
+        assert_eq!((ok.speed_governor_templates.len(), ok.touchdown_depth_m), (2, 0.01));
+        let err = with("[planner]\nspeed_governor_templates = [\"com\"]\n").unwrap_err().to_string();
+        assert!(err.contains("speed_governor_templates") && err.contains("CoM driving"), "{err}");
+        for bad in [
+            "speed_governor_release = 1.1",
+            "speed_governor_limit = 2.0",
+            "speed_governor_release = 0.0",
+        ] {
+            let err = with(&format!("[planner]\n{bad}\n")).unwrap_err().to_string();
+            assert!(err.contains("speed_governor_release") && err.contains("speed_governor_limit"), "{bad}: {err}");
+        }
+        for bad in ["speed_governor_sustain_s = -0.001", "speed_governor_fall_mps2 = 0.0", "speed_governor_rise_mps2 = -1.0"] {
+            let err = with(&format!("[planner]\n{bad}\n")).unwrap_err().to_string();
+            assert!(err.contains("speed_governor_sustain_s"), "{bad}: {err}");
+        }
+        for bad in ["-0.01", "0.06", "nan"] {
+            let err = with(&format!("[planner]\ntouchdown_depth_m = {bad}\n")).unwrap_err().to_string();
+            assert!(err.contains("touchdown_depth_m"), "{bad}: {err}");
         }
     }
 }

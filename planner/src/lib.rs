@@ -21,6 +21,7 @@ mod planner;
 pub mod process;
 pub mod qp;
 pub mod schedule;
+pub mod speed_governor;
 pub mod speed_trim;
 pub mod swing;
 pub mod templates;

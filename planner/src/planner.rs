@@ -4,6 +4,7 @@ use crate::config::{InertiaSource, PitchReference, PlannerConfig, StanceGains};
 use crate::gait::{self, Gait, LegPhase};
 use crate::hip_rise::HipRise;
 use crate::qp::{FootTorques, ForceRequest, Qp, QpOutcome, QpSolver, QpWeights};
+use crate::speed_governor::{GovernorLimits, SpeedGovernor};
 use crate::speed_trim::SpeedTrim;
 use crate::swing;
 use crate::templates::{self, StanceTime, Template, Touchdown};
@@ -67,6 +68,8 @@ pub struct PlannerStats {
     pub rejected_commands: u64,
     /// Swings whose every profile was predicted past the joints' velocity limits.
     pub swings_past_joint_limits: u64,
+    /// Plans in which the speed governor lowered its ceiling (a stance joint at its limit).
+    pub governed_steps: u64,
 }
 
 /// An estimate this little older than the last one planned from (or of its
@@ -81,6 +84,19 @@ const DISCONTINUITY_US: i64 = 500_000;
 /// Below this commanded forward speed the speed loop lets its trim go, m/s (a robot told to
 /// stop is not trimmed to keep moving).
 const SPEED_TRIM_MIN_COMMAND_MPS: f64 = 0.1;
+
+/// The governor's levels in rad/s: the config's fractions of the robot's velocity limit.
+fn governor_limits(cfg: &PlannerConfig, robot: &Robot) -> GovernorLimits {
+    let limit = robot.velocity_limit_radps();
+    GovernorLimits {
+        limit_radps: cfg.speed_governor_limit * limit,
+        release_radps: cfg.speed_governor_release * limit,
+        sustain_s: cfg.speed_governor_sustain_s,
+        fall_mps2: cfg.speed_governor_fall_mps2,
+        rise_mps2: cfg.speed_governor_rise_mps2,
+        backoff: cfg.speed_governor_backoff,
+    }
+}
 
 /// The planner's memory between steps.
 pub struct Planner {
@@ -104,6 +120,8 @@ pub struct Planner {
     robot: Robot,
     /// The forward speed loop of LIP and SLIP (`[planner] speed_trim_gain_per_s`).
     speed_trim: SpeedTrim,
+    /// The ceiling the stance joints' rates put on the speed (`[planner] speed_governor_*`).
+    governor: SpeedGovernor,
     /// The hip templates' rise with the pitch mean (`[planner] hip_height_with_pitch`).
     hip_rise: HipRise,
     f_prev: [Vector3<f64>; 4],
@@ -125,6 +143,13 @@ fn finite(e: &StateEstimate) -> bool {
     e.p_world_m.iter().chain(&e.v_world_mps).chain(&e.quat).chain(&e.omega_world_radps).all(|x| x.is_finite())
         && e.p_foot_world_m.iter().flatten().all(|x| x.is_finite())
         && (norm2 - 1.0).abs() < QUATERNION_NORM_TOLERANCE
+}
+
+/// The fastest |dq| among the joints of the legs in `stance` (the last plan's), rad/s; 0 with
+/// none.
+fn stance_joint_speed(stance: &[bool; 4], est: &StateEstimate) -> f64 {
+    let legs = (0..4).filter(|&i| stance[i]);
+    legs.flat_map(|i| est.dq[3 * i..3 * i + 3].iter()).map(|d| f64::from(d.abs())).fold(0.0, f64::max)
 }
 
 /// How far from 1 the squared norm of an estimate's quaternion may be.
@@ -199,6 +224,7 @@ impl Planner {
             SpeedTrim::new(cfg.speed_trim_gain_per_s, cfg.speed_trim_max_mps, cfg.period_s, SPEED_TRIM_MIN_COMMAND_MPS);
         let model = BodyModel::from_robot(robot, &cfg);
         let hip_rise = HipRise::for_body(&model);
+        let governor = SpeedGovernor::new(governor_limits(&cfg, robot));
         Planner {
             model,
             gait: Gait::bounding(&cfg),
@@ -214,6 +240,7 @@ impl Planner {
             swing_ramp: [None; 4],
             robot: robot.clone(),
             speed_trim,
+            governor,
             hip_rise,
             f_prev: [Vector3::zeros(); 4],
             yaw_des: None,
@@ -245,6 +272,7 @@ impl Planner {
         self.swing_start = [None; 4];
         self.swing_end = [None; 4];
         self.speed_trim.reset();
+        self.governor.reset();
         self.f_prev = [Vector3::zeros(); 4];
         self.yaw_des = None;
         self.last_utime = None;
@@ -333,6 +361,15 @@ impl Planner {
             self.gait.follow_template(&self.cfg, template);
             self.gait.follow_speed(forward_mps, self.bound_start_utime.map(|_| dt));
             self.hip_rise.update(&self.cfg, &self.robot, &self.gait, template);
+            if self.cfg.speed_governor_templates.contains(&template) {
+                let commanded = vx_cmd;
+                let stance_radps = stance_joint_speed(&self.prev_stance, est);
+                let average = self.speed_trim.average_mps().unwrap_or(forward_mps);
+                let t_s = est.utime as f64 * 1e-6;
+                vx_cmd = self.governor.step(t_s, dt, stance_radps, commanded, average, self.gait.period_now_s());
+                plan.vx_governed_mps = (commanded - vx_cmd) as f32;
+                self.stats.governed_steps = self.governor.governed_steps;
+            }
             if template != Template::Com {
                 let commanded = vx_cmd;
                 self.speed_trim.max_mps = self.cfg.speed_trim_max_for(template);
@@ -350,6 +387,7 @@ impl Planner {
         } else {
             self.bound_start_utime = None;
             self.speed_trim.reset();
+            self.governor.reset();
             (gait::standing(), gait::standing())
         };
         let stance = phases.map(|l| l.stance);
@@ -460,7 +498,11 @@ impl Planner {
                 // would move on with the hip (the Raibert step's (1 - phase) term is spent),
                 // and the foot would land moving at the trunk's speed.
                 Some(end) => end,
-                None => self.foothold(leg, phases[i].phase, &p, &r, yaw, &v_com, &v_cmd_world, speed),
+                None => {
+                    let mut at = self.foothold(leg, phases[i].phase, &p, &r, yaw, &v_com, &v_cmd_world, speed);
+                    at.z -= self.cfg.touchdown_depth_m;
+                    at
+                }
             };
             if scheduled[i].stance {
                 // Landing late: reach on down below where the ground was expected.

@@ -131,6 +131,7 @@ pub fn run(
                 ("qp_failed", s.qp_failed as i64),
                 ("bad_estimates", s.bad_estimates as i64),
                 ("rejected_commands", s.rejected_commands as i64),
+                ("governed_steps", s.governed_steps as i64),
                 ("lost_estimates", report.lost_estimates as i64),
                 ("repeated_estimates", report.repeated_estimates as i64),
                 ("deadman_trips", deadman.trips as i64),

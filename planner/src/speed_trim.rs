@@ -47,6 +47,11 @@ impl SpeedTrim {
         self.trim_mps = 0.0;
     }
 
+    /// The stride-averaged forward speed, m/s (None before the first step or with the loop off).
+    pub fn average_mps(&self) -> Option<f64> {
+        self.average_mps
+    }
+
     /// The trim now, m/s.
     pub fn trim_mps(&self) -> f64 {
         self.trim_mps

@@ -522,3 +522,64 @@ fn at_speed_slip_strides_faster_and_leg_plan_says_at_what_period() {
     assert!(com.iter().all(|p| (p - 0.26).abs() < 1e-6));
     assert!(com_gaps.iter().all(|g| (g - 0.26).abs() < 0.0025), "{com_gaps:?}");
 }
+
+#[test]
+fn stance_joints_at_their_limit_hold_the_speed_down_and_slow_ones_do_not() {
+    // A robot at 3 m/s, asked 3.5, whose joints all turn at `dq` rad/s for 1 s: the governor,
+    // on for LIP, lowers the speed the templates are given when the stance joints pass the
+    // URDF's 21 rad/s, and says so in LEG_PLAN; under it, or off, the command passes.
+    let run = |toml: &str, dq: f32| {
+        let mut planner = planner_with(&format!("[planner]\nspeed_trim_gain_per_s = 0.0\n{toml}"));
+        let cmd = UserCommand {
+            mode: UserCommand::MODE_BOUND,
+            template_id: UserCommand::TEMPLATE_LIP,
+            vx_mps: 3.5,
+            ..Default::default()
+        };
+        let (mut governed, mut hip_vx) = (0.0, 0.0);
+        for k in 0..500 {
+            let mut e = estimate_on_schedule(&planner, 2 * k, 0.28, 3.0);
+            e.dq = [dq; 12];
+            let plan = planner.step(&e, &cmd);
+            governed = plan.vx_governed_mps;
+            if let Some(i) = (0..4).find(|&i| plan.stance[i]) {
+                hip_vx = f64::from(plan.v_hip_des_world_mps[i][0]);
+            }
+        }
+        (governed, hip_vx, planner.stats.governed_steps)
+    };
+    let on = "speed_governor_templates = [\"lip\"]\n";
+    let (governed, hip_vx, steps) = run(on, 22.0);
+    // From the 3 m/s it runs at, falling at 0.5 m/s² while a leg stands (not in the flights:
+    // a fifth of the stride each side).
+    assert!(governed > 0.5 + 0.3 && governed < 0.5 + 0.5 + 1e-3, "took off {governed} m/s");
+    assert!(hip_vx < 3.5 - 0.5, "the stance hips are driven at {hip_vx} m/s");
+    assert!(steps > 300, "{steps} governed plans");
+    assert_eq!(run(on, 18.0).0, 0.0, "joints under the limit");
+    let (off, off_hip_vx, off_steps) = run("", 22.0);
+    assert_eq!((off, off_steps), (0.0, 0));
+    assert!(off_hip_vx > 3.4, "off: the command ({off_hip_vx} m/s)");
+}
+
+#[test]
+fn swings_end_the_set_depth_below_the_expected_ground() {
+    // Every foot on schedule at 2 m/s: each swing's end is the foothold's height less
+    // touchdown_depth_m, and only its height changes.
+    let ends = |toml: &str| {
+        let mut planner = planner_with(toml);
+        let cmd = UserCommand { mode: UserCommand::MODE_BOUND, vx_mps: 2.0, ..Default::default() };
+        let mut ends = Vec::new();
+        for k in 0..500 {
+            let e = estimate_on_schedule(&planner, 2 * k, 0.28, 2.0);
+            let plan = planner.step(&e, &cmd);
+            ends.extend((0..4).filter(|&i| !plan.stance[i]).map(|i| plan.swing_end_world_m[i]));
+        }
+        ends
+    };
+    let (ground, deep) = (ends(""), ends("[planner]\ntouchdown_depth_m = 0.03\n"));
+    assert!(!ground.is_empty() && ground.len() == deep.len());
+    for (g, d) in ground.iter().zip(&deep) {
+        assert!((g[2] - d[2] - 0.03).abs() < 1e-5, "end {g:?} against {d:?}");
+        assert!((g[0] - d[0]).abs() < 1e-5 && (g[1] - d[1]).abs() < 1e-5, "end {g:?} against {d:?}");
+    }
+}
