@@ -18,6 +18,9 @@ use std::path::{Path, PathBuf};
 
 const TEMPLATES: [&str; 3] = ["com", "lip", "slip"];
 
+/// A plotted line: (x, y) points.
+type Curve = Vec<(f64, f64)>;
+
 /// The paper's figures (Section III, Gazebo): top tracked speed, m/s; pitch oscillation, rad.
 const PAPER: [(&str, &str, &str); 3] = [
     ("com", "0.3", "zig-zag, ~0.1 mean deviation"),
@@ -717,7 +720,7 @@ fn draw_joint_speeds(
 ) -> Result<()> {
     let robot = bound_model::Robot::a1();
     let limit = robot.velocity_limit_radps();
-    let rows: Vec<(String, [Vec<(f64, f64)>; 4])> = runs
+    let rows: Vec<(String, [Curve; 4])> = runs
         .iter()
         .map(|(r, s, f)| {
             // The template's own stride: its period may follow the speed (`period_templates`).
@@ -784,7 +787,7 @@ fn draw_joint_speed_causes(dir: &Path, runs: &[(TemplateRun, Series, Figures)]) 
     let limit = bound_model::Robot::a1().velocity_limit_radps();
     let names = bound_model::JointRateCauses::NAMES;
     // Per template: one line per cause, then the sum, the measured and the limit.
-    let rows: Vec<(String, Vec<Vec<(f64, f64)>>)> = runs
+    let rows: Vec<(String, Vec<Curve>)> = runs
         .iter()
         .map(|(r, _, f)| {
             let bins = &f.fast_tail_causes_by_speed;

@@ -112,7 +112,7 @@ where
 {
     let i = leg.index();
     let q = [f.q[3 * i], f.q[3 * i + 1], f.q[3 * i + 2]];
-    let points = robot.leg(leg).joint_points(q).map(|p| world(p));
+    let points = robot.leg(leg).joint_points(q).map(world);
     let px: Vec<(i32, i32)> = points[1..].iter().map(|p| to_px(cx, p)).collect();
     // The hip's housing: the trunk's end to the thigh joint, then the thigh and the calf.
     let x_end = bound_stack::scene::trunk_size_m(robot).x / 2.0 * robot.leg(leg).hip_position().x.signum();

@@ -113,7 +113,10 @@ impl<R: Read> Read for Counting<R> {
     }
 }
 
-fn open_log(file: &Path) -> Result<(LogReader<Counting<std::io::BufReader<std::fs::File>>>, u64, Arc<AtomicU64>)> {
+/// A log being read, its size in bytes, and the bytes read so far (for the progress bar).
+type OpenLog = (LogReader<Counting<std::io::BufReader<std::fs::File>>>, u64, Arc<AtomicU64>);
+
+fn open_log(file: &Path) -> Result<OpenLog> {
     let f = std::fs::File::open(file).with_context(|| format!("cannot open {}", file.display()))?;
     let size = f.metadata()?.len();
     let read = Arc::new(AtomicU64::new(0));

@@ -192,7 +192,7 @@ impl LegChain {
     }
 
     /// Shifts each angle by a whole turn where that brings it within its limits.
-    fn into_range(&self, robot: &Robot, mut q: [f64; 3]) -> [f64; 3] {
+    fn within_range(&self, robot: &Robot, mut q: [f64; 3]) -> [f64; 3] {
         use std::f64::consts::TAU;
         for (i, &ji) in self.joints.iter().enumerate() {
             let j = &robot.joints[ji];
@@ -285,7 +285,7 @@ impl LegChain {
         };
         let reaches = |q: &&[f64; 3]| (self.foot_position(**q) - target_body_m).norm() < IK_TOLERANCE_M;
         let mut first_violation = None;
-        for q in candidates.as_slice().iter().filter(reaches).map(|q| self.into_range(robot, *q)) {
+        for q in candidates.as_slice().iter().filter(reaches).map(|q| self.within_range(robot, *q)) {
             match self.within_limits(robot, q) {
                 Ok(()) => return Ok(q),
                 Err(v) => {

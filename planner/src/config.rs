@@ -311,7 +311,9 @@ impl PlannerConfig {
             return Err(bad("max_speed_mps must be a finite number > 0"));
         }
         if p.speed_governor_templates.contains(&crate::templates::Template::Com) {
-            return Err(bad("speed_governor_templates takes \"lip\" and \"slip\"; CoM driving is the authors' baseline"));
+            return Err(bad(
+                "speed_governor_templates takes \"lip\" and \"slip\"; CoM driving is the authors' baseline",
+            ));
         }
         if !(p.speed_governor_release > 0.0
             && p.speed_governor_release <= p.speed_governor_limit
@@ -321,8 +323,11 @@ impl PlannerConfig {
                 "speed_governor_release and speed_governor_limit must satisfy 0 < release <= limit <= 1.5 (fractions of the URDF's velocity limit)",
             ));
         }
-        if !(p.speed_governor_sustain_s >= 0.0 && p.speed_governor_fall_mps2 > 0.0 && p.speed_governor_rise_mps2 > 0.0) {
-            return Err(bad("speed_governor_sustain_s must be >= 0 and speed_governor_fall_mps2 and speed_governor_rise_mps2 > 0"));
+        if !(p.speed_governor_sustain_s >= 0.0 && p.speed_governor_fall_mps2 > 0.0 && p.speed_governor_rise_mps2 > 0.0)
+        {
+            return Err(bad(
+                "speed_governor_sustain_s must be >= 0 and speed_governor_fall_mps2 and speed_governor_rise_mps2 > 0",
+            ));
         }
         if !(0.0..0.5).contains(&p.speed_governor_backoff) {
             return Err(bad("speed_governor_backoff must be in [0, 0.5) (a share of the speed; 0: none)"));
@@ -507,15 +512,13 @@ mod tests {
         assert_eq!((ok.speed_governor_templates.len(), ok.touchdown_depth_m), (2, 0.01));
         let err = with("[planner]\nspeed_governor_templates = [\"com\"]\n").unwrap_err().to_string();
         assert!(err.contains("speed_governor_templates") && err.contains("CoM driving"), "{err}");
-        for bad in [
-            "speed_governor_release = 1.1",
-            "speed_governor_limit = 2.0",
-            "speed_governor_release = 0.0",
-        ] {
+        for bad in ["speed_governor_release = 1.1", "speed_governor_limit = 2.0", "speed_governor_release = 0.0"] {
             let err = with(&format!("[planner]\n{bad}\n")).unwrap_err().to_string();
             assert!(err.contains("speed_governor_release") && err.contains("speed_governor_limit"), "{bad}: {err}");
         }
-        for bad in ["speed_governor_sustain_s = -0.001", "speed_governor_fall_mps2 = 0.0", "speed_governor_rise_mps2 = -1.0"] {
+        for bad in
+            ["speed_governor_sustain_s = -0.001", "speed_governor_fall_mps2 = 0.0", "speed_governor_rise_mps2 = -1.0"]
+        {
             let err = with(&format!("[planner]\n{bad}\n")).unwrap_err().to_string();
             assert!(err.contains("speed_governor_sustain_s"), "{bad}: {err}");
         }

@@ -332,7 +332,7 @@ mod tests {
         let peak = st.peak_joint_speed().expect("reachable");
         // The thigh turns the leg about the hip, and the knee bends as the leg's length
         // changes (not at all here): v / h at least, and not much more.
-        assert!(peak >= 2.0 / 0.28 * 0.99 && peak < 2.0 / 0.28 * 1.3, "{peak:.2} rad/s");
+        assert!((2.0 / 0.28 * 0.99..2.0 / 0.28 * 1.3).contains(&peak), "{peak:.2} rad/s");
         // Pitching nose-down with the sweep slows it; nose-up speeds it.
         let down = IdealStance { pitch_rate_radps: 3.0, ..st }.peak_joint_speed().unwrap();
         let up = IdealStance { pitch_rate_radps: -3.0, ..st }.peak_joint_speed().unwrap();

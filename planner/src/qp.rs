@@ -354,7 +354,7 @@ pub mod instances {
     pub struct Rng(pub u64);
 
     impl Rng {
-        pub fn next(&mut self) -> f64 {
+        pub fn uniform(&mut self) -> f64 {
             self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
             let mut z = self.0;
             z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
@@ -377,7 +377,7 @@ pub mod instances {
             let jac = robot.foot_jacobian(leg, bound_model::STAND_Q_RAD);
             let (effort, velocity) = (robot.leg_effort_nm(leg), robot.leg_limits_velocity_radps(leg));
             let range_nm = std::array::from_fn(|j| {
-                torque_range_nm(ActuatorModel::Linear, 15.0 * rng.next(), effort[j] * 0.9, velocity[j])
+                torque_range_nm(ActuatorModel::Linear, 15.0 * rng.uniform(), effort[j] * 0.9, velocity[j])
             });
             req.torques[i] = Some(super::FootTorques { tau_per_f: -jac.transpose(), range_nm });
         }
@@ -385,23 +385,24 @@ pub mod instances {
     }
 
     pub fn request(model: &BodyModel, rng: &mut Rng, stance: [bool; 4]) -> ForceRequest {
-        let attitude = Rotation3::from_euler_angles(0.1 * rng.next(), 0.35 * rng.next(), 0.2 * rng.next());
-        let height = 0.3 + 0.03 * rng.next();
+        let attitude = Rotation3::from_euler_angles(0.1 * rng.uniform(), 0.35 * rng.uniform(), 0.2 * rng.uniform());
+        let height = 0.3 + 0.03 * rng.uniform();
         let com = Vector3::new(0.0, 0.0, height);
         let r_foot_m = std::array::from_fn(|i| {
-            let body = model.feet_body_m[i] + Vector3::new(0.08 * rng.next(), 0.02 * rng.next(), 0.03 * rng.next());
+            let body =
+                model.feet_body_m[i] + Vector3::new(0.08 * rng.uniform(), 0.02 * rng.uniform(), 0.03 * rng.uniform());
             let mut foot = attitude * body + Vector3::new(0.0, 0.0, height);
             foot.z = 0.0;
             foot - com
         });
         let m = model.mass_kg;
-        let acc = Vector3::new(3.0 * rng.next(), 1.0 * rng.next(), 6.0 + 8.0 * rng.next());
-        let alpha = Vector3::new(10.0 * rng.next(), 60.0 * rng.next(), 10.0 * rng.next());
+        let acc = Vector3::new(3.0 * rng.uniform(), 1.0 * rng.uniform(), 6.0 + 8.0 * rng.uniform());
+        let alpha = Vector3::new(10.0 * rng.uniform(), 60.0 * rng.uniform(), 10.0 * rng.uniform());
         let force = m * (acc + Vector3::new(0.0, 0.0, 9.81));
         let torque = attitude * model.inertia_kgm2 * attitude.transpose() * alpha;
         let f_prev = std::array::from_fn(|i| {
             if stance[i] {
-                Vector3::new(5.0 * rng.next(), 2.0 * rng.next(), 60.0 + 30.0 * rng.next())
+                Vector3::new(5.0 * rng.uniform(), 2.0 * rng.uniform(), 60.0 + 30.0 * rng.uniform())
             } else {
                 Vector3::zeros()
             }

@@ -67,7 +67,15 @@ impl SpeedGovernor {
     /// One step at `t_s`: `stance_joint_radps` is the fastest |dq| among the stance legs'
     /// joints now (0 with none in stance), `average_mps` the stride-averaged forward speed,
     /// `stride_s` the stride period. Returns the command held under the ceiling, m/s.
-    pub fn step(&mut self, t_s: f64, dt_s: f64, stance_joint_radps: f64, command_mps: f64, average_mps: f64, stride_s: f64) -> f64 {
+    pub fn step(
+        &mut self,
+        t_s: f64,
+        dt_s: f64,
+        stance_joint_radps: f64,
+        command_mps: f64,
+        average_mps: f64,
+        stride_s: f64,
+    ) -> f64 {
         if !(stance_joint_radps.is_finite() && average_mps.is_finite() && command_mps.is_finite()) {
             return self.bounded(command_mps);
         }

@@ -867,8 +867,7 @@ mod tests {
 
     #[test]
     fn bounding_starts_at_the_first_forward_command() {
-        let mut s = Series::default();
-        s.speed = vec![(0.0, 0.0), (5.0, 1.0)];
+        let mut s = Series { speed: vec![(0.0, 0.0), (5.0, 1.0)], ..Default::default() };
         assert_eq!(s.bounding_from_s(), 0.0, "no command: the log's start");
         s.t_cmd = vec![(0.5, 0.0), (2.0, 0.3), (3.0, 1.0)];
         assert_eq!(s.bounding_from_s(), 2.0);
@@ -1012,8 +1011,11 @@ pub fn read_gait(
 mod template_force_tests {
     use super::*;
 
+    /// (time s, value) samples.
+    type Samples = Vec<(f64, f64)>;
+
     /// Eq 3's dip over a 0.104 s stance sampled at 500 Hz: z = z0 - a sin(pi t / T).
-    fn slip_stance(t0: f64, a: f64) -> (Vec<(f64, f64)>, Vec<(f64, f64)>) {
+    fn slip_stance(t0: f64, a: f64) -> (Samples, Samples) {
         let (stance_s, dt) = (0.104, 0.002);
         let n = (stance_s / dt) as usize;
         let z =

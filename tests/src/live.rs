@@ -72,7 +72,7 @@ pub struct Drive {
 impl Drive {
     /// The newest heartbeat of `name` heard by `t` s.
     pub fn status_at(&self, name: &str, t: f64) -> Option<&ProcessStatus> {
-        self.statuses.iter().filter(|(at, s)| *at <= t && s.name == name).map(|(_, s)| s).last()
+        self.statuses.iter().filter(|(at, s)| *at <= t && s.name == name).map(|(_, s)| s).next_back()
     }
 
     /// Truth samples from `from` to `to` s.

@@ -70,7 +70,7 @@ fn every_fingerprint_equals_lcm_gen_c() {
     }
     assert_eq!(compared, schema.structs.len());
     // And `bound types` prints the same.
-    let out = String::from_utf8(run_ok(&mut bound_tests::bound().arg("types")).stdout).unwrap();
+    let out = String::from_utf8(run_ok(bound_tests::bound().arg("types")).stdout).unwrap();
     for line in c.lines() {
         let (name, fp) = line.split_once(' ').unwrap();
         assert!(out.lines().any(|l| l == format!("{name} 0x{fp}")), "bound types lacks {name} 0x{fp}:\n{out}");

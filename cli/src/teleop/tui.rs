@@ -144,7 +144,7 @@ fn draw(f: &mut Frame, t: &Teleop, telemetry: &Telemetry, lcm: &Lcm, pad: Option
         Some(Pad { ended: Some(why), .. }) => format!("LOST: {why}"),
         Some(_) => "connected".to_string(),
     };
-    let lines = vec![
+    let lines = [
         format!(" asked: {}  template {}  speed {:.1} m/s", t.mode_name(), t.template_name(), t.vx_mps),
         format!("        yaw rate {:+.1} rad/s  standing height {:.2} m{height}", t.yaw_rate_radps, t.height_shown_m()),
         format!(" robot: speed {vx:.2} m/s (estimate)  pitch {pitch:.3} rad"),

@@ -153,7 +153,7 @@ fn watch_bus(
 ) -> Result<()> {
     let drawn =
         [channels::A1_STATE, channels::SIM_TRUTH, channels::STATE_ESTIMATE, channels::LEG_PLAN, channels::USER_COMMAND];
-    let rx = lcm.subscribe_raw(&drawn.map(|c| regex::escape(c)).join("|"), 65_536)?;
+    let rx = lcm.subscribe_raw(&drawn.map(regex::escape).join("|"), 65_536)?;
     let statuses = lcm.subscribe::<ProcessStatus>(channels::BOUND_STATUS, 1024)?;
     let period = Duration::from_secs_f64(1.0 / vc.fps);
     let mut next = Instant::now();

@@ -134,8 +134,7 @@ impl<'a> Lexer<'a> {
             || c == b'.' && self.peek(1).is_some_and(|d| d.is_ascii_digit())
         {
             self.bump();
-            loop {
-                let Some(d) = self.peek(0) else { break };
+            while let Some(d) = self.peek(0) {
                 let prev = self.src[self.pos - 1];
                 let exponent_sign =
                     (d == b'+' || d == b'-') && matches!(prev, b'e' | b'E') && !is_hex(&self.src[start..self.pos]);
@@ -259,7 +258,7 @@ impl<'a> Parser<'a> {
         Ok((name, first))
     }
 
-    fn file(&mut self) -> Result<Vec<(Struct, Vec<(String, Token)>)>, SchemaError> {
+    fn file(&mut self) -> Result<Vec<ParsedStruct>, SchemaError> {
         let mut package = String::new();
         if self.is_keyword("package") {
             self.advance()?;
@@ -282,7 +281,7 @@ impl<'a> Parser<'a> {
     }
 
     /// Parses one struct; member type names come back unresolved with their tokens.
-    fn structure(&mut self, package: &str) -> Result<(Struct, Vec<(String, Token)>), SchemaError> {
+    fn structure(&mut self, package: &str) -> Result<ParsedStruct, SchemaError> {
         let kw = self.advance()?;
         let doc = join_docs(&kw.comments);
         let (name, _) = self.expect_ident("a struct name")?;
@@ -439,7 +438,11 @@ fn const_value(ty: Primitive, text: &str) -> Option<ConstValue> {
 
 /// Parses one source text; `file` labels errors. References are not checked
 /// until [`build_schema`] sees every file.
-fn parse_source(src: &str, file: &Path) -> Result<Vec<(Struct, Vec<(String, Token)>)>, SchemaError> {
+/// A struct as parsed, with the names of the types its members use and where each was written
+/// (resolved against the whole schema once every file is read).
+type ParsedStruct = (Struct, Vec<(String, Token)>);
+
+fn parse_source(src: &str, file: &Path) -> Result<Vec<ParsedStruct>, SchemaError> {
     Parser::new(src, file)?.file()
 }
 
@@ -477,7 +480,7 @@ pub fn parse_files<P: AsRef<Path>>(paths: &[P]) -> Result<Schema, SchemaError> {
     parse_sources(texts.iter().map(|(p, t)| (p.as_path(), t.as_str())))
 }
 
-fn build_schema(parsed: Vec<(Struct, Vec<(String, Token)>)>) -> Result<Schema, SchemaError> {
+fn build_schema(parsed: Vec<ParsedStruct>) -> Result<Schema, SchemaError> {
     let names: HashSet<String> = parsed.iter().map(|(s, _)| s.full_name()).collect();
     let mut seen = HashSet::new();
     let mut structs = Vec::new();
