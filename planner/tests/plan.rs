@@ -548,7 +548,7 @@ fn stance_joints_at_their_limit_hold_the_speed_down_and_slow_ones_do_not() {
         }
         (governed, hip_vx, planner.stats.governed_steps)
     };
-    let on = "speed_governor_templates = [\"lip\"]\n";
+    let on = "speed_governor_templates = [\"lip\"]\nspeed_governor_limit = 1.0\nspeed_governor_release = 0.95\n";
     let (governed, hip_vx, steps) = run(on, 22.0);
     // From the 3 m/s it runs at, falling at 0.5 m/s² while a leg stands (not in the flights:
     // a fifth of the stride each side).
@@ -556,7 +556,7 @@ fn stance_joints_at_their_limit_hold_the_speed_down_and_slow_ones_do_not() {
     assert!(hip_vx < 3.5 - 0.5, "the stance hips are driven at {hip_vx} m/s");
     assert!(steps > 300, "{steps} governed plans");
     assert_eq!(run(on, 18.0).0, 0.0, "joints under the limit");
-    let (off, off_hip_vx, off_steps) = run("", 22.0);
+    let (off, off_hip_vx, off_steps) = run("speed_governor_templates = []\n", 22.0);
     assert_eq!((off, off_steps), (0.0, 0));
     assert!(off_hip_vx > 3.4, "off: the command ({off_hip_vx} m/s)");
 }
@@ -576,7 +576,7 @@ fn swings_end_the_set_depth_below_the_expected_ground() {
         }
         ends
     };
-    let (ground, deep) = (ends(""), ends("[planner]\ntouchdown_depth_m = 0.03\n"));
+    let (ground, deep) = (ends("[planner]\ntouchdown_depth_m = 0.0\n"), ends("[planner]\ntouchdown_depth_m = 0.03\n"));
     assert!(!ground.is_empty() && ground.len() == deep.len());
     for (g, d) in ground.iter().zip(&deep) {
         assert!((g[2] - d[2] - 0.03).abs() < 1e-5, "end {g:?} against {d:?}");
