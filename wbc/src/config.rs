@@ -42,7 +42,10 @@ pub struct WbcConfig {
     pub swing_foot_kp: f64,
     pub swing_foot_kd: f64,
     pub compensation_phase: f64,
+    /// Eq 7's rear gain, N/m, for LIP (and CoM driving with `com_compensation`).
     pub compensation_rear_kp: f64,
+    /// The same for SLIP, N/m (the authors': the one gain for every template).
+    pub compensation_rear_kp_slip: f64,
     pub compensation_rear_kd: f64,
     pub compensation_front_kp_slip: f64,
     pub compensation_front_kp_lip: f64,
@@ -116,6 +119,20 @@ impl WbcConfig {
                     .into(),
             });
         }
+        let gains = [
+            w.compensation_rear_kp,
+            w.compensation_rear_kp_slip,
+            w.compensation_rear_kd,
+            w.compensation_front_kp_slip,
+            w.compensation_front_kp_lip,
+            w.compensation_front_kd,
+        ];
+        if gains.iter().any(|g| !(g.is_finite() && *g >= 0.0)) {
+            return Err(bound_config::ConfigError::Section {
+                section: "wbc".into(),
+                message: "the compensation_* gains must be finite and >= 0 (0: no eq-7 term)".into(),
+            });
+        }
         if !(w.planner_lost_ms >= w.plan_stale_ms) {
             return Err(bound_config::ConfigError::Section {
                 section: "wbc".into(),
@@ -145,6 +162,24 @@ mod tests {
         for bad in ["unloaded_stance_ms = -1.0", "unloaded_stance_phase = 1.5", "unloaded_stance_kd = nan"] {
             let err = with(&format!("[wbc]\n{bad}\n")).unwrap_err().to_string();
             assert!(err.contains("unloaded_stance"), "{bad}: {err}");
+        }
+    }
+
+    #[test]
+    fn the_compensation_gains_are_checked() {
+        assert_eq!(
+            with(
+                "[wbc]
+compensation_rear_kp_slip = 0.0
+"
+            )
+            .unwrap()
+            .compensation_rear_kp_slip,
+            0.0
+        );
+        for bad in ["compensation_rear_kp_slip = -1.0", "compensation_rear_kp = nan", "compensation_front_kd = inf"] {
+            let err = with(&format!("[wbc]\n{bad}\n")).unwrap_err().to_string();
+            assert!(err.contains("compensation_"), "{bad}: {err}");
         }
     }
 }

@@ -522,6 +522,8 @@ impl Wbc {
                         } else {
                             c.compensation_front_kp_lip
                         }
+                    } else if plan.template_id == UserCommand::TEMPLATE_SLIP {
+                        c.compensation_rear_kp_slip
                     } else {
                         c.compensation_rear_kp
                     };

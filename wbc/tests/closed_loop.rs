@@ -298,6 +298,48 @@ fn a_stance_leg_off_the_ground_is_damped_not_driven() {
     assert!(c.tau_ff.iter().any(|&t| t.abs() > 1.0), "not landed yet: stance torques {:?}", c.tau_ff);
 }
 
+/// Eq 7 late in stance: a hip below its plan gets a vertical force of kp times the error,
+/// the rear pair's kp being `compensation_rear_kp` in LIP and `compensation_rear_kp_slip` in
+/// SLIP. Standing, with no planned force and the hips asked 5 cm higher, the rear legs are
+/// driven in LIP, and in SLIP only as far as its own gain says.
+#[test]
+fn the_rear_compensation_takes_the_templates_own_gain() {
+    let rear_torque = |template_id: i8, rear_kp_slip: f64| {
+        let cfg =
+            WbcConfig { compensation_delay_s: 0.0, compensation_rear_kp_slip: rear_kp_slip, ..WbcConfig::defaults() };
+        let mut st = stack(Sim::a1_default(), Wbc::new(cfg, Robot::a1()));
+        run(&mut st, &cmd(UserCommand::MODE_STAND), stood_up_ticks());
+        let Stack { sim, wbc, planner, .. } = &mut st;
+        let mut state = sim.state();
+        let (_, est) = wbc.step(&state, None, &cmd(UserCommand::MODE_BOUND));
+        let mut c = None;
+        // A few ticks of the same still state, so that bounding has begun (t_bound_s > 0).
+        for _ in 0..5 {
+            state.tick += 1;
+            state.utime += 1000;
+            let mut plan = all_stance_plan(&state, template_id, 0.6);
+            for i in 0..4 {
+                let hip = planner.model().hips_body_m[i];
+                plan.p_hip_des_world_m[i] =
+                    [est.p_world_m[0] + hip.x as f32, est.p_world_m[1] + hip.y as f32, est.p_world_m[2] + 0.05];
+            }
+            c = Some(wbc.step(&state, Some(&plan), &cmd(UserCommand::MODE_BOUND)).0);
+        }
+        let c = c.expect("a command");
+        let rear: f32 = [Leg::RR, Leg::RL].iter().flat_map(|l| (0..3).map(|j| c.tau_ff[3 * l.index() + j].abs())).sum();
+        let front: f32 =
+            [Leg::FR, Leg::FL].iter().flat_map(|l| (0..3).map(|j| c.tau_ff[3 * l.index() + j].abs())).sum();
+        (rear, front)
+    };
+    let (lip, lip_front) = rear_torque(UserCommand::TEMPLATE_LIP, 0.0);
+    assert!(lip > 5.0, "LIP's rear legs push for the 5 cm: {lip} N m");
+    let (slip_off, _) = rear_torque(UserCommand::TEMPLATE_SLIP, 0.0);
+    assert!(slip_off < 0.1 * lip, "SLIP with its rear gain at 0: {slip_off} N m (LIP {lip})");
+    let (slip_on, _) = rear_torque(UserCommand::TEMPLATE_SLIP, WbcConfig::defaults().compensation_rear_kp);
+    assert!((slip_on - lip).abs() < 0.05 * lip, "SLIP at LIP's gain: {slip_on} N m against {lip}");
+    assert!(lip_front < 0.1 * lip, "the front pair's gain is 0 in LIP: {lip_front} N m");
+}
+
 /// Stand, then bound with `template`, the command ramping to 1 m/s at 0.5 m/s², in
 /// `engine`: it must not fall (the stack's one definition of a fall) and it must move.
 fn bounds_at_1_mps(engine: Engine, template_id: i8) {
