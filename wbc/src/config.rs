@@ -120,17 +120,17 @@ impl WbcConfig {
             });
         }
         let gains = [
-            w.compensation_rear_kp,
-            w.compensation_rear_kp_slip,
-            w.compensation_rear_kd,
-            w.compensation_front_kp_slip,
-            w.compensation_front_kp_lip,
-            w.compensation_front_kd,
+            ("compensation_rear_kp", w.compensation_rear_kp),
+            ("compensation_rear_kp_slip", w.compensation_rear_kp_slip),
+            ("compensation_rear_kd", w.compensation_rear_kd),
+            ("compensation_front_kp_slip", w.compensation_front_kp_slip),
+            ("compensation_front_kp_lip", w.compensation_front_kp_lip),
+            ("compensation_front_kd", w.compensation_front_kd),
         ];
-        if gains.iter().any(|g| !(g.is_finite() && *g >= 0.0)) {
+        if let Some((key, g)) = gains.iter().find(|(_, g)| !(g.is_finite() && *g >= 0.0)) {
             return Err(bound_config::ConfigError::Section {
                 section: "wbc".into(),
-                message: "the compensation_* gains must be finite and >= 0 (0: no eq-7 term)".into(),
+                message: format!("{key} = {g}: eq 7's gains must be finite and >= 0 (0: no eq-7 term)"),
             });
         }
         if !(w.planner_lost_ms >= w.plan_stale_ms) {
@@ -167,19 +167,12 @@ mod tests {
 
     #[test]
     fn the_compensation_gains_are_checked() {
-        assert_eq!(
-            with(
-                "[wbc]
-compensation_rear_kp_slip = 0.0
-"
-            )
-            .unwrap()
-            .compensation_rear_kp_slip,
-            0.0
-        );
+        let zero = with("[wbc]\ncompensation_rear_kp_slip = 0.0\n").unwrap();
+        assert_eq!(zero.compensation_rear_kp_slip, 0.0);
         for bad in ["compensation_rear_kp_slip = -1.0", "compensation_rear_kp = nan", "compensation_front_kd = inf"] {
             let err = with(&format!("[wbc]\n{bad}\n")).unwrap_err().to_string();
-            assert!(err.contains("compensation_"), "{bad}: {err}");
+            let key = bad.split(' ').next().unwrap();
+            assert!(err.contains(&format!("{key} = ")), "{bad}: {err}");
         }
     }
 }
