@@ -516,16 +516,11 @@ impl Wbc {
                 // Eq 7: vertical PD on the hip height, late in stance, after the first seconds.
                 let compensate = !com_driving || c.com_compensation;
                 if compensate && f64::from(plan.phase[i]) > c.compensation_phase && t_bound_s > c.compensation_delay_s {
-                    let kp_z = if leg.is_front() {
-                        if plan.template_id == UserCommand::TEMPLATE_SLIP {
-                            c.compensation_front_kp_slip
-                        } else {
-                            c.compensation_front_kp_lip
-                        }
-                    } else if plan.template_id == UserCommand::TEMPLATE_SLIP {
-                        c.compensation_rear_kp_slip
-                    } else {
-                        c.compensation_rear_kp
+                    let kp_z = match (leg.is_front(), plan.template_id == UserCommand::TEMPLATE_SLIP) {
+                        (true, true) => c.compensation_front_kp_slip,
+                        (true, false) => c.compensation_front_kp_lip,
+                        (false, true) => c.compensation_rear_kp_slip,
+                        (false, false) => c.compensation_rear_kp,
                     };
                     let kd_z = if leg.is_front() { c.compensation_front_kd } else { c.compensation_rear_kd };
                     let hip = p + r * hip_body;

@@ -326,10 +326,10 @@ fn the_rear_compensation_takes_the_templates_own_gain() {
             c = Some(wbc.step(&state, Some(&plan), &cmd(UserCommand::MODE_BOUND)).0);
         }
         let c = c.expect("a command");
-        let rear: f32 = [Leg::RR, Leg::RL].iter().flat_map(|l| (0..3).map(|j| c.tau_ff[3 * l.index() + j].abs())).sum();
-        let front: f32 =
-            [Leg::FR, Leg::FL].iter().flat_map(|l| (0..3).map(|j| c.tau_ff[3 * l.index() + j].abs())).sum();
-        (rear, front)
+        let pair_nm = |legs: [Leg; 2]| -> f32 {
+            legs.iter().flat_map(|l| &c.tau_ff[3 * l.index()..][..3]).map(|t| t.abs()).sum()
+        };
+        (pair_nm([Leg::RR, Leg::RL]), pair_nm([Leg::FR, Leg::FL]))
     };
     let (lip, lip_front) = rear_torque(UserCommand::TEMPLATE_LIP, 0.0);
     assert!(lip > 5.0, "LIP's rear legs push for the 5 cm: {lip} N m");
