@@ -545,7 +545,7 @@ fn summary_md(s: &Value) -> String {
             fmt(&t["cot"], 2),
         );
     }
-    md += "\n| template | hip RMSE front / rear cm | GRF against the template's m (g + z̈) front / rear: RMSE N, mean ratio | touchdown foot speed front / rear m/s | load per stride front / rear ms |\n|---|---|---|---|---|\n";
+    md += "\n| template | hip RMSE front / rear cm | GRF against the template's m (g + z̈) front / rear: RMSE N, mean ratio | touchdown foot speed front / rear m/s | load per stride front / rear ms | landings per foot and stride front / rear |\n|---|---|---|---|---|---|\n";
     for (name, _, _) in PAPER {
         let t = &s["templates"][name];
         if t.is_null() {
@@ -554,7 +554,7 @@ fn summary_md(s: &Value) -> String {
         let cm = |v: &Value| v.as_f64().map_or("-".into(), |x| format!("{:.1}", 100.0 * x));
         let ms = |v: &Value| v.as_f64().map_or("-".into(), |x| format!("{:.0}", 1000.0 * x));
         md += &format!(
-            "| {name} | {} / {} | {} / {} N, {} / {} | {} / {} | {} / {} |\n",
+            "| {name} | {} / {} | {} / {} N, {} / {} | {} / {} | {} / {} | {} / {} |\n",
             cm(&t["hip_rmse_front_m"]),
             cm(&t["hip_rmse_rear_m"]),
             fmt(&t["grf_template_rmse_front_n"], 0),
@@ -565,6 +565,8 @@ fn summary_md(s: &Value) -> String {
             fmt(&t["touchdown_foot_speed_rear_mps"], 2),
             ms(&t["stance_loaded_front_s"]),
             ms(&t["stance_loaded_rear_s"]),
+            fmt(&t["touchdowns_per_stride_front"], 1),
+            fmt(&t["touchdowns_per_stride_rear"], 1),
         );
     }
     md += &format!(

@@ -311,7 +311,7 @@ fn three_lines(f: &serde_json::Value) -> String {
     format!(
         "speed: top tracked {} m/s (command {}), highest stride {} m/s, {fell}\n\
          joints: p99.9 {} rad/s (swing {}, stance {}), over the limit {} of the window ({} at touchdowns)\n\
-         stance: hips {} / {} cm off the template (front / rear), feet land at {} / {} m/s, CoT {}",
+         stance: hips {} / {} cm off the template (front / rear), feet land at {} / {} m/s ({} / {} landings per foot and stride), CoT {}",
         n("top_speed_mps", 2),
         n("top_command_mps", 2),
         n("reached_mps", 2),
@@ -324,6 +324,8 @@ fn three_lines(f: &serde_json::Value) -> String {
         cm("hip_rmse_rear_m"),
         n("touchdown_foot_speed_front_mps", 2),
         n("touchdown_foot_speed_rear_mps", 2),
+        n("touchdowns_per_stride_front", 1),
+        n("touchdowns_per_stride_rear", 1),
         n("cot", 2),
     )
 }

@@ -425,6 +425,9 @@ pub struct Figures {
     /// Time per stride each pair carries load (vertical force above STANCE_FORCE_N) in the
     /// window, front and rear, s (the authors' scheduled stance: 0.104).
     pub stance_loaded_s: [f64; 2],
+    /// Contact onsets per foot per stride in the window, front and rear: 1 when each foot
+    /// lands once and stays down through its stance; each bounce or contact chatter adds one.
+    pub touchdowns_per_stride: [f64; 2],
     /// Where the motion behind the figures came from (the series').
     pub motion_source: MotionSource,
 }
@@ -699,6 +702,7 @@ pub fn figures(s: &Series, fell_at: Option<f64>, stand_s: f64, settings: &Figure
     let periods: Vec<f64> = in_window_pairs(&s.period, w).map(|(t, _)| stride_period_s(s, t, period_s)).collect();
     let stride_s = if periods.iter().all(|p| *p == period_s) { period_s } else { mean(periods.iter().copied()) };
     let stance_loaded_s = measured.map(|fz| loaded_s(fz, w) * stride_s / (w.1 - w.0).max(stride_s));
+    let touchdowns_per_stride = s.touchdown_foot_speed.each_ref().map(|td| touchdowns_per_stride(td, w, stride_s));
     let limit_radps = robot.velocity_limit_radps();
     let (over_limit_share, over_limit_at_touchdown_share) = over_limit(s, w, limit_radps);
     Figures {
@@ -744,8 +748,22 @@ pub fn figures(s: &Series, fell_at: Option<f64>, stand_s: f64, settings: &Figure
         grf_over_template,
         touchdown_foot_speed_mps,
         stance_loaded_s,
+        touchdowns_per_stride,
         motion_source: s.motion_source,
     }
+}
+
+/// Feet in a pair.
+const FEET_PER_PAIR: f64 = 2.0;
+
+/// Contact onsets of a pair's feet (`touchdowns`: time s, any value) within `w`, per foot and
+/// per stride of `stride_s` (0 for a window shorter than a stride).
+pub fn touchdowns_per_stride(touchdowns: &[(f64, f64)], w: (f64, f64), stride_s: f64) -> f64 {
+    let strides = (w.1 - w.0) / stride_s;
+    if !(strides >= 1.0) {
+        return 0.0;
+    }
+    in_window(touchdowns, w).count() as f64 / (FEET_PER_PAIR * strides)
 }
 
 /// How long the vertical force in `fz` (time s, N) is above STANCE_FORCE_N within `w`, s:
@@ -903,6 +921,21 @@ mod tests {
         assert!((loaded - 0.3).abs() < 4e-3, "three strides of 0.1 s: {loaded}");
         assert_eq!(loaded_s(&fz, (0.5, 0.5)), 0.0);
         assert_eq!(loaded_s(&[], (0.0, 1.0)), 0.0);
+    }
+
+    #[test]
+    fn touchdowns_are_counted_per_foot_and_stride() {
+        // Two feet landing once per 0.26 s stride over 1.04 s (four strides): 1 each.
+        let clean: Vec<(f64, f64)> = (0..4).flat_map(|k| [(0.26 * k as f64 + 0.01, 0.0), (0.26 * k as f64 + 0.012, 0.0)]).collect();
+        assert!((touchdowns_per_stride(&clean, (0.0, 1.04), 0.26) - 1.0).abs() < 1e-12);
+        // Each landing followed by two bounces: 3.
+        let bouncing: Vec<(f64, f64)> =
+            clean.iter().flat_map(|&(t, v)| [(t, v), (t + 0.004, v), (t + 0.008, v)]).collect();
+        assert!((touchdowns_per_stride(&bouncing, (0.0, 1.04), 0.26) - 3.0).abs() < 1e-12);
+        // Only the window's onsets count; a window under a stride says nothing.
+        assert!((touchdowns_per_stride(&clean, (0.0, 0.52), 0.26) - 1.0).abs() < 1e-12);
+        assert_eq!(touchdowns_per_stride(&clean, (0.0, 0.1), 0.26), 0.0);
+        assert_eq!(touchdowns_per_stride(&[], (0.0, 1.04), 0.26), 0.0);
     }
 
     #[test]

@@ -50,6 +50,8 @@ pub fn figures_json(f: &Figures) -> Value {
         "touchdown_foot_speed_rear_mps": f.touchdown_foot_speed_mps[1],
         "stance_loaded_front_s": f.stance_loaded_s[0],
         "stance_loaded_rear_s": f.stance_loaded_s[1],
+        "touchdowns_per_stride_front": f.touchdowns_per_stride[0],
+        "touchdowns_per_stride_rear": f.touchdowns_per_stride[1],
         "window_s": [f.top_window_s.0, f.top_window_s.1],
         "stance_dv_front_mps": f.stance_dv_mps[0],
         "stance_dv_rear_mps": f.stance_dv_mps[1],

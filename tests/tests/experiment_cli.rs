@@ -80,6 +80,9 @@ fn the_paper_experiment_writes_its_summary_and_figures_in_both_engines() {
                 let td = r[format!("touchdown_foot_speed_{pair}_mps")].as_f64().unwrap();
                 let loaded = r[format!("stance_loaded_{pair}_s")].as_f64().unwrap();
                 assert!(td.is_finite() && td >= 0.0 && (0.02..0.26).contains(&loaded), "{engine} {t} {pair}: {r}");
+                // Every foot lands in every stride (at least once: bounces and chatter add).
+                let landings = r[format!("touchdowns_per_stride_{pair}")].as_f64().unwrap();
+                assert!(landings >= 0.9, "{engine} {t} {pair}: {landings} landings per foot and stride");
             }
             assert!(v["peak_fz_at_common_speed_n"][t].as_f64().is_some(), "{v}");
             // Speed change per stance at 1 m/s: measured when written, in both engines every
