@@ -140,8 +140,14 @@ pub struct PlannerConfig {
     /// A late leg keeps the foothold its swing aimed at on schedule (else it follows the hip).
     pub late_touchdown_holds_foothold: bool,
     /// How far below the expected ground each swing ends, m (a foot lagging its curve lands on
-    /// schedule); 0: on the ground.
+    /// schedule); 0: on the ground. On a speed ramp ([`crate::swing::touchdown_depth_m`]).
     pub touchdown_depth_m: f64,
+    /// None of `touchdown_depth_m` up to this forward speed, m/s ...
+    pub touchdown_depth_from_mps: f64,
+    /// ... all of it from this one, linear between.
+    pub touchdown_depth_full_mps: f64,
+    /// The templates whose swings end below the ground (the rest end on it).
+    pub touchdown_depth_templates: Vec<crate::templates::Template>,
     pub flight_feedforward: bool,
     pub com_hip_height_m: f64,
     pub lip_k: f64,
@@ -292,6 +298,11 @@ impl PlannerConfig {
         }
         if !(0.0..=0.05).contains(&p.touchdown_depth_m) {
             return Err(bad("touchdown_depth_m must be in [0, 0.05] m (0: swings end on the expected ground)"));
+        }
+        if !(p.touchdown_depth_from_mps >= 0.0 && p.touchdown_depth_from_mps <= p.touchdown_depth_full_mps) {
+            return Err(bad(
+                "touchdown_depth_from_mps and touchdown_depth_full_mps must satisfy 0 <= from <= full (m/s)",
+            ));
         }
         if !p.rear_foothold_back_m.is_finite() {
             return Err(bad("rear_foothold_back_m must be a finite number of metres"));
@@ -508,8 +519,8 @@ mod tests {
 
     #[test]
     fn the_speed_governor_and_touchdown_depth_keys_are_checked() {
-        let ok = with("[planner]\nspeed_governor_templates = [\"lip\", \"slip\"]\ntouchdown_depth_m = 0.01\n").unwrap();
-        assert_eq!((ok.speed_governor_templates.len(), ok.touchdown_depth_m), (2, 0.01));
+        let ok = with("[planner]\nspeed_governor_templates = [\"lip\", \"slip\"]\ntouchdown_depth_m = 0.01\ntouchdown_depth_templates = [\"slip\", \"com\"]\n").unwrap();
+        assert_eq!((ok.speed_governor_templates.len(), ok.touchdown_depth_m, ok.touchdown_depth_templates.len()), (2, 0.01, 2));
         let err = with("[planner]\nspeed_governor_templates = [\"com\"]\n").unwrap_err().to_string();
         assert!(err.contains("speed_governor_templates") && err.contains("CoM driving"), "{err}");
         for bad in ["speed_governor_release = 1.1", "speed_governor_limit = 2.0", "speed_governor_release = 0.0"] {
@@ -525,6 +536,10 @@ mod tests {
         for bad in ["-0.01", "0.06", "nan"] {
             let err = with(&format!("[planner]\ntouchdown_depth_m = {bad}\n")).unwrap_err().to_string();
             assert!(err.contains("touchdown_depth_m"), "{bad}: {err}");
+        }
+        for bad in ["touchdown_depth_from_mps = -1.0", "touchdown_depth_from_mps = 4.0", "touchdown_depth_full_mps = nan"] {
+            let err = with(&format!("[planner]\n{bad}\n")).unwrap_err().to_string();
+            assert!(err.contains("touchdown_depth_from_mps"), "{bad}: {err}");
         }
     }
 }

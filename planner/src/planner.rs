@@ -500,7 +500,7 @@ impl Planner {
                 Some(end) => end,
                 None => {
                     let mut at = self.foothold(leg, phases[i].phase, &p, &r, yaw, &v_com, &v_cmd_world, speed);
-                    at.z -= self.cfg.touchdown_depth_m;
+                    at.z -= swing::touchdown_depth_m(&self.cfg, template, speed);
                     at
                 }
             };

@@ -1,6 +1,7 @@
 //! Swing legs: Raibert footholds and cycloid trajectories (control.md).
 
 use crate::config::PlannerConfig;
+use crate::templates::Template;
 use nalgebra::Vector3;
 use std::f64::consts::{PI, TAU};
 
@@ -89,6 +90,25 @@ pub fn high_speed_offsets(cfg: &PlannerConfig, v_mps: f64, front: bool) -> (f64,
     }
 }
 
+/// How far below the expected ground a swing of `template` ends at forward speed `v_mps`, m:
+/// none of `touchdown_depth_m` up to `touchdown_depth_from_mps`, all of it from
+/// `touchdown_depth_full_mps`, linear between (the feet lag their swing curves more, the
+/// faster they swing); none for a template outside `touchdown_depth_templates`.
+pub fn touchdown_depth_m(cfg: &PlannerConfig, template: Template, v_mps: f64) -> f64 {
+    if !cfg.touchdown_depth_templates.contains(&template) {
+        return 0.0;
+    }
+    let span = cfg.touchdown_depth_full_mps - cfg.touchdown_depth_from_mps;
+    let share = if span > 0.0 {
+        ((v_mps - cfg.touchdown_depth_from_mps) / span).clamp(0.0, 1.0)
+    } else if v_mps >= cfg.touchdown_depth_full_mps {
+        1.0
+    } else {
+        0.0
+    };
+    share * cfg.touchdown_depth_m
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -135,6 +155,28 @@ mod tests {
                 assert!((du - fd).abs() < 1e-5, "ramp {ramp} s {s}: {du} vs {fd}");
             }
         }
+    }
+
+    #[test]
+    fn the_touchdown_depth_ramps_in_with_speed() {
+        let cfg = PlannerConfig {
+            touchdown_depth_m: 0.01,
+            touchdown_depth_from_mps: 2.0,
+            touchdown_depth_full_mps: 3.0,
+            touchdown_depth_templates: vec![Template::Lip],
+            ..PlannerConfig::defaults()
+        };
+        let lip = |cfg: &PlannerConfig, v: f64| touchdown_depth_m(cfg, Template::Lip, v);
+        assert_eq!(lip(&cfg, 0.0), 0.0);
+        assert_eq!(lip(&cfg, 2.0), 0.0, "none at the ramp's start");
+        assert!((lip(&cfg, 2.5) - 0.005).abs() < 1e-12, "half way: half of it");
+        assert_eq!(lip(&cfg, 3.0), 0.01);
+        assert_eq!(lip(&cfg, 5.0), 0.01, "no more past the ramp");
+        for other in [Template::Slip, Template::Com] {
+            assert_eq!(touchdown_depth_m(&cfg, other, 4.0), 0.0, "{other:?} is not in the list");
+        }
+        let step = PlannerConfig { touchdown_depth_from_mps: 3.0, ..cfg };
+        assert_eq!((lip(&step, 2.99), lip(&step, 3.0)), (0.0, 0.01), "a step");
     }
 
     #[test]

@@ -271,6 +271,8 @@ fn footholds_stay_within_the_legs_reach_and_a_late_leg_reaches_on_down() {
         ..Default::default()
     };
     let radius: f64 = 0.02;
+    // Every swing ends this far below the ground at this speed (touchdown_depth_m's ramp).
+    let depth = bound_planner::swing::touchdown_depth_m(&cfg, bound_planner::templates::Template::Slip, v);
     let reach = (cfg.touchdown_leg_length_m.powi(2) - (h - radius).powi(2)).sqrt();
     let (mut checked, mut late_seen, mut deepest) = (0, 0, 0.0f64);
     for k in 0..260 {
@@ -296,12 +298,13 @@ fn footholds_stay_within_the_legs_reach_and_a_late_leg_reaches_on_down() {
             if sched[i].stance {
                 // Late: below the ground by 0.5 m/s since the scheduled touchdown, at most 4 cm.
                 let late_s = sched[i].phase * planner.gait().stance_s(bound_planner::gait::pair_of(i));
-                let want = radius - (late_s * cfg.late_touchdown_reach_mps).min(cfg.late_touchdown_reach_max_m);
+                let want =
+                    radius - depth - (late_s * cfg.late_touchdown_reach_mps).min(cfg.late_touchdown_reach_max_m);
                 assert!((f64::from(end[2]) - want).abs() < 1e-5, "leg {i}: end z {} want {want}", end[2]);
                 late_seen += 1;
-                deepest = deepest.max(radius - f64::from(end[2]));
+                deepest = deepest.max(radius - depth - f64::from(end[2]));
             } else {
-                assert!((f64::from(end[2]) - radius).abs() < 1e-6, "an on-time swing ends on the ground");
+                assert!((f64::from(end[2]) - (radius - depth)).abs() < 1e-6, "an on-time swing ends at the set depth");
             }
         }
     }
@@ -563,11 +566,16 @@ fn stance_joints_at_their_limit_hold_the_speed_down_and_slow_ones_do_not() {
 
 #[test]
 fn swings_end_the_set_depth_below_the_expected_ground() {
-    // Every foot on schedule at 2 m/s: each swing's end is the foothold's height less
-    // touchdown_depth_m, and only its height changes.
+    // Every foot on schedule at 2 m/s, LIP: each swing's end is the foothold's height less
+    // touchdown_depth_m (its speed ramp past), and only its height changes.
     let ends = |toml: &str| {
         let mut planner = planner_with(toml);
-        let cmd = UserCommand { mode: UserCommand::MODE_BOUND, vx_mps: 2.0, ..Default::default() };
+        let cmd = UserCommand {
+            mode: UserCommand::MODE_BOUND,
+            template_id: UserCommand::TEMPLATE_LIP,
+            vx_mps: 2.0,
+            ..Default::default()
+        };
         let mut ends = Vec::new();
         for k in 0..500 {
             let e = estimate_on_schedule(&planner, 2 * k, 0.28, 2.0);
@@ -576,10 +584,21 @@ fn swings_end_the_set_depth_below_the_expected_ground() {
         }
         ends
     };
-    let (ground, deep) = (ends("[planner]\ntouchdown_depth_m = 0.0\n"), ends("[planner]\ntouchdown_depth_m = 0.03\n"));
-    assert!(!ground.is_empty() && ground.len() == deep.len());
-    for (g, d) in ground.iter().zip(&deep) {
-        assert!((g[2] - d[2] - 0.03).abs() < 1e-5, "end {g:?} against {d:?}");
-        assert!((g[0] - d[0]).abs() < 1e-5 && (g[1] - d[1]).abs() < 1e-5, "end {g:?} against {d:?}");
+    let ground = ends("[planner]\ntouchdown_depth_m = 0.0\n");
+    let at = |from: f64, full: f64, templates: &str| {
+        ends(&format!(
+            "[planner]\ntouchdown_depth_m = 0.03\ntouchdown_depth_from_mps = {from}\ntouchdown_depth_full_mps = {full}\ntouchdown_depth_templates = {templates}\n"
+        ))
+    };
+    // All of it (the ramp done by 1 m/s), half (2 m/s half way up), none (not yet begun, or
+    // LIP not in the list).
+    let cases = [(0.0, 1.0, "[\"lip\"]", 1.0), (1.0, 3.0, "[\"lip\"]", 0.5), (2.5, 3.0, "[\"lip\"]", 0.0), (0.0, 1.0, "[\"slip\"]", 0.0)];
+    for (from, full, templates, share) in cases {
+        let deep = at(from, full, templates);
+        assert!(!ground.is_empty() && ground.len() == deep.len());
+        for (g, d) in ground.iter().zip(&deep) {
+            assert!((g[2] - d[2] - 0.03 * share).abs() < 1e-5, "ramp {from}-{full}: end {g:?} against {d:?}");
+            assert!((g[0] - d[0]).abs() < 1e-5 && (g[1] - d[1]).abs() < 1e-5, "end {g:?} against {d:?}");
+        }
     }
 }
