@@ -12,7 +12,12 @@ const TICK_S: f64 = 1e-3;
 /// 0.5 m/s² to 3 m/s in Bullet: the estimate's forward-speed RMSE against SIM_TRUTH over
 /// the last 5 s, and the mean true speed.
 fn run(slip_frees_foot: bool) -> (f64, f64) {
-    let text = format!("[sim]\nfriction = 0.4\nactuator = \"gazebo\"\n[wbc]\nslip_frees_foot = {slip_frees_foot}\n");
+    // The speed governor off (setting 14 holds LIP at 2.70 m/s here): the figure is the
+    // estimator's on feet that slide near 3 m/s.
+    let text = format!(
+        "[sim]\nfriction = 0.4\nactuator = \"gazebo\"\n[planner]\nspeed_governor_templates = []\n\
+         [wbc]\nslip_frees_foot = {slip_frees_foot}\n"
+    );
     let cfg = bound_config::Config::with_overrides(&text, "test").unwrap();
     let mut stack = Stack::from_config(&cfg, &bound_model::Robot::a1()).unwrap();
     let scenario = Scenario {
@@ -43,7 +48,8 @@ fn a_sliding_foot_does_not_drag_the_estimate() {
         "friction 0.4, LIP to 3 m/s: vx RMSE {anchored:.3} m/s (held {anchored_speed:.2}) anchored, \
          {freed:.3} (held {freed_speed:.2}) freed"
     );
-    // Measured 0.013 (0.542 anchored) with the rolling feet; 0.053 (0.331) before them; 0.096
+    // Measured 0.020 (0.620 anchored) with setting 15, 0.013 (0.542) with the rolling feet before
+    // it; 0.053 (0.331) before them; 0.096
     // and 0.325 when the test truncated its commands' times to whole microseconds instead of
     // rounding them, as `Scenario` does.
     assert!(freed < 0.12, "near the issue's 0.1 m/s (set for friction 0.6-0.8): {freed:.3}");
