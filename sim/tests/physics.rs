@@ -295,6 +295,41 @@ in_both_engines!(
     reset_to_lying_puts_the_trunk_on_the_ground,
 );
 
+/// Touchdowns (a foot's contact flag rising) in MuJoCo over 1 s after the A1 is dropped 5 cm
+/// onto its feet, its legs held by joint damping alone (kd 3 N m s/rad, no stiffness: a stance
+/// leg under force control holds no position), with `solimp` given (None: the defaults').
+fn mujoco_touchdowns_after_a_drop(solimp: Option<&str>) -> usize {
+    let text = solimp.map_or(String::new(), |v| format!("[sim.mujoco]\nsolimp = {v}\n"));
+    let c = bound_config::Config::with_overrides(&text, "solimp.toml").unwrap();
+    let mut cfg = SimConfig::from_config(&c).unwrap();
+    cfg.engine = Engine::Mujoco;
+    let mut sim = Sim::new(cfg, bound_model::Robot::a1()).unwrap();
+    let q = stand_q_all();
+    let start = Translation3::new(0.0, 0.0, sim.trunk_pose().translation.z + 0.05);
+    sim.reset_to(&Isometry3::from_parts(start, UnitQuaternion::identity()), &q).unwrap();
+    let cmd = Sim::hold_command(&q, 0.0, 3.0);
+    let mut last = sim.truth();
+    let mut touchdowns = 0;
+    for _ in 0..1000 {
+        sim.step(&cmd);
+        let t = sim.truth();
+        touchdowns += (0..Leg::ALL.len()).filter(|&i| t.foot_contact[i] && !last.foot_contact[i]).count();
+        last = t;
+    }
+    touchdowns
+}
+
+/// Issue 15, setting 17: with MuJoCo's default `solimp` (0.9 at first touch) a landing foot is
+/// thrown back off the ground again and again; the bundled 0.2 0.95 0.002 lands it and keeps it
+/// down. Measured: 5 touchdowns of the four feet with the defaults, 37 with 0.9 0.95 0.001.
+#[test]
+fn mujoco_feet_dropped_on_soft_legs_land_and_stay_down() {
+    let bundled = mujoco_touchdowns_after_a_drop(None);
+    let stiff_first_touch = mujoco_touchdowns_after_a_drop(Some("[0.9, 0.95, 0.001]"));
+    assert!((4..=8).contains(&bundled), "each foot lands, at most twice: {bundled} touchdowns");
+    assert!(stiff_first_touch >= 3 * bundled, "MuJoCo's default solimp: {stiff_first_touch} against {bundled}");
+}
+
 #[test]
 fn both_engines_stand_the_robot_at_the_same_height_on_the_same_forces() {
     let stood: Vec<Sim> = Engine::ALL
