@@ -98,13 +98,14 @@ pub fn touchdown_depth_m(cfg: &PlannerConfig, template: Template, v_mps: f64) ->
     if !cfg.touchdown_depth_templates.contains(&template) {
         return 0.0;
     }
-    let span = cfg.touchdown_depth_full_mps - cfg.touchdown_depth_from_mps;
-    let share = if span > 0.0 {
-        ((v_mps - cfg.touchdown_depth_from_mps) / span).clamp(0.0, 1.0)
-    } else if v_mps >= cfg.touchdown_depth_full_mps {
+    let (from, full) = (cfg.touchdown_depth_from_mps, cfg.touchdown_depth_full_mps);
+    // from <= full (checked with the config); from == full is a step.
+    let share = if v_mps >= full {
         1.0
-    } else {
+    } else if v_mps <= from {
         0.0
+    } else {
+        (v_mps - from) / (full - from)
     };
     share * cfg.touchdown_depth_m
 }

@@ -49,9 +49,8 @@ fn a_sliding_foot_does_not_drag_the_estimate() {
          {freed:.3} (held {freed_speed:.2}) freed"
     );
     // Measured 0.020 (0.620 anchored) with setting 15, 0.013 (0.542) with the rolling feet before
-    // it; 0.053 (0.331) before them; 0.096
-    // and 0.325 when the test truncated its commands' times to whole microseconds instead of
-    // rounding them, as `Scenario` does.
+    // it; 0.053 (0.331) before them; 0.096 and 0.325 when the test truncated its commands' times
+    // to whole microseconds instead of rounding them, as `Scenario` does.
     assert!(freed < 0.12, "near the issue's 0.1 m/s (set for friction 0.6-0.8): {freed:.3}");
     assert!(freed < 0.5 * anchored, "freed {freed:.3} against anchored {anchored:.3} m/s");
     assert!(freed_speed > 2.7 && freed_speed < 3.2, "it still bounds near 3 m/s: {freed_speed:.2}");
