@@ -22,7 +22,7 @@ const RECORD_QUEUE: usize = 100_000;
 
 #[derive(Subcommand, Debug)]
 pub enum LogCommand {
-    /// Record the bus to FILE until Ctrl-C (or --seconds).
+    /// Record the bus to FILE until Ctrl-C (or --seconds); the file goes to disk every 100 ms.
     Record {
         file: PathBuf,
         /// Only channels matching this regex.
@@ -69,6 +69,10 @@ fn spinner(template: &str) -> ProgressBar {
     pb
 }
 
+/// How often a recording goes to disk, so that a file being recorded can be read (and a
+/// recorder that is killed loses at most this much): lcm-logger's default flush interval.
+const FLUSH_INTERVAL: Duration = Duration::from_millis(100);
+
 fn record(url: Option<&str>, file: &Path, channels: &str, seconds: Option<f64>) -> Result<()> {
     let lcm = Lcm::from_env(url)?;
     let rx = lcm.subscribe_raw(channels, RECORD_QUEUE)?;
@@ -78,11 +82,22 @@ fn record(url: Option<&str>, file: &Path, channels: &str, seconds: Option<f64>) 
     let end = seconds.map(|s| Instant::now() + Duration::from_secs_f64(s.max(0.0)));
     let pb = spinner("{spinner} recording {msg} ({elapsed}), Ctrl-C to stop");
     let mut bytes = 0u64;
+    let mut flushed = Instant::now();
     while !stop.load(Ordering::Relaxed) && end.is_none_or(|e| Instant::now() < e) {
-        let Ok(m) = rx.recv_timeout(Duration::from_millis(50)) else { continue };
-        log.write(m.recv_utime, &m.channel, &m.data)?;
-        bytes += m.data.len() as u64;
-        pb.set_message(format!("{} events, {:.1} MiB to {}", log.events(), bytes as f64 / 1048576.0, file.display()));
+        if let Ok(m) = rx.recv_timeout(Duration::from_millis(50)) {
+            log.write(m.recv_utime, &m.channel, &m.data)?;
+            bytes += m.data.len() as u64;
+            pb.set_message(format!(
+                "{} events, {:.1} MiB to {}",
+                log.events(),
+                bytes as f64 / 1048576.0,
+                file.display()
+            ));
+        }
+        if flushed.elapsed() >= FLUSH_INTERVAL {
+            log.flush()?;
+            flushed = Instant::now();
+        }
     }
     for m in rx.try_iter() {
         log.write(m.recv_utime, &m.channel, &m.data)?;

@@ -346,7 +346,7 @@ pub fn run(
     let clock = Instant::now();
     let now_us = || clock.elapsed().as_micros() as i64;
     let mut deadline = clock;
-    let mut heartbeat = HeartbeatClock::new();
+    let mut heartbeat = HeartbeatClock::due_now();
     let mut buf = [0u8; 2048];
     let lockstep = matches!(pacing, Pacing::Lockstep { .. });
     driver.robot_clock = lockstep;

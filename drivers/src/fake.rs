@@ -178,7 +178,7 @@ pub fn run(
     socket
         .set_nonblocking(true)
         .map_err(|cause| BusError::Socket { url: "the fake robot's UDP socket".into(), cause })?;
-    let mut heartbeat = HeartbeatClock::new();
+    let mut heartbeat = HeartbeatClock::due_now();
     let (mut last_step, mut max_step_gap_us) = (Instant::now(), 0i64);
     while !stop.load(Ordering::Relaxed) && max_steps.is_none_or(|m| fake.counters.steps < m) {
         match clock {

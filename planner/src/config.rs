@@ -520,7 +520,10 @@ mod tests {
     #[test]
     fn the_speed_governor_and_touchdown_depth_keys_are_checked() {
         let ok = with("[planner]\nspeed_governor_templates = [\"lip\", \"slip\"]\ntouchdown_depth_m = 0.01\ntouchdown_depth_templates = [\"slip\", \"com\"]\n").unwrap();
-        assert_eq!((ok.speed_governor_templates.len(), ok.touchdown_depth_m, ok.touchdown_depth_templates.len()), (2, 0.01, 2));
+        assert_eq!(
+            (ok.speed_governor_templates.len(), ok.touchdown_depth_m, ok.touchdown_depth_templates.len()),
+            (2, 0.01, 2)
+        );
         let err = with("[planner]\nspeed_governor_templates = [\"com\"]\n").unwrap_err().to_string();
         assert!(err.contains("speed_governor_templates") && err.contains("CoM driving"), "{err}");
         for bad in ["speed_governor_release = 1.1", "speed_governor_limit = 2.0", "speed_governor_release = 0.0"] {
@@ -537,7 +540,9 @@ mod tests {
             let err = with(&format!("[planner]\ntouchdown_depth_m = {bad}\n")).unwrap_err().to_string();
             assert!(err.contains("touchdown_depth_m"), "{bad}: {err}");
         }
-        for bad in ["touchdown_depth_from_mps = -1.0", "touchdown_depth_from_mps = 4.0", "touchdown_depth_full_mps = nan"] {
+        for bad in
+            ["touchdown_depth_from_mps = -1.0", "touchdown_depth_from_mps = 4.0", "touchdown_depth_full_mps = nan"]
+        {
             let err = with(&format!("[planner]\n{bad}\n")).unwrap_err().to_string();
             assert!(err.contains("touchdown_depth_from_mps"), "{bad}: {err}");
         }

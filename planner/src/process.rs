@@ -10,7 +10,7 @@
 //! announces that plan lost so wbc goes on with the last one at once. In
 //! real time a command streamed with a deadman (`deadman_ms > 0`, `bound
 //! teleop`) that stops coming makes it plan standing ([`Deadman`]). A
-//! heartbeat goes to `BOUND_STATUS` twice a second.
+//! heartbeat goes to `BOUND_STATUS` as soon as it listens, then twice a second.
 
 use crate::{Deadman, Fallback, PlanSchedule, Planner};
 use bound_bus::stamped::Stamped;
@@ -68,7 +68,7 @@ pub fn run(
     let mut cmd = UserCommand { mode: UserCommand::MODE_DAMPING, ..Default::default() };
     let mut report = RunReport::default();
     let mut recent = Stamped::new(|c: &UserCommand| c.utime);
-    let mut heartbeat = HeartbeatClock::new();
+    let mut heartbeat = HeartbeatClock::due_now();
     let mut deadman = Deadman::new();
     let started = Instant::now();
     let now_us = || started.elapsed().as_micros() as i64;

@@ -298,8 +298,7 @@ fn footholds_stay_within_the_legs_reach_and_a_late_leg_reaches_on_down() {
             if sched[i].stance {
                 // Late: below the ground by 0.5 m/s since the scheduled touchdown, at most 4 cm.
                 let late_s = sched[i].phase * planner.gait().stance_s(bound_planner::gait::pair_of(i));
-                let want =
-                    radius - depth - (late_s * cfg.late_touchdown_reach_mps).min(cfg.late_touchdown_reach_max_m);
+                let want = radius - depth - (late_s * cfg.late_touchdown_reach_mps).min(cfg.late_touchdown_reach_max_m);
                 assert!((f64::from(end[2]) - want).abs() < 1e-5, "leg {i}: end z {} want {want}", end[2]);
                 late_seen += 1;
                 deepest = deepest.max(radius - depth - f64::from(end[2]));
@@ -592,7 +591,12 @@ fn swings_end_the_set_depth_below_the_expected_ground() {
     };
     // All of it (the ramp done by 1 m/s), half (2 m/s half way up), none (not yet begun, or
     // LIP not in the list).
-    let cases = [(0.0, 1.0, "[\"lip\"]", 1.0), (1.0, 3.0, "[\"lip\"]", 0.5), (2.5, 3.0, "[\"lip\"]", 0.0), (0.0, 1.0, "[\"slip\"]", 0.0)];
+    let cases = [
+        (0.0, 1.0, "[\"lip\"]", 1.0),
+        (1.0, 3.0, "[\"lip\"]", 0.5),
+        (2.5, 3.0, "[\"lip\"]", 0.0),
+        (0.0, 1.0, "[\"slip\"]", 0.0),
+    ];
     for (from, full, templates, share) in cases {
         let deep = at(from, full, templates);
         assert!(!ground.is_empty() && ground.len() == deep.len());

@@ -9,7 +9,7 @@
 //! tick k (its `tick` field), up to `lockstep_timeout_s`; on a timeout it
 //! goes on with the last command and counts it; a command announced lost
 //! (`A1_COMMAND_LOST`, [`bound_bus::faults`]) the same, at once. A heartbeat goes to
-//! `BOUND_STATUS` twice a second.
+//! `BOUND_STATUS` as soon as the sim listens, then twice a second.
 
 use crate::Sim;
 use bound_bus::{BusError, Lcm, Waited};
@@ -167,6 +167,30 @@ impl Loop<'_> {
     }
 }
 
+/// The real-time clock of the loop: one step per `period` of wall time. A step that ends
+/// more than one period past its deadline is an overrun: it is counted, the time lost is
+/// added up, and the clock re-anchors at now instead of catching up in a burst of steps.
+#[derive(Debug, Clone, Copy)]
+struct Pacer {
+    period: Duration,
+    /// When the step just taken was due to end.
+    deadline: Instant,
+}
+
+impl Pacer {
+    /// After a step that ended at `now`: how long to sleep before the next, if at all.
+    fn after_step(&mut self, now: Instant, report: &mut RunReport) -> Option<Duration> {
+        self.deadline += self.period;
+        if now > self.deadline + self.period {
+            report.overruns += 1;
+            report.overrun_lost_s += (now - self.deadline).as_secs_f64();
+            self.deadline = now;
+            return None;
+        }
+        self.deadline.checked_duration_since(now)
+    }
+}
+
 /// Runs the sim on the bus until `stop` is set or `max_steps` are done.
 pub fn run(sim: Sim, lcm: &Lcm, options: &RunOptions, stop: &AtomicBool) -> Result<RunReport, BusError> {
     let dt = Duration::from_secs_f64(sim.config().dt_s);
@@ -183,18 +207,18 @@ pub fn run(sim: Sim, lcm: &Lcm, options: &RunOptions, stop: &AtomicBool) -> Resu
         watchdog_damping: false,
         paused: false,
         report: RunReport::default(),
-        heartbeat: HeartbeatClock::new(),
+        heartbeat: HeartbeatClock::due_now(),
         clock: options.clock,
     };
     let start = Instant::now();
-    let mut deadline = start;
+    let mut pacer = Pacer { period: dt, deadline: start };
     l.publish()?;
     while !stop.load(Ordering::Relaxed) && options.max_steps.is_none_or(|m| l.report.steps < m) {
         l.controls()?;
         l.heartbeat()?;
         if l.paused {
             std::thread::sleep(Duration::from_millis(1));
-            deadline = Instant::now();
+            pacer.deadline = Instant::now();
             continue;
         }
         let cmd = l.next_command(timeout);
@@ -202,17 +226,46 @@ pub fn run(sim: Sim, lcm: &Lcm, options: &RunOptions, stop: &AtomicBool) -> Resu
         l.report.steps += 1;
         l.publish()?;
         if l.clock == Clock::RealTime {
-            deadline += dt;
-            let now = Instant::now();
-            if now > deadline + dt {
-                l.report.overruns += 1;
-                l.report.overrun_lost_s += (now - deadline).as_secs_f64();
-                deadline = now;
-            } else if let Some(wait) = deadline.checked_duration_since(now) {
+            if let Some(wait) = pacer.after_step(Instant::now(), &mut l.report) {
                 std::thread::sleep(wait);
             }
         }
     }
     l.report.wall_s = start.elapsed().as_secs_f64();
     Ok(l.report)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const MS: Duration = Duration::from_millis(1);
+
+    #[test]
+    fn on_time_steps_sleep_to_their_deadline_and_count_nothing() {
+        let t0 = Instant::now();
+        let mut p = Pacer { period: MS, deadline: t0 };
+        let mut r = RunReport::default();
+        assert_eq!(p.after_step(t0 + MS / 4, &mut r), Some(MS * 3 / 4));
+        // A step a little late (under one period) sleeps less, and the clock keeps its grid.
+        assert_eq!(p.after_step(t0 + MS * 2 + MS / 2, &mut r), None);
+        assert_eq!(p.after_step(t0 + MS * 2 + MS / 2, &mut r), Some(MS / 2));
+        assert_eq!((r.overruns, r.overrun_lost_s), (0, 0.0));
+    }
+
+    #[test]
+    fn a_stalled_step_is_an_overrun_that_re_anchors_the_clock() {
+        let t0 = Instant::now();
+        let mut p = Pacer { period: MS, deadline: t0 };
+        let mut r = RunReport::default();
+        // The step due at 1 ms ends at 31 ms: 30 ms lost, no burst of catch-up steps after it.
+        assert_eq!(p.after_step(t0 + MS * 31, &mut r), None);
+        assert_eq!(r.overruns, 1);
+        assert!((r.overrun_lost_s - 0.030).abs() < 1e-9, "{r:?}");
+        assert_eq!(p.after_step(t0 + MS * 31, &mut r), Some(MS));
+        // Two stalls add up.
+        assert_eq!(p.after_step(t0 + MS * 40, &mut r), None);
+        assert_eq!(r.overruns, 2);
+        assert!((r.overrun_lost_s - 0.037).abs() < 1e-9, "{r:?}");
+    }
 }

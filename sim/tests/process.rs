@@ -1,5 +1,5 @@
 //! The sim process on a real bus (private namespace): lockstep equals
-//! in-process bit for bit, real time keeps 1 kHz, timeouts and controls work.
+//! in-process bit for bit, real time paces 1 kHz, timeouts and controls work.
 
 use bound_bus::isolation::require_private_netns;
 use bound_bus::{Lcm, LcmUrl};
@@ -71,8 +71,12 @@ fn lockstep_over_lcm_equals_in_process_bit_for_bit() {
     assert_eq!(first_diff, None, "lockstep over LCM differs from in-process at tick {first_diff:?}");
 }
 
+/// Real time: the loop paces itself to 1 kHz of wall time, apart from the time it reports
+/// lost to overruns, and publishes every step through them. How many overruns a loaded
+/// machine causes is a figure of `bound bench latency`, not this test's verdict; the
+/// counting itself is tested on a synthetic clock (`process::tests`).
 #[test]
-fn real_time_keeps_1_khz() {
+fn real_time_paces_1_khz_and_reports_its_overruns() {
     let _serial = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
     let url = bus(17702);
     let lcm = Lcm::new(&url).unwrap();
@@ -81,14 +85,14 @@ fn real_time_keeps_1_khz() {
     let stop = AtomicBool::new(false);
     let report =
         run(Sim::a1_default(), &lcm, &RunOptions { clock: Clock::RealTime, max_steps: Some(1000) }, &stop).unwrap();
-    // Paced by the wall clock: 1 s for 1000 steps, plus what overruns lost
-    // (a shared 2-core machine preempts the loop now and then; each overrun is
-    // counted and the clock re-anchored rather than caught up in a burst).
+    // Paced by the wall clock: 1 s for 1000 steps, plus what the overruns lost (each one
+    // re-anchors the clock rather than catching up in a burst). This is arithmetic on the
+    // loop's own clock, true on a busy machine as on an idle one.
     let paced = report.wall_s - report.overrun_lost_s;
     assert!((paced - 1.0).abs() < 0.03, "1000 steps took {} s: {report:?}", report.wall_s);
-    assert!(report.overruns < 100, "{report:?}");
-    std::thread::sleep(Duration::from_millis(50));
-    assert_eq!(states.try_iter().count(), 1001, "one state per step, plus the initial one");
+    assert_eq!(report.overruns == 0, report.overrun_lost_s == 0.0, "{report:?}");
+    let got = (0..1001).take_while(|_| states.recv_timeout(Duration::from_secs(10)).is_ok()).count();
+    assert_eq!(got, 1001, "one state per step, plus the initial one: {report:?}");
 }
 
 #[test]
@@ -112,9 +116,10 @@ fn sim_control_resets_and_pushes_over_the_bus() {
     let stop = Arc::new(AtomicBool::new(false));
     let stop2 = Arc::clone(&stop);
     let handle = std::thread::spawn(move || {
-        run(Sim::a1_default(), &sim_bus, &RunOptions { clock: Clock::RealTime, max_steps: Some(3000) }, &stop2).unwrap()
+        run(Sim::a1_default(), &sim_bus, &RunOptions { clock: Clock::RealTime, max_steps: None }, &stop2).unwrap()
     });
-    std::thread::sleep(Duration::from_millis(300));
+    // The sim listens once its first state is out.
+    truth.recv_timeout(Duration::from_secs(30)).expect("the sim's first SIM_TRUTH");
     // A hard sideways push on an unpowered robot moves it; a reset puts it back at tick 0.
     ops.publish(
         channels::SIM_CONTROL,
@@ -126,15 +131,14 @@ fn sim_control_resets_and_pushes_over_the_bus() {
         },
     )
     .unwrap();
-    std::thread::sleep(Duration::from_millis(700));
-    let before_reset: Vec<_> = truth.try_iter().map(|t| t.msg).collect();
-    let pushed = before_reset.iter().map(|t| t.p_world_m[1]).fold(0.0f64, f64::max);
-    assert!(pushed > 0.02, "the push moved the base {pushed} m");
+    let moved = |t: &bound_types::bound::SimTruth| t.p_world_m[1] > 0.02;
+    let pushed = std::iter::from_fn(|| truth.recv_timeout(Duration::from_secs(10)).ok()).find(|t| moved(&t.msg));
+    assert!(pushed.is_some(), "the push moved the base 2 cm sideways within 10 s of sim");
     ops.publish(channels::SIM_CONTROL, &SimControl { command: SimControl::RESET_STAND, ..Default::default() }).unwrap();
-    std::thread::sleep(Duration::from_millis(200));
-    let after: Vec<_> = truth.try_iter().map(|t| t.msg).collect();
-    let first_after = after.iter().position(|t| t.tick == 0).expect("a reset state at tick 0");
-    assert!(after[first_after].p_world_m[1].abs() < 1e-9, "reset puts the base back at the origin");
+    let reset = std::iter::from_fn(|| truth.recv_timeout(Duration::from_secs(10)).ok())
+        .find(|t| t.msg.tick == 0)
+        .expect("a reset state at tick 0");
+    assert!(reset.msg.p_world_m[1].abs() < 1e-9, "reset puts the base back at the origin");
     stop.store(true, std::sync::atomic::Ordering::Relaxed);
     handle.join().unwrap();
 }
@@ -145,26 +149,32 @@ fn pause_stops_the_steps_and_resume_goes_on() {
     let url = bus(17705);
     let sim_bus = Lcm::new(&url).unwrap();
     let ops = Lcm::new(&url).unwrap();
-    let states = ops.subscribe::<A1State>(channels::A1_STATE, 8192).unwrap();
+    let states = ops.subscribe::<A1State>(channels::A1_STATE, 65_536).unwrap();
+    let status = ops.subscribe::<bound_types::bound::ProcessStatus>(channels::BOUND_STATUS, 256).unwrap();
     let stop = Arc::new(AtomicBool::new(false));
     let stop2 = Arc::clone(&stop);
     let handle = std::thread::spawn(move || {
         run(Sim::a1_default(), &sim_bus, &RunOptions { clock: Clock::RealTime, max_steps: None }, &stop2).unwrap()
     });
-    std::thread::sleep(Duration::from_millis(200));
+    let next = || states.recv_timeout(Duration::from_secs(30)).expect("a state").msg;
+    let first = next();
     ops.publish(channels::SIM_CONTROL, &SimControl { command: SimControl::PAUSE, ..Default::default() }).unwrap();
-    std::thread::sleep(Duration::from_millis(100));
-    let before = states.try_iter().count();
+    // The sim says it paused in its next heartbeat (within half a second). States and
+    // heartbeats leave its one socket in order, so every state stepped before the pause is
+    // in the queue by then.
+    let said_paused = std::iter::from_fn(|| status.recv_timeout(Duration::from_secs(30)).ok())
+        .find(|s| s.msg.name == "sim" && s.msg.detail.contains("paused"));
+    assert!(said_paused.is_some(), "the sim's heartbeat said it paused");
+    let last_before = states.try_iter().last().map_or(first.tick, |s| s.msg.tick);
+    // The behaviour under test: nothing steps while paused (this sleep is the pause).
     std::thread::sleep(Duration::from_millis(300));
-    let paused = states.try_iter().count();
+    let while_paused = states.try_iter().count();
     ops.publish(channels::SIM_CONTROL, &SimControl { command: SimControl::RESUME, ..Default::default() }).unwrap();
-    std::thread::sleep(Duration::from_millis(300));
-    let resumed = states.try_iter().count();
+    let resumed: Vec<i64> = (0..100).map(|_| next().tick).collect();
     stop.store(true, std::sync::atomic::Ordering::Relaxed);
-    let report = handle.join().unwrap();
-    assert!(before > 50, "stepping before the pause: {before}");
-    assert_eq!(paused, 0, "states while paused");
-    assert!(resumed > 100, "stepping again after resume: {resumed}");
-    // Unpaused, 0.9 s would be about 900 steps.
-    assert!(report.steps < 800, "about 0.6 s of steps in 0.9 s: {report:?}");
+    handle.join().unwrap();
+    assert_eq!(while_paused, 0, "states while paused");
+    // Resume goes on from the tick it paused at: no step skipped or hidden.
+    let expected: Vec<i64> = (last_before + 1..last_before + 101).collect();
+    assert_eq!(resumed, expected, "stepping again after resume, from tick {last_before}");
 }

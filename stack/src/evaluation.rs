@@ -926,7 +926,8 @@ mod tests {
     #[test]
     fn touchdowns_are_counted_per_foot_and_stride() {
         // Two feet landing once per 0.26 s stride over 1.04 s (four strides): 1 each.
-        let clean: Vec<(f64, f64)> = (0..4).flat_map(|k| [(0.26 * k as f64 + 0.01, 0.0), (0.26 * k as f64 + 0.012, 0.0)]).collect();
+        let clean: Vec<(f64, f64)> =
+            (0..4).flat_map(|k| [(0.26 * k as f64 + 0.01, 0.0), (0.26 * k as f64 + 0.012, 0.0)]).collect();
         assert!((touchdowns_per_stride(&clean, (0.0, 1.04), 0.26) - 1.0).abs() < 1e-12);
         // Each landing followed by two bounces: 3.
         let bouncing: Vec<(f64, f64)> =

@@ -5,6 +5,7 @@
 pub mod live;
 pub mod sample;
 pub mod stalls;
+pub mod wait;
 
 pub use bound_bus::isolation::require_private_netns;
 use std::path::{Path, PathBuf};

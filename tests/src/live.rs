@@ -49,6 +49,33 @@ pub fn heartbeats(
     m
 }
 
+/// Waits until each of `names` has sent a heartbeat, at most `within`; panics naming the
+/// processes never heard. Every bound process sends its first heartbeat once it listens
+/// to the bus, so this is the moment it is ready. Returns the newest heartbeat per name.
+pub fn await_heartbeats(lcm: &Lcm, names: &[&str], within: Duration) -> BTreeMap<String, ProcessStatus> {
+    let rx = lcm.subscribe::<ProcessStatus>(channels::BOUND_STATUS, 4096).unwrap();
+    let mut m = BTreeMap::new();
+    let end = Instant::now() + within;
+    while names.iter().any(|n| !m.contains_key(*n)) {
+        let Some(left) = end.checked_duration_since(Instant::now()) else {
+            let missing: Vec<_> = names.iter().filter(|n| !m.contains_key(**n)).collect();
+            panic!("no heartbeat from {missing:?} within {:.0} s (heard: {:?})", within.as_secs_f64(), m.keys());
+        };
+        if let Some(r) = lcm.recv_timeout(&rx, left) {
+            m.insert(r.msg.name.clone(), r.msg);
+        }
+    }
+    m
+}
+
+/// Starts `cmd` (a `bound launch ...`) and returns once every process of `names` has sent
+/// its first heartbeat.
+pub fn start_ready(lcm: &Lcm, cmd: &mut Command, names: &[&str]) -> Proc {
+    let p = start(cmd);
+    await_heartbeats(lcm, names, crate::wait::START);
+    p
+}
+
 /// A SLIP user command of `mode` at `vx` m/s, stamped now.
 pub fn user(mode: i8, vx: f32) -> UserCommand {
     UserCommand {

@@ -8,7 +8,10 @@
 //! [`STALL_MS`] or more, the figure says nothing about the code and the attempt is run
 //! again, up to [`ATTEMPTS`] times. If every attempt stalled, the test fails and says so:
 //! a machine that never keeps time cannot pass a real-time test, and neither can code
-//! that loads it so (the probe then stalls every time too).
+//! that loads it so (the probe then stalls every time too). A retry is printed
+//! (`retried: WHAT because ...`) and appended to the file `$BOUND_RETRY_LOG` names, which
+//! `./bound test` counts and prints at the end of the suite. A wrong result that is not
+//! about timing is never retried: an attempt panics on it at once.
 //!
 //! Measured on this 2-core VM: idle, the probe wakes at most 3.2 ms late in 10 s; beside
 //! the nine tests of `hardware.rs` (the stack at 1 kHz), at most 8.9 ms in 50 s. The CI
@@ -96,6 +99,25 @@ pub fn timed<T>(what: &str, mut attempt: impl FnMut() -> Result<T, String>) -> T
     })
 }
 
+/// The file where `./bound test` collects the suite's retries (one line each), so that it
+/// can count and print them at the end: none are silent.
+pub const RETRY_LOG_ENV: &str = "BOUND_RETRY_LOG";
+
+/// Appends a retry's line to [`RETRY_LOG_ENV`]'s file, when the suite names one.
+fn record_retry(line: &str) {
+    if let Some(path) = std::env::var_os(RETRY_LOG_ENV) {
+        append_line(std::path::Path::new(&path), line);
+    }
+}
+
+fn append_line(path: &std::path::Path, line: &str) {
+    use std::io::Write;
+    let file = std::fs::OpenOptions::new().create(true).append(true).open(path);
+    if let Err(e) = file.and_then(|mut f| writeln!(f, "{line}")) {
+        eprintln!("cannot record a retry in {}: {e}", path.display());
+    }
+}
+
 /// [`timed`]'s rule over attempts that each bring their probe's report.
 fn judge<T>(what: &str, mut attempt: impl FnMut() -> (Result<T, String>, StallReport)) -> T {
     let mut stalled = Vec::new();
@@ -106,7 +128,11 @@ fn judge<T>(what: &str, mut attempt: impl FnMut() -> (Result<T, String>, StallRe
                 panic!("{what}: {why} (the machine kept time: {report})")
             }
             (Err(why), report) => {
-                eprintln!("{what}, attempt {n} of {ATTEMPTS}: {why}; inconclusive, the machine stalled: {report}");
+                let line = format!(
+                    "retried: {what} (attempt {n} of {ATTEMPTS}) because the machine stalled: {report}; the figure was: {why}"
+                );
+                eprintln!("{line}");
+                record_retry(&line);
                 stalled.push(format!("{why} ({report})"));
             }
         }
@@ -174,6 +200,15 @@ mod tests {
         let r = probe.finish();
         // 200 ms of 1 ms sleeps: well over 50 wake-ups even on a busy machine.
         assert!(r.wakeups > 50, "{r:?}");
+    }
+
+    #[test]
+    fn retries_are_appended_one_line_each() {
+        let dir = tempfile::tempdir().unwrap();
+        let log = dir.path().join("retries.log");
+        append_line(&log, "retried: a because b");
+        append_line(&log, "retried: c because d");
+        assert_eq!(std::fs::read_to_string(&log).unwrap(), "retried: a because b\nretried: c because d\n");
     }
 
     #[test]

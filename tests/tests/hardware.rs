@@ -4,13 +4,17 @@
 
 use bound_bus::Lcm;
 use bound_drivers::protocol::{LowCmd, LowState, POS_STOP_F};
-use bound_tests::live::{bus, drive, heartbeats, start, user, Proc};
+use bound_tests::live::{await_heartbeats, bus, drive, heartbeats, start, start_ready, user, Proc};
+use bound_tests::wait::START;
 use bound_tests::{bound_on, exclusive, output_within, require_private_netns, run_ok};
 use bound_types::bound::{A1Command, A1State, ProcessStatus, SimTruth, UserCommand};
 use bound_types::channels;
 use std::net::UdpSocket;
 use std::process::Command;
 use std::time::{Duration, Instant};
+
+/// The processes of `bound launch sim` that the tests wait for.
+const SIM_LAUNCH: [&str; 4] = ["launch", "sim", "wbc", "planner"];
 
 fn counter(s: &ProcessStatus, name: &str) -> i64 {
     s.counter_names
@@ -273,7 +277,11 @@ fn the_fake_launch() -> Result<(), String> {
     let url = "udpm://239.255.76.67:17653?ttl=0";
     let dir = tempfile::tempdir().unwrap();
     let lcm = bus(url);
-    let _launch = start(bound_on(url).args(["launch", "fake", "--run-dir"]).arg(dir.path()));
+    let _launch = start_ready(
+        &lcm,
+        bound_on(url).args(["launch", "fake", "--run-dir"]).arg(dir.path()),
+        &["launch", "a1-fake", "a1-driver", "wbc", "planner"],
+    );
     let samples = drive(&lcm, 6.0, |_| user(UserCommand::MODE_STAND, 0.0));
     let status = run_ok(bound_on(url).arg("status"));
     let table = String::from_utf8_lossy(&status.stdout).to_string();
@@ -309,10 +317,14 @@ fn the_fake_launch() -> Result<(), String> {
 fn the_sim_launch_runs_in_mujoco_when_asked() {
     require_private_netns();
     let _machine = exclusive();
-    let url = "udpm://239.255.76.67:17658?ttl=0";
+    let url = "udpm://239.255.76.67:17659?ttl=0";
     let dir = tempfile::tempdir().unwrap();
     let lcm = bus(url);
-    let _launch = start(bound_on(url).args(["launch", "sim", "--engine", "mujoco", "--run-dir"]).arg(dir.path()));
+    let _launch = start_ready(
+        &lcm,
+        bound_on(url).args(["launch", "sim", "--engine", "mujoco", "--run-dir"]).arg(dir.path()),
+        &SIM_LAUNCH,
+    );
     let samples = drive(&lcm, 4.0, |_| user(UserCommand::MODE_STAND, 0.0));
     let end_z: Vec<f64> = samples.iter().filter(|(t, _)| *t > 3.0).map(|(_, s)| s.p_world_m[2]).collect();
     assert!(!end_z.is_empty() && end_z.iter().all(|&z| z > 0.25), "standing in MuJoCo: {end_z:?}");
@@ -341,7 +353,7 @@ fn swap_from_sim_to_driver_and_back_keeps_wbc_and_planner_and_the_robot_standing
     let dir = tempfile::tempdir().unwrap();
     let lcm = bus(url);
     let status = lcm.subscribe::<ProcessStatus>(channels::BOUND_STATUS, 1024).unwrap();
-    let _launch = start(bound_on(url).args(["launch", "sim", "--run-dir"]).arg(dir.path()));
+    let _launch = start_ready(&lcm, bound_on(url).args(["launch", "sim", "--run-dir"]).arg(dir.path()), &SIM_LAUNCH);
     let stand = |_| user(UserCommand::MODE_STAND, 0.0);
     let lowest_after = |samples: &[(f64, SimTruth)], t0: f64| {
         samples.iter().filter(|(t, _)| *t > t0).map(|(_, s)| s.p_world_m[2]).fold(f64::MAX, f64::min)

@@ -1,12 +1,57 @@
 //! `bound log record|play|info`, and files of Debian's lcm-logger / lcm-logplayer both ways.
 
 use bound_tests::sample::sample_json;
-use bound_tests::{
-    bound, bound_on, debian, require_private_netns, run_ok, schema, spawn_ready, wait_for_lcm_self_test,
-};
+use bound_tests::wait::{self, START};
+use bound_tests::{bound, bound_on, debian, require_private_netns, run_ok, schema, spawn_ready};
 use std::path::Path;
 use std::process::{Child, Command, Stdio};
-use std::time::Duration;
+use std::time::{Duration, Instant};
+
+/// The channel the tests publish on until a logger has recorded it: proof that the logger
+/// subscribed (its LCM_SELF_TEST comes before it does, so it proves nothing).
+const PROBE: &str = "LOGGER_PROBE";
+
+/// Events per channel of an LCM log file as it stands (a record still being written at its
+/// end is not counted).
+fn recorded(file: &Path) -> std::collections::BTreeMap<String, usize> {
+    let mut m = std::collections::BTreeMap::new();
+    if let Ok(r) = bound_bus::log::LogReader::open(file) {
+        for e in r.map_while(Result::ok) {
+            *m.entry(e.channel).or_default() += 1;
+        }
+    }
+    m
+}
+
+/// Debian's lcm-logger recording `url` to `file`, returned once it has recorded a probe
+/// message (published every 20 ms until then).
+fn lcm_logger(url: &str, file: &Path) -> Child {
+    let logger = Command::new(debian("lcm-logger"))
+        .args(["--force", "--flush-interval=10", "--lcm-url", url])
+        .arg(file)
+        .stdout(Stdio::null())
+        .spawn()
+        .unwrap();
+    let bus = bound_bus::Lcm::new(&url.parse().unwrap()).unwrap();
+    let mut last = Instant::now() - Duration::from_secs(1);
+    wait::until("lcm-logger to record its first message", START, || {
+        if last.elapsed() >= Duration::from_millis(20) {
+            bus.publish_raw(PROBE, b"probe").unwrap();
+            last = Instant::now();
+        }
+        recorded(file).contains_key(PROBE).then_some(())
+    });
+    logger
+}
+
+/// Waits until `file` holds `count` events of each channel given.
+fn await_recorded(file: &Path, want: &[(&str, usize)]) {
+    let what = format!("{} to hold {want:?}", file.display());
+    wait::until(&what, START, || {
+        let got = recorded(file);
+        want.iter().all(|(ch, n)| got.get(*ch).copied().unwrap_or(0) >= *n).then_some(())
+    });
+}
 
 fn send_samples(url: &str, channel: &str, type_name: &str, count: u32) {
     let json = sample_json(&schema(), type_name).to_string();
@@ -39,19 +84,10 @@ fn info_reads_a_file_written_by_lcm_logger() {
     let url = "udpm://239.255.76.67:17641?ttl=0";
     let dir = tempfile::tempdir().unwrap();
     let file = dir.path().join("lcm-logger.log");
-    let logger = wait_for_lcm_self_test(url, || {
-        Command::new(debian("lcm-logger"))
-            .arg("-f")
-            .arg(&file)
-            .arg("--lcm-url")
-            .arg(url)
-            .stdout(Stdio::null())
-            .spawn()
-            .unwrap()
-    });
+    let logger = lcm_logger(url, &file);
     send_samples(url, "A1_STATE", "bound.a1_state_t", 25);
     send_samples(url, "USER_COMMAND", "bound.user_command_t", 4);
-    std::thread::sleep(Duration::from_millis(500));
+    await_recorded(&file, &[("A1_STATE", 25), ("USER_COMMAND", 4)]);
     stop(logger);
     let i = info(&file);
     assert_eq!(channel(&i, "A1_STATE")["count"], 25);
@@ -68,26 +104,20 @@ fn record_then_lcm_logplayer_replays_it_and_lcm_logger_agrees() {
     let url = "udpm://239.255.76.67:17642?ttl=0";
     let dir = tempfile::tempdir().unwrap();
     let ours = dir.path().join("bound.log");
-    let rec = spawn_ready(bound_on(url).args(["log", "record"]).arg(&ours).args(["--seconds", "1.5"]));
+    let rec = spawn_ready(bound_on(url).args(["log", "record"]).arg(&ours));
     send_samples(url, "LEG_PLAN", "bound.leg_plan_t", 30);
+    // The recorder goes to disk every 100 ms: the file shows when all 30 are in.
+    await_recorded(&ours, &[("LEG_PLAN", 30)]);
+    let _ = Command::new("kill").args(["-INT", &rec.id().to_string()]).status();
     assert!(rec.wait_with_output().unwrap().status.success());
     let i = info(&ours);
     assert_eq!(channel(&i, "LEG_PLAN")["count"], 30);
     assert_eq!(channel(&i, "LEG_PLAN")["decoded"], 30);
     // Debian's player replays our file; Debian's logger records the replay.
     let theirs = dir.path().join("replayed.log");
-    let logger = wait_for_lcm_self_test(url, || {
-        Command::new(debian("lcm-logger"))
-            .arg("-f")
-            .arg(&theirs)
-            .arg("--lcm-url")
-            .arg(url)
-            .stdout(Stdio::null())
-            .spawn()
-            .unwrap()
-    });
+    let logger = lcm_logger(url, &theirs);
     run_ok(Command::new(debian("lcm-logplayer")).arg("--lcm-url").arg(url).arg(&ours).stdout(Stdio::null()));
-    std::thread::sleep(Duration::from_millis(500));
+    await_recorded(&theirs, &[("LEG_PLAN", 30)]);
     stop(logger);
     assert_eq!(channel(&info(&theirs), "LEG_PLAN")["decoded"], 30);
 }
@@ -108,15 +138,32 @@ fn play_keeps_timing_and_speed() {
     }
     w.flush().unwrap();
     drop(w);
-    let timed = |speed: &str| {
-        let t = std::time::Instant::now();
+    // What the bus carried: the span from the first event heard to the last, as a listener
+    // here received them.
+    let bus = bound_bus::Lcm::new(&url.parse().unwrap()).unwrap();
+    let heard = bus.subscribe_raw("USER_COMMAND", 64).unwrap();
+    let span_s = |speed: &str| {
         run_ok(bound_on(url).args(["log", "play", "--speed", speed]).arg(&file));
-        t.elapsed().as_secs_f64()
+        let at: Vec<i64> = (0..11)
+            .map(|_| heard.recv_timeout(START).expect("every played event reaches the bus").recv_utime)
+            .collect();
+        (at[10] - at[0]) as f64 * 1e-6
     };
-    let normal = timed("1");
-    let fast = timed("4");
-    assert!(normal >= 0.95, "a 1 s log played in {normal} s at speed 1");
-    assert!(fast >= 0.24 && fast < normal * 0.6, "speed 4 took {fast} s against {normal} s");
+    // A player keeps the log's timing at least: it may be late (a loaded machine delays
+    // it), never early, so these lower bounds hold however busy the machine is.
+    let normal = span_s("1");
+    assert!(normal >= 0.95, "a 1 s log played over {normal:.3} s at speed 1");
+    // Faster at speed 4: that it is not also 1 s is a figure of the wall clock, judged by
+    // the one harness that tells a late machine from late code.
+    bound_tests::stalls::timed("log play --speed 4", || {
+        let fast = span_s("4");
+        assert!(fast >= 0.24, "speed 4 played a 1 s log over {fast:.3} s: early");
+        if fast < 0.6 {
+            Ok(())
+        } else {
+            Err(format!("speed 4 played a 1 s log over {fast:.3} s"))
+        }
+    });
 }
 
 #[test]

@@ -2,12 +2,14 @@
 //! the test's private network namespace: what the rest of the stack does, and the
 //! robot's truth meanwhile.
 
-use bound_tests::live::{bus, drive_with, start, user, Drive};
+use bound_tests::live::{bus, drive_with, start_ready, user, Drive};
 use bound_tests::{bound_on, exclusive, require_private_netns};
 use bound_types::bound::{ProcessStatus, SimTruth, UserCommand};
 
 /// Stand for 3 s, then bound: the operator's schedule before any fault.
 const STAND_S: f64 = 3.0;
+/// The processes of [`launch_file`]'s launch, whose first heartbeats start the schedule.
+const PROCESSES: [&str; 4] = ["launch", "sim", "wbc", "planner"];
 /// The commanded speed while bounding, m/s.
 const BOUND_MPS: f32 = 1.0;
 
@@ -56,7 +58,11 @@ fn a_killed_planner_leaves_the_robot_standing_until_asked_again() {
     let url = "udpm://239.255.76.67:17671?ttl=0";
     let dir = tempfile::tempdir().unwrap();
     let lcm = bus(url);
-    let _launch = start(bound_on(url).arg("launch").arg(launch_file(&dir, "never")).arg("--run-dir").arg(dir.path()));
+    let _launch = start_ready(
+        &lcm,
+        bound_on(url).arg("launch").arg(launch_file(&dir, "never")).arg("--run-dir").arg(dir.path()),
+        &PROCESSES,
+    );
     const KILL_S: f64 = 8.0;
     // Bound, planner killed at 8 s, bound still asked until 11 s, stand to 12 s, bound again to 16 s.
     let schedule = |t: f64| match t {
@@ -106,7 +112,11 @@ fn a_killed_wbc_lets_the_robot_sit_down_damped() {
     let url = "udpm://239.255.76.67:17672?ttl=0";
     let dir = tempfile::tempdir().unwrap();
     let lcm = bus(url);
-    let _launch = start(bound_on(url).arg("launch").arg(launch_file(&dir, "never")).arg("--run-dir").arg(dir.path()));
+    let _launch = start_ready(
+        &lcm,
+        bound_on(url).arg("launch").arg(launch_file(&dir, "never")).arg("--run-dir").arg(dir.path()),
+        &PROCESSES,
+    );
     const KILL_S: f64 = 7.0;
     let schedule = |t: f64| {
         if t < STAND_S {
@@ -156,8 +166,11 @@ fn a_killed_source_makes_wbc_damp() {
     let url = "udpm://239.255.76.67:17673?ttl=0";
     let dir = tempfile::tempdir().unwrap();
     let lcm = bus(url);
-    let _launch =
-        start(bound_on(url).arg("launch").arg(launch_file(&dir, "on-failure")).arg("--run-dir").arg(dir.path()));
+    let _launch = start_ready(
+        &lcm,
+        bound_on(url).arg("launch").arg(launch_file(&dir, "on-failure")).arg("--run-dir").arg(dir.path()),
+        &PROCESSES,
+    );
     const KILL_S: f64 = 6.0;
     let schedule = |t: f64| {
         if t < STAND_S {
@@ -202,12 +215,14 @@ fn bounding_with_faults() -> Result<(), String> {
     let url = "udpm://239.255.76.67:17674?ttl=0";
     let dir = tempfile::tempdir().unwrap();
     let lcm = bus(url);
-    let _launch = start(
+    let _launch = start_ready(
+        &lcm,
         bound_on(url)
             .args(["--faults", "drop=0.05,dup=0.01,seed=4", "launch"])
             .arg(launch_file(&dir, "never"))
             .arg("--run-dir")
             .arg(dir.path()),
+        &PROCESSES,
     );
     let schedule = |t: f64| {
         if t < STAND_S {

@@ -1,5 +1,7 @@
 //! `bound sim` and `bound bench sim` as a user runs them.
 
+use bound_tests::live::await_heartbeats;
+use bound_tests::wait::START;
 use bound_tests::{bound, bound_on, exclusive, require_private_netns, run_ok, spawn_ready, spy_channel, spy_lines};
 use std::process::Stdio;
 
@@ -21,18 +23,17 @@ fn lockstep_without_a_controller_reports_its_timeouts() {
     assert!(err.contains("5 steps") && err.contains("5 lockstep timeouts"), "{err}");
 }
 
+/// The sim process on the bus: state, truth and heartbeat, paced at 1 kHz apart from the
+/// time it says it lost to overruns (which a loaded machine causes; their number is a
+/// figure of `bound bench latency`, not this test's verdict).
 #[test]
 fn the_sim_process_publishes_state_truth_and_status_at_1_khz() {
     require_private_netns();
-    let _machine = exclusive();
-    bound_tests::stalls::timed("the sim's 1 kHz loop", the_sim_at_1_khz);
-}
-
-/// One attempt of the test above: `Err` if the loop's pacing missed its bounds.
-fn the_sim_at_1_khz() -> Result<(), String> {
     let url = "udpm://239.255.76.67:17712?ttl=0";
+    let lcm = bound_tests::live::bus(url);
+    let states = lcm.subscribe_raw("A1_STATE", 16).unwrap();
     let sim = bound_on(url).args(["sim", "--steps", "3000"]).stderr(Stdio::piped()).spawn().unwrap();
-    std::thread::sleep(std::time::Duration::from_millis(500));
+    lcm.recv_timeout(&states, START).expect("the sim's first A1_STATE");
     let spy = spawn_ready(bound_on(url).args(["spy", "--once", "--json", "--seconds", "1.5"]));
     let lines = spy_lines(&spy.wait_with_output().unwrap().stdout);
     let report = String::from_utf8_lossy(&sim.wait_with_output().unwrap().stderr).into_owned();
@@ -40,12 +41,11 @@ fn the_sim_at_1_khz() -> Result<(), String> {
     let status = spy_channel(&lines, "BOUND_STATUS").expect("heartbeat heard");
     let hz = state["hz"].as_f64().unwrap();
     assert!(hz < 1050.0 && hz > 100.0, "A1_STATE at {hz} Hz");
-    // 1 kHz apart from the time the machine took the loop's core away, and the sim says how
-    // much that was: wall time = steps x 1 ms + the time lost to overruns (this VM stalls a
-    // process for 20-70 ms several times a second; a loop pacing itself wrongly would overrun
-    // on most steps, not a few dozen times).
-    let (wall_s, overruns, lost_s) = sim_report(&report);
+    // Wall time = steps x 1 ms + the time lost to overruns: the loop's own arithmetic, which
+    // holds on a busy machine too (a loop pacing itself wrongly would miss it).
+    let (wall_s, _overruns, lost_s) = sim_report(&report);
     let paced_s = wall_s - lost_s;
+    assert!((paced_s - 3.0).abs() < 0.06, "{wall_s} s for 3000 steps, {lost_s} s lost: {report}");
     let lost_ms = counter(&status["last"], "overrun_lost_ms").expect("the heartbeat reports the time lost");
     assert!(lost_ms >= 0 && lost_ms as f64 <= lost_s * 1e3 + 1.0, "heartbeat {lost_ms} ms, report {lost_s} s");
     assert_eq!(state["last"]["source"], "sim");
@@ -55,13 +55,6 @@ fn the_sim_at_1_khz() -> Result<(), String> {
     assert!(spy_channel(&lines, "SIM_TRUTH").is_some());
     assert_eq!(status["last"]["name"], "sim");
     assert_eq!(status["last"]["detail"], "real time");
-    if (paced_s - 3.0).abs() >= 0.06 {
-        return Err(format!("{wall_s} s for 3000 steps, {lost_s} s lost: {report}"));
-    }
-    if overruns >= 150 {
-        return Err(format!("{overruns} overruns in 3000 steps: {report}"));
-    }
-    Ok(())
 }
 
 #[test]
@@ -119,9 +112,11 @@ fn bench_qp_writes_its_figures() {
 fn the_planner_process_answers_estimates() {
     require_private_netns();
     let url = "udpm://239.255.76.67:17713?ttl=0";
+    let bus = bound_tests::live::bus(url);
     let planner = bound_on(url).args(["planner", "--plans", "3"]).stderr(Stdio::piped()).spawn().unwrap();
-    std::thread::sleep(std::time::Duration::from_millis(400));
-    let bus = bound_bus::Lcm::new(&url.parse().unwrap()).unwrap();
+    await_heartbeats(&bus, &["planner"], START);
+    // Six estimates 5 ms apart, as a slow estimator would send them (the planner plans
+    // every second one).
     for tick in 0..6i64 {
         let e = bound_types::bound::StateEstimate {
             utime: tick * 1000,
@@ -161,27 +156,36 @@ fn counter(status: &serde_json::Value, name: &str) -> Option<i64> {
 fn the_planners_lockstep_wait_is_the_configured_one() {
     use bound_types::bound::StateEstimate;
     require_private_netns();
-    let url = "udpm://239.255.76.67:17712?ttl=0";
+    let url = "udpm://239.255.76.67:17714?ttl=0";
     let dir = tempfile::tempdir().unwrap();
     let cfg = config_file(&dir, "[sim]\nlockstep_timeout_s = 0.05\n");
-    let mut planner = bound_on(url)
-        .args(["planner", "--lockstep", "--plans", "3", "--config"])
-        .arg(&cfg)
-        .stderr(Stdio::null())
-        .spawn()
-        .unwrap();
-    let lcm = bound_bus::Lcm::new(&url.parse().unwrap()).unwrap();
-    std::thread::sleep(std::time::Duration::from_millis(500));
-    let started = std::time::Instant::now();
-    for tick in 0..6 {
-        let e = StateEstimate { utime: tick * 1000, tick, quat: [1.0, 0.0, 0.0, 0.0], ..Default::default() };
-        lcm.publish(bound_types::channels::STATE_ESTIMATE, &e).unwrap();
-        std::thread::sleep(std::time::Duration::from_millis(20));
-    }
-    let status = planner.wait().unwrap();
-    let took = started.elapsed();
-    assert!(status.success());
-    assert!(took < std::time::Duration::from_secs(2), "three plans took {took:?}");
+    let lcm = bound_tests::live::bus(url);
+    // The built-in second made three plans take over 3 s: a bound under that is a verdict on
+    // the code; what a busy machine adds to the 0.15 s configured is judged by the harness.
+    bound_tests::stalls::timed("three lockstep plans", || {
+        let mut planner = bound_on(url)
+            .args(["planner", "--lockstep", "--plans", "3", "--config"])
+            .arg(&cfg)
+            .stderr(Stdio::null())
+            .spawn()
+            .unwrap();
+        await_heartbeats(&lcm, &["planner"], START);
+        let started = std::time::Instant::now();
+        // Estimates 20 ms apart, each one a lockstep wait for a command that never comes.
+        for tick in 0..6 {
+            let e = StateEstimate { utime: tick * 1000, tick, quat: [1.0, 0.0, 0.0, 0.0], ..Default::default() };
+            lcm.publish(bound_types::channels::STATE_ESTIMATE, &e).unwrap();
+            std::thread::sleep(std::time::Duration::from_millis(20));
+        }
+        let status = planner.wait().unwrap();
+        let took = started.elapsed();
+        assert!(status.success());
+        if took < std::time::Duration::from_secs(2) {
+            Ok(())
+        } else {
+            Err(format!("three plans took {took:?}"))
+        }
+    });
 }
 
 /// `--realtime`: the sim asks for SCHED_FIFO, locked memory (and a CPU when configured),
@@ -189,7 +193,7 @@ fn the_planners_lockstep_wait_is_the_configured_one() {
 #[test]
 fn realtime_says_what_it_got_and_runs_without_it() {
     require_private_netns();
-    let url = "udpm://239.255.76.67:17713?ttl=0";
+    let url = "udpm://239.255.76.67:17715?ttl=0";
     let dir = tempfile::tempdir().unwrap();
     let cfg = config_file(&dir, "[realtime]\ncpu = { sim = 0 }\n");
     let out = run_ok(bound_on(url).args(["sim", "--realtime", "--steps", "200", "--config"]).arg(&cfg));

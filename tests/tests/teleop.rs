@@ -3,12 +3,13 @@
 //! same from a gamepad (synthetic joystick events through a pipe); and a teleop killed
 //! while bounding (a lost link): the deadman stands the robot.
 
-use bound_tests::live::{bus, heartbeats, start, Proc};
+use bound_tests::live::{bus, heartbeats, start_ready, Proc};
+use bound_tests::wait::{self, START};
 use bound_tests::{bound, bound_on, exclusive, require_private_netns};
 use bound_types::bound::SimTruth;
 use bound_types::channels;
 use std::process::Command;
-use std::time::{Duration, Instant};
+use std::time::Duration;
 
 /// A tmux server of the test's own, with `bound teleop` in a 120x30 window.
 struct Tmux {
@@ -41,6 +42,12 @@ impl Tmux {
         }
     }
 
+    /// The screen once it shows every one of `texts`.
+    fn await_screen(&self, texts: &[&str]) -> String {
+        let what = format!("teleop's screen to show {texts:?}");
+        wait::until(&what, START, || Some(self.screen()).filter(|s| texts.iter().all(|t| s.contains(t))))
+    }
+
     fn screen(&self) -> String {
         let out = Command::new("tmux").args(["-L", &self.socket, "capture-pane", "-p", "-t", "t"]).output().unwrap();
         String::from_utf8_lossy(&out.stdout).into_owned()
@@ -53,29 +60,34 @@ impl Drop for Tmux {
     }
 }
 
-/// SIM_TRUTH samples (every 10 ms) for `seconds`.
+/// SIM_TRUTH samples (every 10 ms) over `seconds` of the sim's time: on a loaded machine
+/// the real-time sim loses steps to overruns, and the robot gets its seconds all the same.
 fn watch(
     lcm: &bound_bus::Lcm,
     rx: &crossbeam_channel::Receiver<bound_bus::Received<SimTruth>>,
     seconds: f64,
 ) -> Vec<SimTruth> {
-    let end = Instant::now() + Duration::from_secs_f64(seconds);
+    let span_us = (seconds * 1e6) as i64;
     let mut out: Vec<SimTruth> = Vec::new();
-    while let Some(left) = end.checked_duration_since(Instant::now()) {
-        if let Some(t) = lcm.recv_timeout(rx, left.min(Duration::from_millis(20))) {
+    let deadline = START + Duration::from_secs_f64(3.0 * seconds);
+    wait::until(&format!("{seconds} s of SIM_TRUTH"), deadline, || {
+        while let Some(t) = lcm.recv_timeout(rx, Duration::from_millis(20)) {
             if out.last().is_none_or(|l| t.msg.utime - l.utime >= 10_000) {
                 out.push(t.msg);
             }
+            if out.last().unwrap().utime - out[0].utime >= span_us {
+                return Some(());
+            }
         }
-    }
+        None
+    });
     out
 }
 
-/// A fresh `bound launch sim` on `url`, its processes up.
-fn launch(url: &str, dir: &std::path::Path) -> Proc {
-    let p = start(bound_on(url).args(["launch", "sim", "--run-dir"]).arg(dir));
-    std::thread::sleep(Duration::from_secs(2));
-    p
+/// A fresh `bound launch sim` on `url`, returned once its processes are up (each has sent a
+/// heartbeat).
+fn launch(lcm: &bound_bus::Lcm, url: &str, dir: &std::path::Path) -> Proc {
+    start_ready(lcm, bound_on(url).args(["launch", "sim", "--run-dir"]).arg(dir), &["launch", "sim", "wbc", "planner"])
 }
 
 fn yaw_of(t: &SimTruth) -> f64 {
@@ -112,9 +124,10 @@ fn teleop_alone_stands_bounds_switches_template_stops_and_damps() {
     let dir = tempfile::tempdir().unwrap();
     let lcm = bus(url);
     let truths = lcm.subscribe::<SimTruth>(channels::SIM_TRUTH, 65_536).unwrap();
-    let _launch = launch(url, dir.path());
+    let _launch = launch(&lcm, url, dir.path());
     let tmux = Tmux::start(url, "");
-    std::thread::sleep(Duration::from_secs(1));
+    // On the bus: it hears the stack's heartbeats.
+    tmux.await_screen(&["wbc", "planner"]);
     let lying = watch(&lcm, &truths, 0.5);
     tmux.keys(&["s"]);
     let standing = watch(&lcm, &truths, 4.0);
@@ -178,7 +191,7 @@ fn a_gamepad_stands_bounds_turns_and_damps_it() {
     let dir = tempfile::tempdir().unwrap();
     let lcm = bus(url);
     let truths = lcm.subscribe::<SimTruth>(channels::SIM_TRUTH, 65_536).unwrap();
-    let _launch = launch(url, dir.path());
+    let _launch = launch(&lcm, url, dir.path());
     let pipe = dir.path().join("js0");
     assert!(Command::new("mkfifo").arg(&pipe).status().unwrap().success());
     let tmux = Tmux::start(url, &format!("--gamepad {}", pipe.display()));
@@ -189,8 +202,7 @@ fn a_gamepad_stands_bounds_turns_and_damps_it() {
         pad.write_all(&js_event(button | init, n, 0)).unwrap();
     }
     let mut send = |kind: u8, number: u8, value: i16| pad.write_all(&js_event(kind, number, value)).unwrap();
-    std::thread::sleep(Duration::from_secs(1));
-    let screen_start = tmux.screen();
+    let screen_start = tmux.await_screen(&["wbc", "planner", "gamepad: connected"]);
     // The bundled layout ([teleop.gamepad], an Xbox 360 pad): A stand, Y bound, B damping,
     // left stick y (forward negative) speed, right stick x (left negative) yaw; 2.5 m/s and
     // 1 rad/s at full deflection past a 10 % dead zone.
@@ -212,8 +224,7 @@ fn a_gamepad_stands_bounds_turns_and_damps_it() {
     send(button, 1, 1);
     let damped = watch(&lcm, &truths, 2.0);
     drop(pad);
-    std::thread::sleep(Duration::from_millis(300));
-    let screen_unplugged = tmux.screen();
+    let screen_unplugged = tmux.await_screen(&["gamepad: LOST"]);
     let z = |v: &[SimTruth]| v.last().map_or(f64::NAN, |t| t.p_world_m[2]);
     let speed_tail = |v: &[SimTruth]| mean(v.iter().rev().take(200).map(|t| t.v_world_mps[0].hypot(t.v_world_mps[1])));
     let turn = yaw_rate(&turning);
@@ -245,9 +256,10 @@ fn a_teleop_killed_while_bounding_leaves_the_robot_standing() {
     let lcm = bus(url);
     let truths = lcm.subscribe::<SimTruth>(channels::SIM_TRUTH, 65_536).unwrap();
     let statuses = lcm.subscribe::<bound_types::bound::ProcessStatus>(channels::BOUND_STATUS, 4096).unwrap();
-    let _launch = launch(url, dir.path());
+    let _launch = launch(&lcm, url, dir.path());
     let tmux = Tmux::start(url, "");
-    std::thread::sleep(Duration::from_secs(1));
+    // On the bus: it hears the stack's heartbeats.
+    tmux.await_screen(&["wbc", "planner"]);
     tmux.keys(&["s"]);
     let _standing = watch(&lcm, &truths, 4.0);
     tmux.keys(&["b"]);

@@ -47,7 +47,9 @@ fn remote_planner(url: &str, log: &std::path::Path, extra: &str) -> std::process
 struct Link;
 
 impl Link {
-    fn to(remote: &std::process::Child) -> Link {
+    /// Makes the link to `remote`'s namespace and returns once the planner there is heard
+    /// over it on `url` (its first heartbeat).
+    fn to(remote: &std::process::Child, url: &str) -> Link {
         // `unshare` has the new namespace only once it has called unshare(2): a link made
         // before that lands in this namespace, and the planner waits for it in vain.
         let own = std::fs::read_link("/proc/self/ns/net").unwrap();
@@ -62,8 +64,9 @@ impl Link {
         sh(&format!("ip link add veth-a type veth peer name veth-b netns {}", remote.id()));
         sh("ip addr add 10.77.0.1/24 dev veth-a && ip link set veth-a up");
         sh(&format!("ip route add {GROUP}/32 dev veth-a"));
-        std::thread::sleep(Duration::from_millis(500));
-        Link
+        let link = Link;
+        bound_tests::live::await_heartbeats(&bound_tests::live::bus(url), &["planner"], bound_tests::wait::START);
+        link
     }
 }
 
@@ -80,7 +83,7 @@ fn the_planner_on_another_host_bounds_the_robot_in_lockstep() {
     let dir = tempfile::tempdir().unwrap();
     let url = format!("udpm://{GROUP}:{PORT}?ttl=1");
     let mut planner = remote_planner(&url, &dir.path().join("planner.log"), "--lockstep");
-    let link = Link::to(&planner);
+    let link = Link::to(&planner, &url);
     let common = ["run", "--speed", "1", "--stand", "0.5", "--duration", "1.5"];
     let inproc = dir.path().join("in.lcm");
     run_ok(bound().args(common).arg("--log").arg(&inproc));
@@ -165,14 +168,14 @@ fn plan_delay_p50_us(log: &std::path::Path) -> f64 {
 /// other host; the robot stands up and bounds at 1 m/s.
 #[test]
 fn the_planner_on_another_host_bounds_the_robot_in_real_time() {
-    use bound_tests::live::{bus, drive, start, user};
+    use bound_tests::live::{bus, drive, start_ready, user};
     use bound_types::bound::UserCommand;
     require_private_netns();
     let _machine = exclusive();
     let dir = tempfile::tempdir().unwrap();
     let url = format!("udpm://{GROUP}:{}?ttl=1", PORT + 1);
     let mut planner = remote_planner(&url, &dir.path().join("planner.log"), "--realtime");
-    let link = Link::to(&planner);
+    let link = Link::to(&planner, &url);
     let file = dir.path().join("here.toml");
     std::fs::write(
         &file,
@@ -181,7 +184,8 @@ fn the_planner_on_another_host_bounds_the_robot_in_real_time() {
     )
     .unwrap();
     let lcm = bus(&url);
-    let launch = start(bound_on(&url).arg("launch").arg(&file).arg("--run-dir").arg(dir.path()));
+    let launch =
+        start_ready(&lcm, bound_on(&url).arg("launch").arg(&file).arg("--run-dir").arg(dir.path()), &["sim", "wbc"]);
     let samples =
         drive(
             &lcm,

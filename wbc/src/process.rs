@@ -157,7 +157,7 @@ impl<'a> WbcLoop<'a> {
             fallback: None,
             lost_plan_tick: i64::MIN,
             report: RunReport::default(),
-            heartbeat: HeartbeatClock::new(),
+            heartbeat: HeartbeatClock::due_now(),
             status: ProcessStatus::heartbeat(
                 "wbc",
                 ProcessStatus::RUNNING,

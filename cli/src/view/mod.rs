@@ -158,7 +158,7 @@ fn watch_bus(
     let period = Duration::from_secs_f64(1.0 / vc.fps);
     let mut next = Instant::now();
     let (mut undecodable, mut made) = (0u64, 0u64);
-    let mut heartbeat = HeartbeatClock::new();
+    let mut heartbeat = HeartbeatClock::due_now();
     while !stop.load(Ordering::Relaxed) {
         if let Some(m) = lcm.recv_timeout(&rx, next.saturating_duration_since(Instant::now())) {
             undecodable += u64::from(!builder.take(&m.channel, &m.data));
