@@ -26,10 +26,20 @@ fn injected_faults_lose_double_and_delay_messages_and_announce_losses() {
         tx.publish("LEG_PLAN", &cmd).unwrap();
         std::thread::sleep(Duration::from_micros(200));
     }
-    std::thread::sleep(Duration::from_millis(100));
     let counts = tx.fault_counts()["A1_COMMAND"];
-    let ticks: Vec<i64> = got.try_iter().map(|r| r.msg.tick).collect();
-    let lost_ticks: Vec<i64> = lost.try_iter().map(|r| r.msg.tick).collect();
+    // Wait until every message sent has arrived (a reordered one leaves up to 5 ms late).
+    let (mut ticks, mut lost_ticks, mut clean_n) = (Vec::new(), Vec::new(), 0usize);
+    let expected = n as u64 - counts.dropped + counts.duplicated;
+    let end = std::time::Instant::now() + Duration::from_secs(30);
+    while (ticks.len() as u64) < expected || (lost_ticks.len() as u64) < counts.dropped || clean_n < n as usize {
+        assert!(std::time::Instant::now() < end, "not all arrived within 30 s: {} of {expected}", ticks.len());
+        ticks.extend(got.try_iter().map(|r| r.msg.tick));
+        lost_ticks.extend(lost.try_iter().map(|r| r.msg.tick));
+        clean_n += clean.try_iter().count();
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    // Anything more would be a message delivered twice too many.
+    ticks.extend(got.try_iter().map(|r| r.msg.tick));
     assert_eq!(lost_ticks.len() as u64, counts.dropped, "every loss is announced: {counts:?}");
     assert!((60..140).contains(&counts.dropped), "about 10 % lost: {counts:?}");
     assert!(lost_ticks.iter().all(|t| !ticks.contains(t)), "a lost message is not delivered");
@@ -38,5 +48,5 @@ fn injected_faults_lose_double_and_delay_messages_and_announce_losses() {
     assert!(overtaken > 0 && overtaken <= counts.reordered, "{overtaken} overtaken, {counts:?}");
     let doubled = ticks.windows(2).filter(|w| w[1] == w[0]).count() as u64;
     assert!(doubled > 0 && doubled <= counts.duplicated, "{doubled} doubled, {counts:?}");
-    assert_eq!(clean.try_iter().count(), n as usize, "a channel without a rule is untouched");
+    assert_eq!(clean_n + clean.try_iter().count(), n as usize, "a channel without a rule is untouched");
 }

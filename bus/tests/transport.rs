@@ -129,16 +129,21 @@ fn a_polled_connection_receives_in_the_callers_thread() {
     let other = polled.subscribe_raw("OTHER", 8).unwrap();
     sender.publish_raw("OTHER", b"x").unwrap();
     sender.publish("CMD", &A1Command { tick: 3, ..Default::default() }).unwrap();
-    // Nothing is read until the caller waits or pumps.
+    // Nothing is read until the caller waits or pumps (the behaviour under test: 50 ms in
+    // which nothing reads).
     std::thread::sleep(Duration::from_millis(50));
     assert!(cmds.try_recv().is_err());
     let got = polled.recv_timeout(&cmds, WAIT).expect("the command arrives");
     assert_eq!(got.msg.tick, 3);
     assert_eq!(other.try_recv().unwrap().data, b"x", "dispatched on the way");
     sender.publish_raw("OTHER", b"y").unwrap();
-    std::thread::sleep(Duration::from_millis(50));
-    polled.pump();
-    assert_eq!(other.try_recv().unwrap().data, b"y");
+    assert!(
+        eventually(|| {
+            polled.pump();
+            other.try_recv().is_ok_and(|m| m.data == b"y")
+        }),
+        "a pump dispatches what has arrived"
+    );
     assert!(polled.recv_timeout(&cmds, Duration::from_millis(30)).is_none(), "a timeout, not a hang");
 }
 

@@ -3,6 +3,7 @@
 use anyhow::{bail, Context, Result};
 use bound_bus::Lcm;
 use bound_drivers::arm_auth::{ArmKey, KeyError};
+use bound_drivers::arming::ArmingState;
 use bound_drivers::driver::{self, Driver, Endpoints};
 use bound_drivers::fake::{self, FakeRobot};
 use bound_drivers::DriverConfig;
@@ -203,38 +204,39 @@ pub fn run_arm(url: Option<&str>, args: ArmArgs) -> Result<()> {
         Some(k) => k.sign(request),
         None => request,
     };
-    let want_armed = !args.disarm;
-    let mut first_refused: Option<i64> = None;
     let end = Instant::now() + Duration::from_secs_f64(args.timeout);
     let mut last_send = Instant::now() - Duration::from_secs(1);
+    let mut heard: Option<(ProcessStatus, ArmingState)> = None;
     while Instant::now() < end {
         if last_send.elapsed() >= Duration::from_millis(250) {
             lcm.publish(channels::DRIVER_CONTROL, &request)?;
             last_send = Instant::now();
         }
         let Some(s) = lcm.recv_timeout(&status, Duration::from_millis(100)) else { continue };
-        if s.msg.name != driver::NAME {
-            continue;
-        }
-        let refused = s.msg.counter("refused_arms").unwrap_or(0);
-        let refused_before = *first_refused.get_or_insert(refused);
-        // The heartbeat says "armed" or "disarmed ..." first.
-        if s.msg.utime > request.utime && s.msg.detail.starts_with("armed") == want_armed {
-            println!("{} (pid {}): {}", s.msg.name, s.msg.pid, s.msg.detail);
+        let Some(state) = (s.msg.name == driver::NAME).then(|| ArmingState::of(&s.msg)).flatten() else { continue };
+        // The driver's heartbeat says, as data, what it did with this very request.
+        if let Some(result) = state.answer_to(request.utime) {
+            let line = format!("{} (pid {}): {result}", s.msg.name, s.msg.pid);
+            if result.refused() {
+                bail!("{line}");
+            }
+            println!("{line}");
             return Ok(());
         }
-        if want_armed && refused > refused_before {
-            bail!(
-                "a1-driver (pid {}) refused the ARM: it has no arm key or another one than {} ({}); copy yours to its computer and restart it",
-                s.msg.pid,
-                key_path.display(),
-                s.msg.detail
-            );
-        }
+        heard = Some((s.msg, state));
     }
-    bail!(
-        "no a1-driver confirmed within {:.1} s: is `bound driver` running on this bus ({})? `bound status` lists the processes heard",
-        args.timeout,
-        lcm.url()
-    )
+    match heard {
+        Some((s, state)) => bail!(
+            "a1-driver (pid {}) did not answer the request within {:.1} s; it is {} ({})",
+            s.pid,
+            args.timeout,
+            if state.armed { "armed" } else { "not armed" },
+            s.detail
+        ),
+        None => bail!(
+            "no a1-driver heard within {:.1} s: is `bound driver` running on this bus ({})? `bound status` lists the processes heard",
+            args.timeout,
+            lcm.url()
+        ),
+    }
 }

@@ -169,6 +169,8 @@ struct Supervisor {
     running: Vec<Running>,
     restarts: u64,
     swaps: u64,
+    /// The last BOUND_LAUNCH request handled: its utime and what was done.
+    last_request: Option<(i64, SwapResult)>,
     /// The last exit or restart, for the heartbeat (`bound status`).
     last_event: Option<String>,
 }
@@ -203,14 +205,14 @@ impl Supervisor {
         Ok(())
     }
 
-    fn swap(&mut self, to: &str) -> Result<()> {
+    fn swap(&mut self, to: &str) -> Result<SwapResult> {
         if self.source.as_deref() == Some(to) {
             eprintln!("launch: source {to} is already running");
-            return Ok(());
+            return Ok(SwapResult::Already);
         }
         if !self.file.groups().iter().any(|g| g == to) {
             eprintln!("launch: swap to '{to}' ignored: this launch file's sources are {:?}", self.file.groups());
-            return Ok(());
+            return Ok(SwapResult::Unknown);
         }
         let old = self.source.clone();
         let (mut leaving, staying): (Vec<Running>, Vec<Running>) = std::mem::take(&mut self.running)
@@ -227,7 +229,7 @@ impl Supervisor {
         self.start_group(Some(to), false)?;
         self.source = Some(to.to_string());
         self.swaps += 1;
-        Ok(())
+        Ok(SwapResult::Swapped)
     }
 
     /// Restarts or reports processes that exited; `Err` is a failure that stops the launch.
@@ -281,10 +283,29 @@ impl Supervisor {
         if let Some(e) = &self.last_event {
             detail.push_str(&format!("; last: {e}"));
         }
-        let counters =
-            [("processes", names.len() as i64), ("swaps", self.swaps as i64), ("restarts", self.restarts as i64)];
+        let (request_utime, result) = self.last_request.map_or((0, 0), |(u, r)| (u, r as i64));
+        let counters = [
+            ("processes", names.len() as i64),
+            ("swaps", self.swaps as i64),
+            ("restarts", self.restarts as i64),
+            (REQUEST_UTIME, request_utime),
+            (REQUEST_RESULT, result),
+        ];
         ProcessStatus::heartbeat(NAME, ProcessStatus::RUNNING, detail, 0.0, 0, &counters)
     }
+}
+
+/// Heartbeat counter of the launch: `utime` of the last BOUND_LAUNCH request handled.
+const REQUEST_UTIME: &str = "request_utime";
+/// Heartbeat counter of the launch: what was done with it ([`SwapResult`] as its number).
+const REQUEST_RESULT: &str = "request_result";
+
+/// What the launch did with a swap request: data in its heartbeat, which `bound swap` reads.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum SwapResult {
+    Swapped = 1,
+    Already = 2,
+    Unknown = 3,
 }
 
 /// Where to look and how to drive: the view's address if the file starts one, and teleop.
@@ -345,6 +366,7 @@ pub fn run(url: Option<&str>, args: LaunchArgs) -> Result<()> {
         running: Vec::new(),
         restarts: 0,
         swaps: 0,
+        last_request: None,
         last_event: None,
     };
     eprintln!("launch: {} in {} (Ctrl-C stops all)", args.which, dir.display());
@@ -356,7 +378,7 @@ pub fn run(url: Option<&str>, args: LaunchArgs) -> Result<()> {
     while outcome.is_ok() && !stop.load(std::sync::atomic::Ordering::Relaxed) {
         if let Some(r) = lcm.recv_timeout(&requests, Duration::from_millis(50)) {
             if r.msg.command == LaunchControl::SWAP_SOURCE {
-                outcome = sup.swap(&r.msg.source);
+                outcome = sup.swap(&r.msg.source).map(|done| sup.last_request = Some((r.msg.utime, done)));
             }
         }
         outcome = outcome.and_then(|_| sup.check());
@@ -398,7 +420,6 @@ pub fn swap(url: Option<&str>, args: SwapArgs) -> Result<()> {
         source: args.source.clone(),
     };
     let end = Instant::now() + Duration::from_secs_f64(args.timeout);
-    let want_detail = format!("source={};", args.source);
     let (mut confirmed, mut heard_launch) = (false, false);
     let mut last_send = Instant::now() - Duration::from_secs(2);
     while Instant::now() < end {
@@ -409,10 +430,15 @@ pub fn swap(url: Option<&str>, args: SwapArgs) -> Result<()> {
         lcm.pump();
         for s in status.try_iter().filter(|s| s.msg.name == NAME) {
             heard_launch = true;
-            if !confirmed && s.msg.utime > request.utime && s.msg.detail.starts_with(&want_detail) {
-                confirmed = true;
-                eprintln!("swap: launch runs {}", s.msg.detail);
+            // The launch's heartbeat says, as data, what it did with this very request.
+            if confirmed || s.msg.counter(REQUEST_UTIME) != Some(request.utime) {
+                continue;
             }
+            if s.msg.counter(REQUEST_RESULT) == Some(SwapResult::Unknown as i64) {
+                bail!("the launch has no source '{}' to swap to ({})", args.source, s.msg.detail);
+            }
+            confirmed = true;
+            eprintln!("swap: launch runs {}", s.msg.detail);
         }
         if confirmed {
             let Some(want) = state_source(&args.source) else { return Ok(()) };

@@ -43,6 +43,16 @@ pub struct DriverCounters {
 }
 
 pub use crate::arm_auth::{ArmGate, ArmKey, Verdict};
+use crate::arming::{self, ControlResult, ROBOT_SILENT_MS};
+
+/// The request's name for the driver's log.
+fn kind_of(c: &DriverControl) -> &'static str {
+    if c.command == DriverControl::ARM {
+        "ARM"
+    } else {
+        "DISARM"
+    }
+}
 
 /// The driver's core.
 pub struct Driver {
@@ -57,6 +67,12 @@ pub struct Driver {
     pub counters: DriverCounters,
     /// Who may arm it over the bus.
     arm: ArmGate,
+    /// When the last valid reply came, on the driver's clock (µs).
+    last_reply_us: Option<i64>,
+    /// The last DRIVER_CONTROL handled: its utime and what was done with it.
+    last_control: Option<(i64, ControlResult)>,
+    /// ARM requests refused because the robot was silent.
+    refused_no_robot: u64,
 }
 
 impl Driver {
@@ -74,6 +90,9 @@ impl Driver {
             robot_clock: false,
             counters: DriverCounters::default(),
             arm: ArmGate::new(None),
+            last_reply_us: None,
+            last_control: None,
+            refused_no_robot: 0,
         }
     }
 
@@ -94,22 +113,46 @@ impl Driver {
         self
     }
 
-    /// A `DRIVER_CONTROL` request received when the wall clock read `now_utime`: DISARM
-    /// always, ARM only signed and fresh ([`crate::arm_auth`]).
-    pub fn on_control(&mut self, c: &DriverControl, now_utime: i64) -> Option<Verdict> {
-        match c.command {
-            DriverControl::ARM => {
-                let verdict = self.arm.check(c, now_utime);
-                if verdict == Verdict::Arm {
-                    self.safety.arm();
+    /// A `DRIVER_CONTROL` request received when the wall clock read `now_utime` (and the
+    /// driver's clock `now_us`): DISARM always; ARM only while the robot replies
+    /// ([`crate::arming`]), and only signed and fresh ([`crate::arm_auth`]). What was done
+    /// goes into the heartbeat.
+    pub fn on_control(&mut self, c: &DriverControl, now_utime: i64, now_us: i64) -> Option<ControlResult> {
+        let result = match c.command {
+            DriverControl::ARM => match self.robot_silent_ms(now_us) {
+                Some(silent_ms) => {
+                    self.refused_no_robot += 1;
+                    ControlResult::RefusedNoRobot { silent_ms }
                 }
-                Some(verdict)
-            }
+                None => match self.arm.check(c, now_utime) {
+                    Verdict::Arm => {
+                        self.safety.arm();
+                        ControlResult::Armed
+                    }
+                    Verdict::Repeat => ControlResult::Repeat,
+                    Verdict::Refuse(why) => ControlResult::from_refusal(why),
+                },
+            },
             DriverControl::DISARM => {
                 self.safety.disarm();
-                None
+                ControlResult::Disarmed
             }
-            _ => None,
+            _ => return None,
+        };
+        // A repeat leaves the answer the request got the first time.
+        if result != ControlResult::Repeat {
+            self.last_control = Some((c.utime, result));
+        }
+        Some(result)
+    }
+
+    /// `None` while the robot replies (a valid reply within [`ROBOT_SILENT_MS`] of
+    /// `now_us`); else how long it has been silent, ms (-1: it never replied).
+    pub fn robot_silent_ms(&self, now_us: i64) -> Option<i64> {
+        match self.last_reply_us {
+            None => Some(-1),
+            Some(t) if (now_us - t) as f64 * 1e-3 > ROBOT_SILENT_MS => Some((now_us - t) / 1000),
+            Some(_) => None,
         }
     }
 
@@ -126,6 +169,7 @@ impl Driver {
         })?;
         self.safety.observe(&low);
         self.replied = true;
+        self.last_reply_us = Some(now_us);
         self.counters.states += 1;
         let utime = if self.robot_clock { i64::from(low.tick_us) } else { now_us };
         let state = a1_state(&low, self.tick, utime);
@@ -174,8 +218,9 @@ impl Driver {
         format!("{arming}; output {:?}", self.last_output)
     }
 
-    /// The heartbeat.
-    pub fn status(&self, loop_hz: f64, silent: bool) -> ProcessStatus {
+    /// The heartbeat at `now_us` (the driver's clock).
+    pub fn status(&self, loop_hz: f64, now_us: i64) -> ProcessStatus {
+        let silent_ms = self.robot_silent_ms(now_us);
         let (c, s) = (&self.counters, &self.safety.counters);
         let counters = [
             ("commands_sent", c.commands_sent as i64),
@@ -194,12 +239,20 @@ impl Driver {
             ("trips", s.trips as i64),
             ("refused_arms", self.arm.refused as i64),
             ("replayed_arms", self.arm.replayed as i64),
+            (arming::REFUSED_NO_ROBOT, self.refused_no_robot as i64),
+            (arming::ARMED, i64::from(self.safety.armed())),
+            (arming::ROBOT_LINK, i64::from(silent_ms.is_none())),
+            (arming::CONTROL_UTIME, self.last_control.map_or(0, |(u, _)| u)),
+            (arming::CONTROL_RESULT, self.last_control.map_or(0, |(_, r)| r.code())),
         ];
+        let silent = silent_ms.is_some();
         let state =
             if silent || self.safety.trip().is_some() { ProcessStatus::DEGRADED } else { ProcessStatus::RUNNING };
         let mut detail = self.detail();
-        if silent {
-            detail = format!("no reply from the robot; {detail}");
+        match silent_ms {
+            Some(-1) => detail = format!("no reply from the robot yet; {detail}"),
+            Some(ms) => detail = format!("no reply from the robot for {ms} ms; {detail}"),
+            None => {}
         }
         ProcessStatus::heartbeat(NAME, state, detail, loop_hz, c.overruns as i64, &counters)
     }
@@ -357,10 +410,10 @@ pub fn run(
     while !stop.load(Ordering::Relaxed) {
         lcm.pump();
         for c in controls.try_iter() {
-            match driver.on_control(&c.msg, bound_bus::now_utime()) {
-                Some(Verdict::Refuse(why)) => eprintln!("a1-driver: ARM from '{}' refused: {why:?}", c.msg.origin),
-                Some(Verdict::Arm) => eprintln!("a1-driver: armed by '{}'", c.msg.origin),
-                _ => {}
+            match driver.on_control(&c.msg, bound_bus::now_utime(), now_us()) {
+                Some(r @ ControlResult::Armed) => eprintln!("a1-driver: {r} by '{}'", c.msg.origin),
+                Some(ControlResult::Repeat) | None => {}
+                Some(r) => eprintln!("a1-driver: {} from '{}': {r}", kind_of(&c.msg), c.msg.origin),
             }
         }
         if let Some(c) = commands.0.try_iter().last() {
@@ -393,7 +446,7 @@ pub fn run(
         }
         if let Some(hz) = heartbeat.due(driver.counters.states) {
             // No state in the whole period: the robot is silent.
-            lcm.publish(channels::BOUND_STATUS, &driver.status(hz, hz == 0.0))?;
+            lcm.publish(channels::BOUND_STATUS, &driver.status(hz, now_us()))?;
         }
     }
     // Leave the robot damping: a few cycles of it, so it is not lost with one datagram.

@@ -4,6 +4,7 @@
 //! - [`safety`]: the layer between the bus and the robot (arming, limits,
 //!   the SDK's protections ending in damping, the command watchdog).
 pub mod arm_auth;
+pub mod arming;
 pub mod config;
 pub mod protocol;
 pub mod safety;

@@ -95,25 +95,72 @@ fn watchdog_reaches_damping_within_one_cycle_after_20_ms_of_silence() {
 /// and a replayed one are refused and counted; DISARM needs nothing.
 #[test]
 fn arming_over_the_bus_needs_the_operators_key() {
-    use bound_drivers::arm_auth::{ArmKey, Verdict, KEY_LEN};
+    use bound_drivers::arm_auth::{ArmKey, KEY_LEN};
+    use bound_drivers::arming::ControlResult;
     let key = ArmKey::from_bytes([3; KEY_LEN]);
     let now = 1_800_000_000_000_000;
     let arm = |utime| DriverControl { utime, command: DriverControl::ARM, origin: "op".into(), ..Default::default() };
     let mut d = driver(false).with_arm_key(Some(key.clone()));
+    // The robot replies (at 1 ms on the driver's clock), so only the key decides.
+    d.on_datagram(&bound_drivers::protocol::LowState::default().encode(), 1_000).unwrap();
+    let t_us = 2_000;
     assert!(!d.safety.armed());
-    assert!(matches!(d.on_control(&arm(now), now), Some(Verdict::Refuse(_))), "unsigned");
+    assert_eq!(d.on_control(&arm(now), now, t_us), Some(ControlResult::RefusedBadCode), "unsigned");
     assert!(!d.safety.armed(), "an unauthenticated ARM does not arm");
-    assert_eq!(d.on_control(&key.sign(arm(now)), now), Some(Verdict::Arm));
+    assert_eq!(d.on_control(&key.sign(arm(now)), now, t_us), Some(ControlResult::Armed));
     assert!(d.safety.armed());
     assert!(d.detail().starts_with("armed"));
-    d.on_control(&DriverControl { command: DriverControl::DISARM, ..Default::default() }, now);
+    let disarm = DriverControl { command: DriverControl::DISARM, ..Default::default() };
+    assert_eq!(d.on_control(&disarm, now, t_us), Some(ControlResult::Disarmed));
     assert!(!d.safety.armed(), "an unsigned DISARM still disarms");
-    assert!(matches!(d.on_control(&key.sign(arm(now - 1)), now), Some(Verdict::Refuse(_))), "replayed");
+    assert_eq!(d.on_control(&key.sign(arm(now - 1)), now, t_us), Some(ControlResult::RefusedReplayed), "replayed");
     assert!(!d.safety.armed());
     assert_eq!(d.arm_refusals(), (1, 1));
     let mut keyless = driver(false);
-    assert!(matches!(keyless.on_control(&key.sign(arm(now)), now), Some(Verdict::Refuse(_))));
+    keyless.on_datagram(&bound_drivers::protocol::LowState::default().encode(), 1_000).unwrap();
+    assert_eq!(keyless.on_control(&key.sign(arm(now)), now, t_us), Some(ControlResult::RefusedNoKey));
     assert!(keyless.detail().contains("no arm key"), "{}", keyless.detail());
+}
+
+/// The driver arms only while the robot replies: with no reply yet, or after 50 ms of
+/// silence, a signed ARM is refused and the heartbeat says so as data; DISARM works in
+/// every state.
+#[test]
+fn arming_needs_a_robot_that_replies() {
+    use bound_drivers::arm_auth::{ArmKey, KEY_LEN};
+    use bound_drivers::arming::{ArmingState, ControlResult};
+    let key = ArmKey::from_bytes([4; KEY_LEN]);
+    let now = 1_800_000_000_000_000;
+    let arm = |utime| key.sign(DriverControl { utime, command: DriverControl::ARM, ..Default::default() });
+    let disarm = |utime| DriverControl { utime, command: DriverControl::DISARM, ..Default::default() };
+    let reply = bound_drivers::protocol::LowState::default().encode();
+    let mut d = driver(false).with_arm_key(Some(key.clone()));
+    let state = |d: &bound_drivers::driver::Driver, t_us| ArmingState::of(&d.status(0.0, t_us)).unwrap();
+    // No robot yet.
+    assert_eq!(d.on_control(&arm(now), now, 5_000), Some(ControlResult::RefusedNoRobot { silent_ms: -1 }));
+    let s = state(&d, 5_000);
+    assert!(!s.armed && !s.robot_link, "{s:?}");
+    assert_eq!(s.answer_to(now), Some(ControlResult::RefusedNoRobot { silent_ms: -1 }));
+    assert!(d.status(0.0, 5_000).detail.starts_with("no reply from the robot yet"));
+    assert_eq!(d.on_control(&disarm(now + 1), now, 5_000), Some(ControlResult::Disarmed), "disarm, never armed");
+    // The robot replies: the same key arms.
+    d.on_datagram(&reply, 10_000).unwrap();
+    assert_eq!(d.on_control(&arm(now + 2), now, 20_000), Some(ControlResult::Armed));
+    let s = state(&d, 20_000);
+    assert!(s.armed && s.robot_link, "{s:?}");
+    assert_eq!(d.on_control(&arm(now + 2), now, 20_000), Some(ControlResult::Repeat), "bound arm repeats itself");
+    // Silent for 90 ms: a DISARM works, a new ARM is refused.
+    assert_eq!(d.on_control(&disarm(now + 3), now, 100_000), Some(ControlResult::Disarmed), "disarm a silent robot");
+    assert_eq!(d.on_control(&arm(now + 4), now, 100_000), Some(ControlResult::RefusedNoRobot { silent_ms: 90 }));
+    let hb = d.status(0.0, 100_000);
+    assert_eq!(hb.counter("refused_arms_no_robot"), Some(2));
+    assert!(hb.detail.starts_with("no reply from the robot for 90 ms"), "{}", hb.detail);
+    assert!(!state(&d, 100_000).armed);
+    // Disarm while armed, and after a trip, too.
+    d.on_datagram(&reply, 110_000).unwrap();
+    assert_eq!(d.on_control(&arm(now + 5), now, 110_000), Some(ControlResult::Armed));
+    assert_eq!(d.on_control(&disarm(now + 6), now, 110_000), Some(ControlResult::Disarmed));
+    assert!(!state(&d, 110_000).armed);
 }
 
 /// wbc, the driver and the fake robot at 1 kHz, datagrams passed directly;

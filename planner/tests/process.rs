@@ -27,6 +27,7 @@ fn plans_every_second_estimate_with_the_latest_command() {
     let url: LcmUrl = "udpm://239.255.76.67:17801?ttl=0".parse().unwrap();
     let bus = Lcm::new(&url).unwrap();
     let plans = bus.subscribe::<LegPlan>(channels::LEG_PLAN, 256).unwrap();
+    let status = bus.subscribe::<bound_types::bound::ProcessStatus>(channels::BOUND_STATUS, 64).unwrap();
     let planner_bus = Lcm::new(&url).unwrap();
     let stop = AtomicBool::new(false);
     std::thread::scope(|s| {
@@ -41,13 +42,15 @@ fn plans_every_second_estimate_with_the_latest_command() {
             )
             .unwrap()
         });
-        std::thread::sleep(Duration::from_millis(100));
+        // The planner listens once it has sent its first heartbeat.
+        bus.recv_until(&status, Duration::from_secs(30), |s| s.msg.name == "planner").expect("a planner heartbeat");
         let reference = Planner::a1_default();
+        // The command comes before the estimates on one socket: the planner takes it first.
         bus.publish(channels::USER_COMMAND, &UserCommand { mode: UserCommand::MODE_STAND, ..Default::default() })
             .unwrap();
-        std::thread::sleep(Duration::from_millis(50));
         for tick in 0..20 {
             bus.publish(channels::STATE_ESTIMATE, &standing_estimate(&reference, tick)).unwrap();
+            // Estimates 2 ms apart, as the 1 kHz estimator sends them over a slow link.
             std::thread::sleep(Duration::from_millis(2));
         }
         // One lost estimate must fail the test, not hang it: stop the planner after a deadline.

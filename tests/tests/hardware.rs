@@ -16,6 +16,25 @@ use std::time::{Duration, Instant};
 /// The processes of `bound launch sim` that the tests wait for.
 const SIM_LAUNCH: [&str; 4] = ["launch", "sim", "wbc", "planner"];
 
+/// The newest a1-driver heartbeat once one satisfies `ok`.
+fn wait_for_driver(
+    lcm: &Lcm,
+    rx: &crossbeam_channel::Receiver<bound_bus::Received<ProcessStatus>>,
+    what: &str,
+    ok: impl Fn(&ProcessStatus) -> bool,
+) -> ProcessStatus {
+    let end = Instant::now() + START;
+    loop {
+        let left = end.checked_duration_since(Instant::now());
+        let Some(r) = left.and_then(|l| lcm.recv_timeout(rx, l)) else {
+            panic!("no a1-driver heartbeat showed {what} within {START:?}")
+        };
+        if r.msg.name == "a1-driver" && ok(&r.msg) {
+            return r.msg;
+        }
+    }
+}
+
 fn counter(s: &ProcessStatus, name: &str) -> i64 {
     s.counter_names
         .iter()
@@ -99,23 +118,6 @@ fn arming_and_the_watchdog() -> Result<(), String> {
     assert!(!no_key.status.success() && String::from_utf8_lossy(&no_key.stderr).contains("bound arm --init"));
     run_ok(bound_on(url).args(["arm", "--init", "--config", &cfg_s]));
     let _driver = start_driver(url, &robot, &["--config", &cfg_s]);
-    let status = lcm.subscribe::<ProcessStatus>(channels::BOUND_STATUS, 64).unwrap();
-    // Anyone on the LAN: an unsigned ARM.
-    let forged = bound_types::bound::DriverControl {
-        utime: bound_bus::now_utime(),
-        command: bound_types::bound::DriverControl::ARM,
-        origin: "mallory".into(),
-        ..Default::default()
-    };
-    for _ in 0..3 {
-        lcm.publish(channels::DRIVER_CONTROL, &forged).unwrap();
-        std::thread::sleep(Duration::from_millis(100));
-    }
-    let hb = heartbeats(&lcm, &status, 1.2);
-    let d = &hb["a1-driver"];
-    assert!(d.detail.contains("disarmed"), "an unsigned ARM does not arm: {}", d.detail);
-    // The first may come before the driver listens; those heard are refused and counted.
-    assert!(counter(d, "refused_arms") >= 1, "{d:?}");
     let mut buf = [0u8; 2048];
     let (_, driver_addr) = robot.recv_from(&mut buf).unwrap();
     // A robot that answers every command, standing still at the stand pose.
@@ -139,6 +141,22 @@ fn arming_and_the_watchdog() -> Result<(), String> {
             }
         })
     };
+    let status = lcm.subscribe::<ProcessStatus>(channels::BOUND_STATUS, 64).unwrap();
+    // Anyone on the LAN: an unsigned ARM, to a driver whose robot replies (so that only
+    // the key decides).
+    await_heartbeats(&lcm, &["a1-driver"], START);
+    wait_for_driver(&lcm, &status, "the robot's replies", |s| s.counter("robot_link") == Some(1));
+    let forged = bound_types::bound::DriverControl {
+        utime: bound_bus::now_utime(),
+        command: bound_types::bound::DriverControl::ARM,
+        origin: "mallory".into(),
+        ..Default::default()
+    };
+    for _ in 0..3 {
+        lcm.publish(channels::DRIVER_CONTROL, &forged).unwrap();
+    }
+    let d = wait_for_driver(&lcm, &status, "three refused ARMs", |s| s.counter("refused_arms") == Some(3));
+    assert_eq!(d.counter("armed"), Some(0), "an unsigned ARM does not arm: {}", d.detail);
     let _ = driver_addr;
     let out = output_within(bound_on(url).args(["arm", "--config", &cfg_s]), Duration::from_secs(20));
     assert!(!out.status.success(), "no terminal, no --yes: refused");
@@ -304,7 +322,7 @@ fn the_fake_launch() -> Result<(), String> {
     assert!(min_end > 0.25, "standing over the last 1.5 s (lowest {min_end:.3} m); driver: {driver}\n{logs}");
     assert_eq!(driver["counters"]["crc_errors"], 0, "{driver}");
     assert_eq!(driver["counters"]["trips"], 0, "{driver}\n{logs}");
-    assert!(driver["detail"].as_str().unwrap().starts_with("armed"), "{driver}");
+    assert_eq!(driver["counters"]["armed"], 1, "{driver}");
     if wbc_hz < 500.0 {
         return Err(format!("wbc's measured loop rate {wbc_hz:.0} Hz: {wbc}"));
     }
@@ -443,4 +461,70 @@ fn bad_launch_files_get_clear_errors() {
     let out =
         output_within(bound_on("udpm://239.255.76.67:17657?ttl=0").args(["launch", "simm"]), Duration::from_secs(20));
     assert!(String::from_utf8_lossy(&out.stderr).contains("[\"sim\", \"fake\", \"hardware\"]"));
+}
+
+/// `bound arm` prints what the driver did with its request, read from the driver's
+/// heartbeat as data, and exits 0 only when that was done: arming refused while no robot
+/// replies, refused for another key, accepted with the fake robot answering; disarming in
+/// every state (never armed, disarmed, armed, armed with the robot gone).
+#[test]
+fn bound_arm_says_what_the_driver_did() {
+    require_private_netns();
+    let _machine = exclusive();
+    let url = "udpm://239.255.76.67:17669?ttl=0";
+    let lcm = bus(url);
+    let status = lcm.subscribe::<ProcessStatus>(channels::BOUND_STATUS, 256).unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    let config = |name: &str| {
+        let cfg = dir.path().join(format!("{name}.toml"));
+        let key = dir.path().join(format!("{name}.key"));
+        std::fs::write(&cfg, format!("[driver]\narm_key_file = \"{}\"\n", key.display())).unwrap();
+        let cfg = cfg.display().to_string();
+        run_ok(bound_on(url).args(["arm", "--init", "--config", &cfg]));
+        cfg
+    };
+    let (ours, other) = (config("ours"), config("other"));
+    // Where the fake robot will listen: a free loopback port, silent until it starts.
+    let robot_addr = UdpSocket::bind("127.0.0.1:0").unwrap().local_addr().unwrap().to_string();
+    let _driver =
+        start(bound_on(url).args(["driver", "--bind", "127.0.0.1:0", "--robot", &robot_addr, "--config", &ours]));
+    await_heartbeats(&lcm, &["a1-driver"], START);
+    let arm = |args: &[&str]| {
+        let o = output_within(bound_on(url).arg("arm").args(args), Duration::from_secs(30));
+        let text = format!("{}{}", String::from_utf8_lossy(&o.stdout), String::from_utf8_lossy(&o.stderr));
+        (o.status.code(), text)
+    };
+    let armed_now = || {
+        let since = bound_bus::now_utime();
+        let s = wait_for_driver(&lcm, &status, "a heartbeat", |s| s.utime > since);
+        s.counter("armed").expect("the driver's heartbeat has the counter armed") == 1
+    };
+    // No robot answering yet.
+    let (code, said) = arm(&["--yes", "--config", &ours]);
+    assert_eq!(code, Some(1), "{said}");
+    assert!(said.contains("a1-driver (pid") && said.contains("not armed: no reply from the robot yet"), "{said}");
+    assert!(!armed_now());
+    let (code, said) = arm(&["--disarm", "--config", &ours]);
+    assert_eq!((code, said.contains("): disarmed")), (Some(0), true), "disarm, never armed: {said}");
+    // The fake robot answers.
+    let fake = start(bound_on(url).args(["fake-a1", "--no-bus", "--bind", &robot_addr]));
+    wait_for_driver(&lcm, &status, "the robot's replies", |s| s.counter("robot_link") == Some(1));
+    let (code, said) = arm(&["--yes", "--config", &other]);
+    assert_eq!(code, Some(1), "{said}");
+    assert!(said.contains("not armed: the request is not signed with the driver's arm key"), "{said}");
+    assert!(!armed_now());
+    let (code, said) = arm(&["--disarm", "--config", &ours]);
+    assert_eq!((code, said.contains("): disarmed")), (Some(0), true), "disarm, disarmed: {said}");
+    let (code, said) = arm(&["--yes", "--config", &ours]);
+    assert_eq!((code, said.contains("): armed")), (Some(0), true), "{said}");
+    assert!(armed_now());
+    let (code, said) = arm(&["--yes", "--config", &other]);
+    assert_eq!(code, Some(1), "another key: {said}");
+    assert!(armed_now(), "a refused ARM leaves an armed driver armed");
+    // The robot goes away while armed; disarming still works.
+    drop(fake);
+    wait_for_driver(&lcm, &status, "the robot's silence", |s| s.counter("robot_link") == Some(0));
+    let (code, said) = arm(&["--disarm", "--config", &ours]);
+    assert_eq!((code, said.contains("): disarmed")), (Some(0), true), "disarm, robot gone: {said}");
+    assert!(!armed_now());
 }

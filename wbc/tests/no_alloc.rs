@@ -75,7 +75,12 @@ fn the_wbc_process_tick_allocates_nothing_once_warm() {
                 &stop,
             )
         });
-        std::thread::sleep(Duration::from_millis(300));
+        // The planner listens once it has sent its first heartbeat.
+        let listener = Lcm::new_polled(&url).unwrap();
+        let status = listener.subscribe::<bound_types::bound::ProcessStatus>(channels::BOUND_STATUS, 64).unwrap();
+        listener
+            .recv_until(&status, Duration::from_secs(30), |s| s.msg.name == "planner")
+            .expect("a planner heartbeat");
         // The operator's commands, stamped ahead (stand from 0, bound from 2 s, and one far
         // ahead so no process waits for a newer one).
         for (utime, mode, vx) in [
@@ -85,7 +90,8 @@ fn the_wbc_process_tick_allocates_nothing_once_warm() {
         ] {
             lcm.publish(channels::USER_COMMAND, &UserCommand { utime, ..user(mode, vx) }).unwrap();
         }
-        std::thread::sleep(Duration::from_millis(100));
+        // Multicast on loopback is queued at every listening socket as it is sent: the
+        // planner and wbc have the commands before the sim's first state.
         let sim = scope.spawn(|| {
             let lcm = Lcm::new_polled(&url).unwrap();
             let options =
