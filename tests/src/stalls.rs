@@ -92,11 +92,12 @@ impl StallProbe {
 /// wrong result that is not about timing should panic in `attempt`, at once). Returns the
 /// first passing attempt's value.
 pub fn timed<T>(what: &str, mut attempt: impl FnMut() -> Result<T, String>) -> T {
-    judge(what, || {
+    let attempts = || {
         let probe = StallProbe::start();
         let result = attempt();
         (result, probe.finish())
-    })
+    };
+    judge(what, attempts, record_retry)
 }
 
 /// The file where `./bound test` collects the suite's retries (one line each), so that it
@@ -119,7 +120,12 @@ fn append_line(path: &std::path::Path, line: &str) {
 }
 
 /// [`timed`]'s rule over attempts that each bring their probe's report.
-fn judge<T>(what: &str, mut attempt: impl FnMut() -> (Result<T, String>, StallReport)) -> T {
+/// Each retry's line goes to `on_retry` (and stderr).
+fn judge<T>(
+    what: &str,
+    mut attempt: impl FnMut() -> (Result<T, String>, StallReport),
+    mut on_retry: impl FnMut(&str),
+) -> T {
     let mut stalled = Vec::new();
     for n in 1..=ATTEMPTS {
         match attempt() {
@@ -132,7 +138,7 @@ fn judge<T>(what: &str, mut attempt: impl FnMut() -> (Result<T, String>, StallRe
                     "retried: {what} (attempt {n} of {ATTEMPTS}) because the machine stalled: {report}; the figure was: {why}"
                 );
                 eprintln!("{line}");
-                record_retry(&line);
+                on_retry(&line);
                 stalled.push(format!("{why} ({report})"));
             }
         }
@@ -156,10 +162,14 @@ mod tests {
     fn a_late_figure_on_a_machine_that_kept_time_fails_at_once() {
         let mut runs = 0;
         let msg = panic_text(|| {
-            judge("watchdog", || {
-                runs += 1;
-                (Err::<(), _>("damping 45 ms after".to_string()), CLEAN)
-            })
+            judge(
+                "watchdog",
+                || {
+                    runs += 1;
+                    (Err::<(), _>("damping 45 ms after".to_string()), CLEAN)
+                },
+                |_| panic!("no retry"),
+            )
         });
         assert!(msg.contains("damping 45 ms after") && msg.contains("kept time"), "{msg}");
         assert_eq!(runs, 1);
@@ -168,25 +178,39 @@ mod tests {
     #[test]
     fn a_stalled_attempt_is_run_again_and_a_clean_pass_after_it_passes() {
         let mut runs = 0;
-        let v = judge("watchdog", || {
-            runs += 1;
-            if runs == 1 {
-                (Err("late".to_string()), STALLED)
-            } else {
-                (Ok(runs), CLEAN)
-            }
-        });
+        let mut retries = Vec::new();
+        let v = judge(
+            "watchdog",
+            || {
+                runs += 1;
+                if runs == 1 {
+                    (Err("late".to_string()), STALLED)
+                } else {
+                    (Ok(runs), CLEAN)
+                }
+            },
+            |l| retries.push(l.to_string()),
+        );
         assert_eq!((v, runs), (2, 2));
+        assert_eq!(retries.len(), 1, "{retries:?}");
+        assert!(
+            retries[0].starts_with("retried: watchdog (attempt 1 of 3) because the machine stalled"),
+            "{retries:?}"
+        );
     }
 
     #[test]
     fn every_attempt_stalling_fails_and_says_so() {
         let mut runs = 0;
         let msg = panic_text(|| {
-            judge("loop rate", || {
-                runs += 1;
-                (Err::<(), _>("437 Hz".to_string()), STALLED)
-            })
+            judge(
+                "loop rate",
+                || {
+                    runs += 1;
+                    (Err::<(), _>("437 Hz".to_string()), STALLED)
+                },
+                |_| {},
+            )
         });
         assert_eq!(runs, ATTEMPTS);
         assert!(msg.contains("stalled in every one of 3 attempts") && msg.contains("437 Hz"), "{msg}");
