@@ -378,7 +378,10 @@ pub fn run(url: Option<&str>, args: LaunchArgs) -> Result<()> {
     while outcome.is_ok() && !stop.load(std::sync::atomic::Ordering::Relaxed) {
         if let Some(r) = lcm.recv_timeout(&requests, Duration::from_millis(50)) {
             if r.msg.command == LaunchControl::SWAP_SOURCE {
-                outcome = sup.swap(&r.msg.source).map(|done| sup.last_request = Some((r.msg.utime, done)));
+                match sup.swap(&r.msg.source) {
+                    Ok(done) => sup.last_request = Some((r.msg.utime, done)),
+                    Err(e) => outcome = Err(e),
+                }
             }
         }
         outcome = outcome.and_then(|_| sup.check());

@@ -445,7 +445,6 @@ pub fn run(
             }
         }
         if let Some(hz) = heartbeat.due(driver.counters.states) {
-            // No state in the whole period: the robot is silent.
             lcm.publish(channels::BOUND_STATUS, &driver.status(hz, now_us()))?;
         }
     }

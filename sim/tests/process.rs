@@ -132,12 +132,10 @@ fn sim_control_resets_and_pushes_over_the_bus() {
     )
     .unwrap();
     let moved = |t: &bound_types::bound::SimTruth| t.p_world_m[1] > 0.02;
-    let pushed = std::iter::from_fn(|| truth.recv_timeout(Duration::from_secs(10)).ok()).find(|t| moved(&t.msg));
-    assert!(pushed.is_some(), "the push moved the base 2 cm sideways within 10 s of sim");
+    let pushed = ops.recv_until(&truth, Duration::from_secs(10), |t| moved(&t.msg));
+    assert!(pushed.is_some(), "the push moved the base 2 cm sideways within 10 s");
     ops.publish(channels::SIM_CONTROL, &SimControl { command: SimControl::RESET_STAND, ..Default::default() }).unwrap();
-    let reset = std::iter::from_fn(|| truth.recv_timeout(Duration::from_secs(10)).ok())
-        .find(|t| t.msg.tick == 0)
-        .expect("a reset state at tick 0");
+    let reset = ops.recv_until(&truth, Duration::from_secs(10), |t| t.msg.tick == 0).expect("a reset state at tick 0");
     assert!(reset.msg.p_world_m[1].abs() < 1e-9, "reset puts the base back at the origin");
     stop.store(true, std::sync::atomic::Ordering::Relaxed);
     handle.join().unwrap();
@@ -162,8 +160,8 @@ fn pause_stops_the_steps_and_resume_goes_on() {
     // The sim says it paused in its next heartbeat (within half a second). States and
     // heartbeats leave its one socket in order, so every state stepped before the pause is
     // in the queue by then.
-    let said_paused = std::iter::from_fn(|| status.recv_timeout(Duration::from_secs(30)).ok())
-        .find(|s| s.msg.name == "sim" && s.msg.detail.contains("paused"));
+    let said_paused =
+        ops.recv_until(&status, Duration::from_secs(30), |s| s.msg.name == "sim" && s.msg.detail.contains("paused"));
     assert!(said_paused.is_some(), "the sim's heartbeat said it paused");
     let last_before = states.try_iter().last().map_or(first.tick, |s| s.msg.tick);
     // The behaviour under test: nothing steps while paused (this sleep is the pause).

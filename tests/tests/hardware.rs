@@ -23,16 +23,9 @@ fn wait_for_driver(
     what: &str,
     ok: impl Fn(&ProcessStatus) -> bool,
 ) -> ProcessStatus {
-    let end = Instant::now() + START;
-    loop {
-        let left = end.checked_duration_since(Instant::now());
-        let Some(r) = left.and_then(|l| lcm.recv_timeout(rx, l)) else {
-            panic!("no a1-driver heartbeat showed {what} within {START:?}")
-        };
-        if r.msg.name == "a1-driver" && ok(&r.msg) {
-            return r.msg;
-        }
-    }
+    lcm.recv_until(rx, START, |r| r.msg.name == "a1-driver" && ok(&r.msg))
+        .unwrap_or_else(|| panic!("no a1-driver heartbeat showed {what} within {START:?}"))
+        .msg
 }
 
 fn counter(s: &ProcessStatus, name: &str) -> i64 {
