@@ -160,8 +160,12 @@ fn watch_bus(
     let (mut undecodable, mut made) = (0u64, 0u64);
     let mut heartbeat = HeartbeatClock::due_now();
     while !stop.load(Ordering::Relaxed) {
-        if let Some(m) = lcm.recv_timeout(&rx, next.saturating_duration_since(Instant::now())) {
-            undecodable += u64::from(!builder.take(&m.channel, &m.data));
+        // Messages until the next scene is due, and not one past it: behind a backlog (a
+        // busy machine, 1 kHz channels), waiting for a quiet moment would draw no scene.
+        if let Some(left) = next.checked_duration_since(Instant::now()).filter(|d| !d.is_zero()) {
+            if let Some(m) = lcm.recv_timeout(&rx, left) {
+                undecodable += u64::from(!builder.take(&m.channel, &m.data));
+            }
             continue;
         }
         next += period;
