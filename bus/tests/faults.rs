@@ -24,6 +24,7 @@ fn injected_faults_lose_double_and_delay_messages_and_announce_losses() {
         let cmd = A1Command { tick, ..Default::default() };
         tx.publish("A1_COMMAND", &cmd).unwrap();
         tx.publish("LEG_PLAN", &cmd).unwrap();
+        // Paced, so the kernel's receive buffer loses none of them (not a wait).
         std::thread::sleep(Duration::from_micros(200));
     }
     let counts = tx.fault_counts()["A1_COMMAND"];

@@ -73,8 +73,8 @@ fn lockstep_over_lcm_equals_in_process_bit_for_bit() {
 
 /// Real time: the loop paces itself to 1 kHz of wall time, apart from the time it reports
 /// lost to overruns, and publishes every step through them. How many overruns a loaded
-/// machine causes is a figure of `bound bench latency`, not this test's verdict; the
-/// counting itself is tested on a synthetic clock (`process::tests`).
+/// machine causes is a figure (`bound sim` prints it at its end, and its heartbeat carries
+/// the time lost), not this test's verdict; the counting itself is tested on a synthetic clock (`process::tests`).
 #[test]
 fn real_time_paces_1_khz_and_reports_its_overruns() {
     let _serial = SERIAL.lock().unwrap_or_else(|e| e.into_inner());

@@ -141,16 +141,6 @@ pub fn lcm_gen(args: &[&str], extra: &[PathBuf]) {
     run_ok(Command::new(debian("lcm-gen")).args(args).args(schema_files()).args(extra));
 }
 
-/// Starts a liblcm program with `start` and returns once it is on the bus:
-/// liblcm sends `LCM_SELF_TEST` messages when it first subscribes.
-pub fn wait_for_lcm_self_test<T>(url: &str, start: impl FnOnce() -> T) -> T {
-    let bus = bound_bus::Lcm::new(&url.parse().expect("url")).expect("bus");
-    let rx = bus.subscribe_raw("LCM_SELF_TEST", 16).expect("subscribe");
-    let started = start();
-    rx.recv_timeout(std::time::Duration::from_secs(10)).expect("the liblcm program sent no LCM_SELF_TEST within 10 s");
-    started
-}
-
 /// The Python that has the `lcm` module: `$BOUND_TEST_PYTHON` (set by
 /// `./bound test` to its own virtual environment), else `python3`.
 pub fn python_with_lcm() -> PathBuf {

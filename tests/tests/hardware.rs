@@ -68,6 +68,7 @@ fn the_driver_drops_bad_datagrams_and_publishes_good_ones_over_real_sockets() {
     bad_crc[400] ^= 0x55;
     for d in [&good[..], &good[..700], &bad_crc[..], &[0u8; 891][..], &good[..]] {
         robot.send_to(d, driver_addr).unwrap();
+        // One datagram per few driver cycles, as a robot replies (pacing, not a wait).
         std::thread::sleep(Duration::from_millis(5));
     }
     let mut published = Vec::new();
@@ -167,9 +168,11 @@ fn arming_and_the_watchdog() -> Result<(), String> {
     };
     for k in 0..300 {
         lcm.publish(channels::A1_COMMAND, &servo(k)).unwrap();
+        // wbc's 1 kHz, as the driver sees it (pacing, not a wait).
         std::thread::sleep(Duration::from_millis(1));
     }
     let silence = Instant::now();
+    // The behaviour under test: 100 ms with no command, in which the watchdog must damp.
     std::thread::sleep(Duration::from_millis(100));
     stop.store(true, std::sync::atomic::Ordering::Relaxed);
     robot_thread.join().unwrap();

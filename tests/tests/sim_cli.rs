@@ -25,7 +25,7 @@ fn lockstep_without_a_controller_reports_its_timeouts() {
 
 /// The sim process on the bus: state, truth and heartbeat, paced at 1 kHz apart from the
 /// time it says it lost to overruns (which a loaded machine causes; their number is a
-/// figure of `bound bench latency`, not this test's verdict).
+/// figure the sim prints at its end, not this test's verdict).
 #[test]
 fn the_sim_process_publishes_state_truth_and_status_at_1_khz() {
     require_private_netns();

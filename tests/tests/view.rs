@@ -180,6 +180,7 @@ fn the_live_view_keeps_up_with_the_bus() {
         let end = Instant::now() + Duration::from_secs(3);
         while Instant::now() < end {
             lcm.publish(channels::USER_COMMAND, &user(UserCommand::MODE_STAND, 0.0)).unwrap();
+            // An operator's 20 Hz stream of commands (pacing, not a wait).
             std::thread::sleep(Duration::from_millis(50));
         }
     };
