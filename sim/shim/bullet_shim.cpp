@@ -21,6 +21,10 @@ struct bs_world {
     std::unique_ptr<btMultiBodyDynamicsWorld> world;
     std::unique_ptr<btStaticPlaneShape> ground_shape;
     std::unique_ptr<btRigidBody> ground;
+    /* The terrain's boxes: one static body of a compound shape (none on flat ground). */
+    std::vector<std::unique_ptr<btBoxShape>> terrain_boxes;
+    std::unique_ptr<btCompoundShape> terrain_shape;
+    std::unique_ptr<btRigidBody> terrain;
     btMultiBody *body = nullptr;
     std::vector<std::unique_ptr<btCollisionShape>> shapes;
     std::vector<std::unique_ptr<btMultiBodyLinkCollider>> colliders;
@@ -75,6 +79,7 @@ extern "C" void bs_destroy(bs_world *w) {
         delete w->body;
     }
     w->world->removeRigidBody(w->ground.get());
+    if (w->terrain) w->world->removeRigidBody(w->terrain.get());
     w->limits.clear();
     w->frictions.clear();
     w->colliders.clear();
@@ -265,4 +270,23 @@ extern "C" double bs_contacts(bs_world *w, double *force, int *points, int *self
 
 extern "C" void bs_set_friction(bs_world *w, double friction) {
     for (auto &c : w->colliders) c->setFriction(friction);
+}
+
+extern "C" int bs_add_ground_boxes(bs_world *w, const double *boxes, int n_boxes, double margin) {
+    if (w->terrain) return -1;
+    if (n_boxes <= 0) return 0;
+    w->terrain_shape.reset(new btCompoundShape(true, n_boxes));
+    for (int k = 0; k < n_boxes; k++) {
+        const double *b = boxes + 10 * k;
+        auto box = std::make_unique<btBoxShape>(v3(b + 7));
+        box->setMargin(margin);
+        w->terrain_shape->addChildShape(btTransform(q4(b + 3), v3(b)), box.get());
+        w->terrain_boxes.push_back(std::move(box));
+    }
+    btRigidBody::btRigidBodyConstructionInfo ci(0, nullptr, w->terrain_shape.get());
+    w->terrain.reset(new btRigidBody(ci));
+    w->terrain->setFriction(w->settings.ground_friction);
+    w->terrain->setRestitution(w->settings.restitution);
+    w->world->addRigidBody(w->terrain.get());
+    return 0;
 }

@@ -80,6 +80,10 @@ void bs_get_joints(bs_world *w, double *q, double *dq);
  * in m (negative distance), 0 if none. */
 double bs_contacts(bs_world *w, double *force_world, int *points, int *self_points);
 void bs_set_friction(bs_world *w, double friction);
+/* Static ground boxes beside the floor plane, 10 numbers each: centre x y z, quaternion
+ * x y z w, half extents x y z (world frame); margin as the robot's shapes'. Call once. Returns 0, or a
+ * negative error if boxes were added already. */
+int bs_add_ground_boxes(bs_world *w, const double *boxes, int n_boxes, double margin);
 
 #ifdef __cplusplus
 }

@@ -107,7 +107,7 @@ void ms_geom_position(const ms_world *w, int geom, double pos[3]) {
     for (int k = 0; k < 3; k++) pos[k] = w->k->geom_xpos[3 * geom + k];
 }
 
-double ms_contacts(const ms_world *w, int floor, const int *slot_of_geom, int n_slots, double *force_world,
+double ms_contacts(const ms_world *w, const int *slot_of_geom, int n_slots, double *force_world,
                    int *points, double *other_n, int *self_points) {
     for (int i = 0; i < 3 * n_slots; i++) force_world[i] = 0;
     for (int i = 0; i < n_slots; i++) points[i] = 0;
@@ -120,10 +120,11 @@ double ms_contacts(const ms_world *w, int floor, const int *slot_of_geom, int n_
         double sign;
         /* The contact frame's first row is the normal from geom1 to geom2; the
          * force mj_contactForce gives acts on geom2 (and its opposite on geom1). */
-        if (c->geom1 == floor) {
+        const int ground1 = w->m->geom_bodyid[c->geom1] == 0, ground2 = w->m->geom_bodyid[c->geom2] == 0;
+        if (ground1) {
             other = c->geom2;
             sign = 1.0;
-        } else if (c->geom2 == floor) {
+        } else if (ground2) {
             other = c->geom1;
             sign = -1.0;
         } else {

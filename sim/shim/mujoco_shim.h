@@ -35,11 +35,11 @@ void ms_step(ms_world *w, const double *qfrc, int body, const double f_world[3])
  * it integrates. */
 void ms_kinematics(ms_world *w);
 void ms_geom_position(const ms_world *w, int geom, double pos[3]);
-/* Contacts with geom `floor`: for each contact, the other geom's slot
- * (slot_of_geom[g], -1 for none) gets the floor's force on it (world frame)
+/* Contacts with the ground (the world body's geoms: the floor and the terrain): for each
+ * contact, the robot geom's slot (slot_of_geom[g], -1 for none) gets the ground's force on it (world frame)
  * and one point. Force on geoms without a slot adds to *other_n (its norm).
  * Returns the deepest penetration, m (0 if none). */
-double ms_contacts(const ms_world *w, int floor, const int *slot_of_geom, int n_slots, double *force_world,
+double ms_contacts(const ms_world *w, const int *slot_of_geom, int n_slots, double *force_world,
                    int *points, double *other_n, int *self_points);
 /* Sliding friction of every geom (torsional and rolling stay). */
 void ms_set_friction(ms_world *w, double mu);

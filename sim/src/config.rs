@@ -2,6 +2,7 @@
 
 use crate::actuator::ActuatorModel;
 use crate::engine::Engine;
+use crate::terrain::TerrainSpec;
 use serde::Deserialize;
 
 #[derive(Debug, Clone, Deserialize, PartialEq)]
@@ -51,6 +52,7 @@ pub struct SimConfig {
     pub start_pose: StartPose,
     pub lie_q_rad: [f64; 3],
     pub mujoco: MujocoConfig,
+    pub terrain: TerrainSpec,
 }
 
 /// `[sim.mujoco]`: MuJoCo's own contact and solver settings.

@@ -18,9 +18,11 @@ mod config;
 pub mod engine;
 pub mod mujoco;
 pub mod process;
+pub mod terrain;
 
 pub use config::{MujocoConfig, SimConfig, StartPose};
 pub use engine::{Engine, Physics, Reading};
+pub use terrain::{Terrain, TerrainKind, TerrainSpec};
 
 use bound_model::{Leg, Robot, Shape, JOINTS_PER_LEG, NUM_JOINTS, STAND_Q_RAD};
 use bound_types::bound::{A1Command, A1State, SimControl, SimTruth};
@@ -35,6 +37,8 @@ const RESET_CLEARANCE_M: f64 = 0.0005;
 pub enum SimError {
     #[error("the robot cannot be simulated: {0}")]
     Robot(String),
+    #[error(transparent)]
+    Terrain(#[from] terrain::TerrainError),
 }
 
 /// Counters of a simulation run.
@@ -58,6 +62,8 @@ pub struct Sim {
     cfg: SimConfig,
     robot: Robot,
     physics: Box<dyn Physics>,
+    /// The ground, as built in the engine.
+    terrain: Terrain,
     /// The engine's reading after the last step or reset.
     now: Reading,
     /// The sensors' reading of this tick (noise drawn once per tick).
@@ -91,9 +97,10 @@ fn stand_pose_q() -> [f64; NUM_JOINTS] {
 impl Sim {
     /// A simulation of `robot` with `cfg` in its configured engine, reset to the configured start pose.
     pub fn new(cfg: SimConfig, robot: Robot) -> Result<Sim, SimError> {
+        let terrain = Terrain::build(&cfg.terrain)?;
         let physics: Box<dyn Physics> = match cfg.engine {
-            Engine::Bullet => Box::new(bullet::BulletPhysics::new(&cfg, &robot).map_err(SimError::Robot)?),
-            Engine::Mujoco => Box::new(mujoco::MujocoPhysics::new(&cfg, &robot).map_err(SimError::Robot)?),
+            Engine::Bullet => Box::new(bullet::BulletPhysics::new(&cfg, &robot, &terrain).map_err(SimError::Robot)?),
+            Engine::Mujoco => Box::new(mujoco::MujocoPhysics::new(&cfg, &robot, &terrain).map_err(SimError::Robot)?),
         };
         let (mut limits_rad, mut effort_nm, mut velocity_radps) =
             ([(0.0, 0.0); NUM_JOINTS], [0.0; NUM_JOINTS], [0.0; NUM_JOINTS]);
@@ -110,6 +117,7 @@ impl Sim {
             cfg,
             robot,
             physics,
+            terrain,
             now: Reading::default(),
             sensed: A1State::default(),
             tick: 0,
@@ -152,6 +160,11 @@ impl Sim {
         &self.robot
     }
 
+    /// The ground the robot runs on.
+    pub fn terrain(&self) -> &Terrain {
+        &self.terrain
+    }
+
     pub fn tick(&self) -> i64 {
         self.tick
     }
@@ -180,7 +193,7 @@ impl Sim {
         -lowest + RESET_CLEARANCE_M
     }
 
-    /// Puts the robot at rest in `pose` at the origin, in a fresh world.
+    /// Puts the robot at rest in `pose` at the origin (on the ground there), in a fresh world.
     pub fn reset(&mut self, pose: StartPose) -> Result<(), SimError> {
         let q = match pose {
             StartPose::Stand => stand_pose_q(),
@@ -192,7 +205,7 @@ impl Sim {
                 q
             }
         };
-        let height = self.resting_height_m(&q);
+        let height = self.resting_height_m(&q) + self.terrain.height_at(0.0, 0.0);
         self.reset_to(&Isometry3::from_parts(Translation3::new(0.0, 0.0, height), UnitQuaternion::identity()), &q)
     }
 

@@ -91,4 +91,5 @@ extern "C" {
     pub fn bs_get_joints(w: *mut bs_world, q: *mut f64, dq: *mut f64);
     pub fn bs_contacts(w: *mut bs_world, force_world: *mut f64, points: *mut c_int, self_points: *mut c_int) -> f64;
     pub fn bs_set_friction(w: *mut bs_world, friction: f64);
+    pub fn bs_add_ground_boxes(w: *mut bs_world, boxes: *const f64, n_boxes: i32, margin: f64) -> i32;
 }

@@ -8,6 +8,7 @@ mod world;
 pub use description::Description;
 
 use crate::engine::{Engine, Physics, Reading};
+use crate::terrain::Terrain;
 use crate::SimConfig;
 use bound_model::{Leg, Robot, NUM_JOINTS};
 use nalgebra::{Isometry3, Point3, Vector3};
@@ -20,6 +21,7 @@ pub struct BulletPhysics {
     self_collision: bool,
     friction: f64,
     desc: Description,
+    terrain: Terrain,
     /// The description it was built from: the feet's positions come from its kinematics.
     robot: Robot,
     world: World,
@@ -32,7 +34,7 @@ pub struct BulletPhysics {
 }
 
 impl BulletPhysics {
-    pub fn new(cfg: &SimConfig, robot: &Robot) -> Result<BulletPhysics, String> {
+    pub fn new(cfg: &SimConfig, robot: &Robot, terrain: &Terrain) -> Result<BulletPhysics, String> {
         let desc = Description::from_robot(robot, cfg.armature_kgm2)?;
         let settings = ffi::bs_settings {
             dt_s: cfg.dt_s,
@@ -49,7 +51,7 @@ impl BulletPhysics {
             restitution: cfg.restitution,
             joint_friction_nm: cfg.joint_friction_nm,
         };
-        let world = World::new(&settings, &desc, cfg.collision_margin_m, cfg.friction, cfg.self_collision)?;
+        let world = World::new(&settings, &desc, cfg.collision_margin_m, cfg.friction, cfg.self_collision, terrain)?;
         let n = desc.links.len();
         let (mut link_lower, mut link_upper) = (vec![1.0; n], vec![-1.0; n]);
         for (i, &l) in desc.joint_link.iter().enumerate() {
@@ -62,6 +64,7 @@ impl BulletPhysics {
             friction: cfg.friction,
             robot: robot.clone(),
             desc,
+            terrain: terrain.clone(),
             world,
             link_q: vec![0.0; n],
             link_dq: vec![0.0; n],
@@ -78,7 +81,8 @@ impl Physics for BulletPhysics {
     }
 
     fn reset(&mut self, trunk_world: &Isometry3<f64>, q_rad: &[f64; NUM_JOINTS]) -> Result<(), String> {
-        self.world = World::new(&self.settings, &self.desc, self.margin_m, self.friction, self.self_collision)?;
+        self.world =
+            World::new(&self.settings, &self.desc, self.margin_m, self.friction, self.self_collision, &self.terrain)?;
         self.link_q.iter_mut().for_each(|q| *q = 0.0);
         for (i, &l) in self.desc.joint_link.iter().enumerate() {
             self.link_q[l] = q_rad[i];

@@ -2,6 +2,7 @@
 
 use super::description::Description;
 use super::ffi::*;
+use crate::terrain::{GroundBox, Terrain};
 use nalgebra::{Isometry3, Quaternion, Translation3, UnitQuaternion, Vector3};
 
 /// Base state in Bullet's terms: the base inertial frame in world.
@@ -42,6 +43,12 @@ impl Drop for World {
     }
 }
 
+/// A ground box as the shim takes it: centre, quaternion (x y z w), half extents.
+fn box_numbers(b: &GroundBox) -> [f64; 10] {
+    let (t, r, h) = (b.pose_world.translation.vector, b.pose_world.rotation, b.half_m);
+    [t.x, t.y, t.z, r.i, r.j, r.k, r.w, h.x, h.y, h.z]
+}
+
 fn quat(q: &[f64; 4]) -> UnitQuaternion<f64> {
     UnitQuaternion::from_quaternion(Quaternion::new(q[3], q[0], q[1], q[2]))
 }
@@ -53,6 +60,7 @@ impl World {
         margin: f64,
         friction: f64,
         self_collision: bool,
+        terrain: &Terrain,
     ) -> Result<World, String> {
         // SAFETY: settings is a valid struct; the pointer is checked.
         let ptr = unsafe { bs_create(settings) };
@@ -84,6 +92,12 @@ impl World {
         };
         if rc != 0 {
             return Err(format!("Bullet rejected the robot description (error {rc})"));
+        }
+        let boxes: Vec<f64> = terrain.boxes.iter().flat_map(box_numbers).collect();
+        // SAFETY: boxes holds 10 numbers per box.
+        let rc = unsafe { bs_add_ground_boxes(ptr, boxes.as_ptr(), terrain.boxes.len() as i32, margin) };
+        if rc != 0 {
+            return Err(format!("Bullet rejected the terrain (error {rc})"));
         }
         Ok(world)
     }

@@ -30,7 +30,6 @@ extern "C" {
     pub fn ms_geom_position(w: *const ms_world, geom: c_int, pos: *mut f64);
     pub fn ms_contacts(
         w: *const ms_world,
-        floor: c_int,
         slot_of_geom: *const c_int,
         n_slots: c_int,
         force_world: *mut f64,

@@ -4,10 +4,12 @@
 //! joint's origin; a revolute joint becomes a hinge with the URDF's axis and
 //! limits; fixed joints weld (no joint). Inertials are the URDF's
 //! (`inertiafromgeom="false"`, `fullinertia`), so the bodies match
-//! `bound model --json`. The trunk has a free joint; a plane is the floor.
+//! `bound model --json`. The trunk has a free joint; a plane is the floor and
+//! the terrain's boxes are geoms of the world body beside it.
 //! Foot geoms are named `<LEG>_foot` so contacts are told apart per foot.
 
 use crate::config::MujocoConfig;
+use crate::terrain::Terrain;
 use crate::SimConfig;
 use bound_model::{JointKind, Leg, Robot, Shape};
 use nalgebra::{Isometry3, UnitQuaternion};
@@ -15,6 +17,8 @@ use std::fmt::Write;
 
 /// Name of the floor geom.
 pub const FLOOR: &str = "floor";
+/// Names of the terrain's box geoms: this and the box's index.
+pub const TERRAIN_PREFIX: &str = "terrain_";
 /// Name of the trunk's free joint.
 pub const ROOT_JOINT: &str = "root";
 /// Below this mass a link gets no inertial of its own (it is welded to its parent), kg.
@@ -43,7 +47,7 @@ fn three(v: [f64; 3]) -> String {
 }
 
 /// The MJCF text of `robot` under `cfg`.
-pub fn write(robot: &Robot, cfg: &SimConfig) -> Result<String, String> {
+pub fn write(robot: &Robot, cfg: &SimConfig, terrain: &Terrain) -> Result<String, String> {
     let mj = &cfg.mujoco;
     let mut x = String::new();
     let _ = writeln!(x, "<mujoco model=\"{}\">", robot.name);
@@ -60,6 +64,17 @@ pub fn write(robot: &Robot, cfg: &SimConfig) -> Result<String, String> {
         "    <geom name=\"{FLOOR}\" type=\"plane\" size=\"0 0 1\" {}/>",
         contact_attrs(mj, cfg.friction, FLOOR_BITS)
     );
+    for (k, b) in terrain.boxes.iter().enumerate() {
+        let _ = writeln!(
+            x,
+            "    <geom name=\"{TERRAIN_PREFIX}{k}\" type=\"box\" size=\"{} {} {}\" {} {}/>",
+            b.half_m.x,
+            b.half_m.y,
+            b.half_m.z,
+            pose_attrs(&b.pose_world),
+            contact_attrs(mj, cfg.friction, FLOOR_BITS)
+        );
+    }
     body(robot, robot.root, None, cfg, 2, &mut x)?;
     x.push_str("  </worldbody>\n</mujoco>\n");
     Ok(x)

@@ -6,6 +6,7 @@ mod ffi;
 pub mod mjcf;
 
 use crate::engine::{Engine, Physics, Reading};
+use crate::terrain::Terrain;
 use crate::SimConfig;
 use bound_model::{Leg, Robot, NUM_JOINTS};
 use nalgebra::{Isometry3, Quaternion, Translation3, UnitQuaternion, Vector3};
@@ -41,7 +42,6 @@ pub struct MujocoPhysics {
     joint_qpos: [usize; NUM_JOINTS],
     joint_dof: [usize; NUM_JOINTS],
     trunk_body: i32,
-    floor: i32,
     foot_geoms: [i32; 4],
     /// Slot of each geom in the contact readout (the four feet), -1 for the rest.
     slot_of_geom: Vec<i32>,
@@ -55,8 +55,8 @@ fn c_name(name: &str) -> CString {
 }
 
 impl MujocoPhysics {
-    pub fn new(cfg: &SimConfig, robot: &Robot) -> Result<MujocoPhysics, String> {
-        let xml = mjcf::write(robot, cfg)?;
+    pub fn new(cfg: &SimConfig, robot: &Robot, terrain: &Terrain) -> Result<MujocoPhysics, String> {
+        let xml = mjcf::write(robot, cfg, terrain)?;
         let text = CString::new(xml).map_err(|_| "the MJCF has a NUL byte".to_string())?;
         let mut err = vec![0u8; ERROR_LEN];
         // SAFETY: text is NUL-terminated; err has ERROR_LEN bytes.
@@ -81,7 +81,6 @@ impl MujocoPhysics {
             }
         }
         let trunk_body = unsafe { ffi::ms_body(ptr, c_name(&robot.links[robot.root].name).as_ptr()) };
-        let floor = unsafe { ffi::ms_geom(ptr, c_name(mjcf::FLOOR).as_ptr()) };
         let mut foot_geoms = [0; 4];
         let mut slot_of_geom = vec![-1; ngeom as usize];
         for leg in Leg::ALL {
@@ -98,7 +97,6 @@ impl MujocoPhysics {
             joint_qpos,
             joint_dof,
             trunk_body,
-            floor,
             foot_geoms,
             slot_of_geom,
             qpos: vec![0.0; nq],
@@ -171,7 +169,6 @@ impl Physics for MujocoPhysics {
         r.max_penetration_m = unsafe {
             ffi::ms_contacts(
                 self.world.0,
-                self.floor,
                 self.slot_of_geom.as_ptr(),
                 4,
                 force.as_mut_ptr(),
