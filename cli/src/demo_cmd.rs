@@ -48,6 +48,8 @@ pub fn run(args: DemoArgs) -> Result<()> {
         over_lcm: true,
         via_driver: false,
         engine: args.engine,
+        terrain: None,
+        yaw_rate: 0.0,
         run_dir: Some(dir.clone()),
         external: Vec::new(),
     };

@@ -110,12 +110,15 @@ pub struct FakeArgs {
     /// Physics engine behind the fake robot (default: [sim] engine, bullet).
     #[arg(long, value_enum)]
     engine: Option<crate::EngineArg>,
+    #[arg(long, value_name = "KIND[,KEY=VALUE...]", help = crate::TERRAIN_HELP)]
+    terrain: Option<String>,
     #[command(flatten)]
     setup: crate::Setup,
 }
 
 pub fn run_fake(url: Option<&str>, args: FakeArgs) -> Result<()> {
     let all = crate::with_engine(args.setup.config()?, args.engine.map(crate::EngineArg::engine))?;
+    let all = crate::with_terrain(all, args.terrain.as_deref())?;
     args.setup.enter_realtime("a1-fake", &all)?;
     let mut cfg = SimConfig::from_config(&all)?;
     cfg.start_pose = if args.pose == "stand" { StartPose::Stand } else { StartPose::Lie };

@@ -153,8 +153,15 @@ fn run_template(
     let dt = bound_sim::SimConfig::from_config(cfg)?.dt_s;
     let flights = args.ramp.is_none().then(run_cmd::FlightRamp::default);
     let ramp = args.ramp.unwrap_or(0.0);
-    let sc =
-        Scenario { template: run_cmd::template_id(name)?, speed: args.top, ramp, stand_s: args.stand, dt, flights };
+    let sc = Scenario {
+        template: run_cmd::template_id(name)?,
+        speed: args.top,
+        ramp,
+        stand_s: args.stand,
+        dt,
+        flights,
+        ..Default::default()
+    };
     let total_s = args.stand + args.ramp.map_or(args.bound_s, |r| args.top / r + args.hold);
     let steps = (total_s / dt).round() as u64;
     let mut m = Metrics::from(total_s);

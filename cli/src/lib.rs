@@ -195,6 +195,18 @@ pub(crate) fn with_engine(
     })
 }
 
+/// `cfg` with `[sim.terrain]` from a `--terrain KIND[,KEY=VALUE...]` when one is given.
+pub(crate) fn with_terrain(cfg: bound_config::Config, terrain: Option<&str>) -> Result<bound_config::Config> {
+    Ok(match terrain {
+        Some(t) => cfg.overlaid(&bound_sim::terrain::overlay_from_arg(t)?, "--terrain")?,
+        None => cfg,
+    })
+}
+
+/// The help of every `--terrain`.
+pub(crate) const TERRAIN_HELP: &str = "Ground to run on, over [sim.terrain]: KIND[,KEY=VALUE...], e.g. \
+`rough,height_m=0.03`, `steps,height_m=0.05`, `slope,angle_deg=-10`, `heightfield,file=F,tile_m=0.1`";
+
 /// `bound teleop`'s options.
 #[derive(clap::Args, Debug, Clone)]
 pub(crate) struct TeleopArgs {

@@ -29,6 +29,11 @@ pub struct RunArgs {
     /// Commanded forward speed to ramp to, m/s.
     #[arg(long, default_value_t = 1.0, value_parser = crate::arg_checks::non_negative, allow_negative_numbers = true)]
     pub speed: f64,
+    /// Yaw rate at the top speed, rad/s (positive: to the left); it ramps in with the speed.
+    #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
+    pub yaw_rate: f64,
+    #[arg(long, value_name = "KIND[,KEY=VALUE...]", help = crate::TERRAIN_HELP)]
+    pub terrain: Option<String>,
     /// Ramp of the commanded speed, m/s².
     #[arg(long, default_value_t = 0.5, value_parser = crate::arg_checks::positive, allow_negative_numbers = true)]
     pub ramp: f64,
@@ -210,8 +215,13 @@ fn over_lcm(args: &RunArgs, sc: &Scenario, steps: u64, m: &mut Metrics) -> Resul
     };
     let config: Vec<String> =
         args.config.iter().flat_map(|c| ["--config".to_string(), c.display().to_string()]).collect();
-    let engine: Vec<String> =
-        args.engine.iter().flat_map(|e| ["--engine".to_string(), e.engine().name().to_string()]).collect();
+    // The simulated world: the engine and the ground, for the sim or the fake robot.
+    let world_args: Vec<String> = args
+        .engine
+        .iter()
+        .flat_map(|e| ["--engine".to_string(), e.engine().name().to_string()])
+        .chain(args.terrain.iter().flat_map(|t| ["--terrain".to_string(), t.clone()]))
+        .collect();
     let with = |base: &[&str]| base.iter().map(|s| s.to_string()).chain(config.iter().cloned()).collect::<Vec<_>>();
     let mut children = Vec::new();
     if !args.external.contains(&External::Planner) {
@@ -239,12 +249,12 @@ fn over_lcm(args: &RunArgs, sc: &Scenario, steps: u64, m: &mut Metrics) -> Resul
             None,
             &with(&["fake-a1", "--lockstep", "--pose", "stand", "--bind", &addr, "--steps", &steps_arg])
                 .into_iter()
-                .chain(engine.iter().cloned())
+                .chain(world_args.iter().cloned())
                 .collect::<Vec<_>>(),
         )?);
     } else {
         let sim_args: Vec<String> =
-            with(&["sim", "--lockstep", "--steps", &steps_arg]).into_iter().chain(engine.iter().cloned()).collect();
+            with(&["sim", "--lockstep", "--steps", &steps_arg]).into_iter().chain(world_args.iter().cloned()).collect();
         children.push(spawn(&dir, "sim", None, &sim_args)?);
     }
     let stop = crate::stop_flag()?;
@@ -353,9 +363,18 @@ pub fn run(args: RunArgs) -> Result<()> {
         bound_config::Config::load(args.config.as_deref())?,
         args.engine.map(crate::EngineArg::engine),
     )?;
+    let cfg = crate::with_terrain(cfg, args.terrain.as_deref())?;
     crate::arg_checks::speed_command(&cfg, "--speed", args.speed)?;
     let dt = bound_sim::SimConfig::from_config(&cfg)?.dt_s;
-    let sc = Scenario { template, speed: args.speed, ramp: args.ramp, stand_s: args.stand, dt, flights: None };
+    let sc = Scenario {
+        template,
+        speed: args.speed,
+        ramp: args.ramp,
+        stand_s: args.stand,
+        dt,
+        yaw_rate: args.yaw_rate,
+        ..Default::default()
+    };
     let steps = ((args.stand + args.duration) / dt).round() as u64;
     let mut m = Metrics::from(args.stand + args.duration / 2.0);
     let started = Instant::now();
@@ -395,7 +414,10 @@ pub fn run(args: RunArgs) -> Result<()> {
         "lockstep_timeouts": bus.as_ref().map(|b| b.lockstep_timeouts),
         "cmd_speed_mps": args.speed,
         "ramp_mps2": args.ramp,
+        "cmd_yaw_rate_radps": args.yaw_rate,
+        "terrain": args.terrain,
         "mean_speed_mps": m.mean_speed_mps(),
+        "mean_yaw_rate_radps": m.mean_yaw_rate_radps(),
         "fell": m.fell_at.is_some(),
         "fell_at_s": m.fell_at,
         "pitch_amp_rad": amp,
@@ -412,11 +434,16 @@ pub fn run(args: RunArgs) -> Result<()> {
         "log": args.log.as_ref().map(|p| p.display().to_string()),
     });
     println!(
-        "{} ({}): commanded {:.2} m/s, held {:.2} m/s over the last half, {}; pitch amplitude {:.3} rad, peak foot force {:.0} N; estimator vx RMSE {:.3} m/s; {:.1}x real time{}",
+        "{} ({}): commanded {:.2} m/s, held {:.2} m/s over the last half{}, {}; pitch amplitude {:.3} rad, peak foot force {:.0} N; estimator vx RMSE {:.3} m/s; {:.1}x real time{}",
         args.template,
         out["engine"].as_str().unwrap_or("?"),
         args.speed,
         m.mean_speed_mps(),
+        if args.yaw_rate != 0.0 {
+            format!(" turning at {:.2} rad/s (commanded {:.2})", m.mean_yaw_rate_radps(), args.yaw_rate)
+        } else {
+            String::new()
+        },
         match m.fell_at { Some(t) => format!("fell at {t:.2} s"), None => "did not fall".into() },
         amp,
         m.peak_fz_n(),

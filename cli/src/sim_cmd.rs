@@ -14,6 +14,8 @@ pub struct SimArgs {
     /// Physics engine (default: [sim] engine, bullet).
     #[arg(long, value_enum)]
     engine: Option<crate::EngineArg>,
+    #[arg(long, value_name = "KIND[,KEY=VALUE...]", help = crate::TERRAIN_HELP)]
+    terrain: Option<String>,
     #[command(flatten)]
     setup: crate::Setup,
     /// Stop after this many steps.
@@ -23,6 +25,7 @@ pub struct SimArgs {
 
 pub fn run(url: Option<&str>, args: SimArgs) -> Result<()> {
     let cfg = crate::with_engine(args.setup.config()?, args.engine.map(crate::EngineArg::engine))?;
+    let cfg = crate::with_terrain(cfg, args.terrain.as_deref())?;
     args.setup.enter_realtime("sim", &cfg)?;
     let sim = Sim::new(SimConfig::from_config(&cfg)?, args.setup.robot()?)?;
     let lcm = Lcm::from_env_polled(url)?;

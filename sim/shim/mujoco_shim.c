@@ -120,7 +120,9 @@ double ms_contacts(const ms_world *w, const int *slot_of_geom, int n_slots, doub
         double sign;
         /* The contact frame's first row is the normal from geom1 to geom2; the
          * force mj_contactForce gives acts on geom2 (and its opposite on geom1). */
-        const int ground1 = w->m->geom_bodyid[c->geom1] == 0, ground2 = w->m->geom_bodyid[c->geom2] == 0;
+        /* The ground: geoms of the world and of bodies welded to it (the terrain's). */
+        const int ground1 = w->m->body_weldid[w->m->geom_bodyid[c->geom1]] == 0;
+        const int ground2 = w->m->body_weldid[w->m->geom_bodyid[c->geom2]] == 0;
         if (ground1) {
             other = c->geom2;
             sign = 1.0;

@@ -35,7 +35,7 @@ void ms_step(ms_world *w, const double *qfrc, int body, const double f_world[3])
  * it integrates. */
 void ms_kinematics(ms_world *w);
 void ms_geom_position(const ms_world *w, int geom, double pos[3]);
-/* Contacts with the ground (the world body's geoms: the floor and the terrain): for each
+/* Contacts with the ground (geoms of the world and of bodies welded to it: the floor and the terrain): for each
  * contact, the robot geom's slot (slot_of_geom[g], -1 for none) gets the ground's force on it (world frame)
  * and one point. Force on geoms without a slot adds to *other_n (its norm).
  * Returns the deepest penetration, m (0 if none). */

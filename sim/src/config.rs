@@ -32,6 +32,11 @@ pub struct SimConfig {
     #[serde(skip)]
     pub watchdog_ms: f64,
     pub actuator: ActuatorModel,
+    /// Each motor's torque as a fraction of the URDF's effort (its whole curve scales), 1: as rated.
+    pub motor_torque_scale: f64,
+    /// A point mass strapped to the trunk, kg, at `payload_offset_m` in the trunk frame.
+    pub payload_kg: f64,
+    pub payload_offset_m: [f64; 3],
     pub armature_kgm2: f64,
     pub joint_friction_nm: f64,
     pub joint_damping_nms: f64,
@@ -93,6 +98,12 @@ impl SimConfig {
         }
         if s.friction < 0.0 || s.solver_iterations < 1 {
             return Err(bad("friction must be >= 0 and solver_iterations >= 1"));
+        }
+        if !(s.motor_torque_scale > 0.0 && s.motor_torque_scale.is_finite()) {
+            return Err(bad("motor_torque_scale must be > 0 (1 is the URDF's effort)"));
+        }
+        if !(s.payload_kg >= 0.0 && s.payload_kg.is_finite() && s.payload_offset_m.iter().all(|x| x.is_finite())) {
+            return Err(bad("payload_kg must be >= 0 and payload_offset_m finite"));
         }
         if [s.armature_kgm2, s.joint_friction_nm, s.joint_damping_nms].iter().any(|x| !(x.is_finite() && *x >= 0.0)) {
             return Err(bad("armature_kgm2, joint_friction_nm and joint_damping_nms must be finite and >= 0"));

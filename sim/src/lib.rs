@@ -22,7 +22,7 @@ pub mod terrain;
 
 pub use config::{MujocoConfig, SimConfig, StartPose};
 pub use engine::{Engine, Physics, Reading};
-pub use terrain::{Terrain, TerrainKind, TerrainSpec};
+pub use terrain::{Terrain, TerrainError, TerrainKind, TerrainSpec};
 
 use bound_model::{Leg, Robot, Shape, JOINTS_PER_LEG, NUM_JOINTS, STAND_Q_RAD};
 use bound_types::bound::{A1Command, A1State, SimControl, SimTruth};
@@ -90,6 +90,21 @@ struct SensorBias {
     accel_mps2: [f64; 3],
 }
 
+/// `robot` with a point mass `mass_kg` fixed at `at_trunk_m` in the trunk frame: the trunk's
+/// mass, centre of mass and inertia (parallel axes) take it in.
+fn with_payload(mut robot: Robot, mass_kg: f64, at_trunk_m: Vector3<f64>) -> Robot {
+    if mass_kg == 0.0 {
+        return robot;
+    }
+    let trunk = &mut robot.links[robot.root];
+    let total = trunk.mass_kg + mass_kg;
+    let com = (trunk.com_m * trunk.mass_kg + at_trunk_m * mass_kg) / total;
+    let shifted = |m: f64, d: Vector3<f64>| (nalgebra::Matrix3::identity() * d.norm_squared() - d * d.transpose()) * m;
+    trunk.inertia_kgm2 += shifted(trunk.mass_kg, trunk.com_m - com) + shifted(mass_kg, at_trunk_m - com);
+    (trunk.mass_kg, trunk.com_m) = (total, com);
+    robot
+}
+
 fn stand_pose_q() -> [f64; NUM_JOINTS] {
     bound_model::stand_q_all()
 }
@@ -98,6 +113,7 @@ impl Sim {
     /// A simulation of `robot` with `cfg` in its configured engine, reset to the configured start pose.
     pub fn new(cfg: SimConfig, robot: Robot) -> Result<Sim, SimError> {
         let terrain = Terrain::build(&cfg.terrain)?;
+        let robot = with_payload(robot, cfg.payload_kg, Vector3::from(cfg.payload_offset_m));
         let physics: Box<dyn Physics> = match cfg.engine {
             Engine::Bullet => Box::new(bullet::BulletPhysics::new(&cfg, &robot, &terrain).map_err(SimError::Robot)?),
             Engine::Mujoco => Box::new(mujoco::MujocoPhysics::new(&cfg, &robot, &terrain).map_err(SimError::Robot)?),
@@ -109,7 +125,7 @@ impl Sim {
                 let j = &robot.joints[ji];
                 let i = leg.index() * JOINTS_PER_LEG + k;
                 (limits_rad[i], effort_nm[i], velocity_radps[i]) =
-                    ((j.lower_rad, j.upper_rad), j.effort_nm, j.velocity_radps);
+                    ((j.lower_rad, j.upper_rad), j.effort_nm * cfg.motor_torque_scale, j.velocity_radps);
             }
         }
         let mut sim = Sim {
@@ -378,6 +394,7 @@ impl Sim {
             utime: (self.time_s() * 1e6).round() as i64,
             tick: self.tick,
             p_world_m: [p.x, p.y, p.z],
+            ground_z_m: self.terrain.height_at(p.x, p.y),
             quat: [r.w, r.i, r.j, r.k],
             v_world_mps: [self.now.v_trunk_world_mps.x, self.now.v_trunk_world_mps.y, self.now.v_trunk_world_mps.z],
             omega_world_radps: [

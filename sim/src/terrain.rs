@@ -65,6 +65,30 @@ pub struct TerrainSpec {
     pub file: String,
 }
 
+/// The `[sim.terrain]` overlay of a command-line terrain: `KIND[,KEY=VALUE...]`, e.g.
+/// `rough,height_m=0.04,seed=3` or `heightfield,file=ground.txt,tile_m=0.1` (keys as in
+/// `[sim.terrain]`; a value that is not a number is taken as text).
+pub fn overlay_from_arg(arg: &str) -> Result<String, TerrainError> {
+    let mut parts = arg.split(',').map(str::trim);
+    let kind = parts.next().unwrap_or_default();
+    if !["flat", "rough", "steps", "slope", "heightfield"].contains(&kind) {
+        return Err(bad(format!(
+            "'{kind}' is not a terrain: use flat, rough, steps, slope or heightfield, then ,KEY=VALUE"
+        )));
+    }
+    let mut toml = format!("[sim.terrain]\nkind = \"{kind}\"\n");
+    for part in parts.filter(|p| !p.is_empty()) {
+        let Some((key, value)) = part.split_once('=') else {
+            return Err(bad(format!("'{part}' should be KEY=VALUE, e.g. height_m=0.03")));
+        };
+        let (key, value) = (key.trim(), value.trim());
+        let number = value.parse::<f64>().is_ok();
+        let value = if number { value.to_string() } else { format!("{value:?}") };
+        toml.push_str(&format!("{key} = {value}\n"));
+    }
+    Ok(toml)
+}
+
 /// One static box of ground: its frame (centre, and a tilt about +y for ramps) and half extents.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct GroundBox {
@@ -115,7 +139,78 @@ impl GroundBox {
 /// The ground: the floor and the boxes on it.
 #[derive(Debug, Clone, PartialEq, Default)]
 pub struct Terrain {
-    pub boxes: Vec<GroundBox>,
+    boxes: Vec<GroundBox>,
+    index: BoxIndex,
+}
+
+/// Edge of a cell of the box index, m.
+const INDEX_CELL_M: f64 = 0.5;
+
+/// Which boxes reach over each square cell of the x-y plane, so a height look-up
+/// reads a few boxes, not thousands (rough tiles; the sim asks every tick).
+#[derive(Debug, Clone, PartialEq, Default)]
+struct BoxIndex {
+    origin_m: [f64; 2],
+    cells: [usize; 2],
+    boxes_in_cell: Vec<Vec<u32>>,
+}
+
+impl BoxIndex {
+    fn new(boxes: &[GroundBox]) -> BoxIndex {
+        if boxes.is_empty() {
+            return BoxIndex::default();
+        }
+        let extents: Vec<[f64; 4]> = boxes.iter().map(footprint).collect();
+        let lo = [
+            extents.iter().map(|e| e[0]).fold(f64::MAX, f64::min),
+            extents.iter().map(|e| e[1]).fold(f64::MAX, f64::min),
+        ];
+        let hi = [
+            extents.iter().map(|e| e[2]).fold(f64::MIN, f64::max),
+            extents.iter().map(|e| e[3]).fold(f64::MIN, f64::max),
+        ];
+        let cells = [0, 1].map(|a| ((hi[a] - lo[a]) / INDEX_CELL_M).floor() as usize + 1);
+        let mut index = BoxIndex { origin_m: lo, cells, boxes_in_cell: vec![Vec::new(); cells[0] * cells[1]] };
+        for (k, e) in extents.iter().enumerate() {
+            let (i0, j0) = index.cell_of(e[0], e[1]).expect("inside the index");
+            let (i1, j1) = index.cell_of(e[2], e[3]).expect("inside the index");
+            for i in i0..=i1 {
+                for j in j0..=j1 {
+                    index.boxes_in_cell[i * cells[1] + j].push(k as u32);
+                }
+            }
+        }
+        index
+    }
+
+    fn cell_of(&self, x: f64, y: f64) -> Option<(usize, usize)> {
+        let i = ((x - self.origin_m[0]) / INDEX_CELL_M).floor();
+        let j = ((y - self.origin_m[1]) / INDEX_CELL_M).floor();
+        let inside = i >= 0.0 && j >= 0.0 && (i as usize) < self.cells[0] && (j as usize) < self.cells[1];
+        inside.then_some((i as usize, j as usize))
+    }
+
+    /// The boxes that may reach over (x, y).
+    fn near(&self, x: f64, y: f64) -> &[u32] {
+        match self.cell_of(x, y) {
+            Some((i, j)) => &self.boxes_in_cell[i * self.cells[1] + j],
+            None => &[],
+        }
+    }
+}
+
+/// A box's reach over the x-y plane: x from, y from, x to, y to (m).
+fn footprint(b: &GroundBox) -> [f64; 4] {
+    let (mut lo, mut hi) = ([f64::MAX; 2], [f64::MIN; 2]);
+    for corner in 0..8 {
+        let s = |bit: usize| if corner & (1 << bit) != 0 { 1.0 } else { -1.0 };
+        let p = b.pose_world * Point3::new(s(0) * b.half_m.x, s(1) * b.half_m.y, s(2) * b.half_m.z);
+        for (a, v) in [p.x, p.y].into_iter().enumerate() {
+            lo[a] = lo[a].min(v);
+            hi[a] = hi[a].max(v);
+        }
+    }
+    [lo[0], lo[1], hi[0], hi[1]]
 }
 
 #[derive(Debug, thiserror::Error)]
@@ -163,9 +258,19 @@ impl Terrain {
         Ok(terrain)
     }
 
+    /// The floor and these boxes.
+    pub fn from_boxes(boxes: Vec<GroundBox>) -> Terrain {
+        Terrain { index: BoxIndex::new(&boxes), boxes }
+    }
+
+    /// The boxes beside the floor.
+    pub fn boxes(&self) -> &[GroundBox] {
+        &self.boxes
+    }
+
     /// Height of the ground at (x, y), m: the highest box top there, or the floor (0).
     pub fn height_at(&self, x: f64, y: f64) -> f64 {
-        self.boxes.iter().filter_map(|b| b.top_at(x, y)).fold(0.0, f64::max)
+        self.index.near(x, y).iter().filter_map(|&k| self.boxes[k as usize].top_at(x, y)).fold(0.0, f64::max)
     }
 
     /// Whether this is the floor alone.
@@ -193,15 +298,13 @@ fn rough(spec: &TerrainSpec) -> Result<Terrain, TerrainError> {
             boxes.push(GroundBox::level((x, x + spec.tile_m), (y, y + spec.tile_m), top, 0.0));
         }
     }
-    Ok(Terrain { boxes })
+    Ok(Terrain::from_boxes(boxes))
 }
 
 /// Level pieces along x: (x from, x to, height); pieces at the floor need no box.
-fn profile(pieces: &[(f64, f64, f64)], width_m: f64) -> Terrain {
+fn profile(pieces: &[(f64, f64, f64)], width_m: f64) -> Vec<GroundBox> {
     let y = (-0.5 * width_m, 0.5 * width_m);
-    let boxes =
-        pieces.iter().filter(|p| p.2 != 0.0).map(|&(x0, x1, h)| GroundBox::level((x0, x1), y, h, 0.0)).collect();
-    Terrain { boxes }
+    pieces.iter().filter(|p| p.2 != 0.0).map(|&(x0, x1, h)| GroundBox::level((x0, x1), y, h, 0.0)).collect()
 }
 
 /// How far a raised start reaches behind the robot, and the last level runs on, m.
@@ -223,7 +326,7 @@ fn steps(spec: &TerrainSpec) -> Result<Terrain, TerrainError> {
         pieces.push((x, x + run, level(k)));
         x += run;
     }
-    Ok(profile(&pieces, spec.width_m))
+    Ok(Terrain::from_boxes(profile(&pieces, spec.width_m)))
 }
 
 fn slope(spec: &TerrainSpec) -> Result<Terrain, TerrainError> {
@@ -233,9 +336,9 @@ fn slope(spec: &TerrainSpec) -> Result<Terrain, TerrainError> {
     let rise = spec.length_m * spec.angle_deg.to_radians().tan();
     let (h0, h1) = if rise > 0.0 { (0.0, rise) } else { (-rise, 0.0) };
     let x1 = spec.start_m + spec.length_m;
-    let mut terrain = profile(&[(-LEVEL_RUN_M, spec.start_m, h0), (x1, x1 + LEVEL_RUN_M, h1)], spec.width_m);
-    terrain.boxes.push(GroundBox::ramp((spec.start_m, x1), (h0, h1), spec.width_m));
-    Ok(terrain)
+    let mut boxes = profile(&[(-LEVEL_RUN_M, spec.start_m, h0), (x1, x1 + LEVEL_RUN_M, h1)], spec.width_m);
+    boxes.push(GroundBox::ramp((spec.start_m, x1), (h0, h1), spec.width_m));
+    Ok(Terrain::from_boxes(boxes))
 }
 
 fn heightfield(spec: &TerrainSpec) -> Result<Terrain, TerrainError> {
@@ -259,7 +362,7 @@ fn heightfield(spec: &TerrainSpec) -> Result<Terrain, TerrainError> {
             }
         }
     }
-    Ok(Terrain { boxes })
+    Ok(Terrain::from_boxes(boxes))
 }
 
 /// Rows of heights (m): numbers split by spaces, tabs or commas; `#` starts a comment.
@@ -385,6 +488,29 @@ mod tests {
         let missing = TerrainSpec { file: dir.join("none.txt").display().to_string(), ..s };
         assert!(Terrain::build(&missing).unwrap_err().to_string().contains("cannot read the heightfield file"));
         std::fs::remove_dir_all(&dir).unwrap();
+    }
+
+    #[test]
+    fn the_index_finds_the_same_heights_as_every_box() {
+        let rough = Terrain::build(&TerrainSpec { length_m: 6.0, width_m: 3.0, ..spec(TerrainKind::Rough) }).unwrap();
+        let slope = Terrain::build(&spec(TerrainKind::Slope)).unwrap();
+        for t in [rough, slope] {
+            for k in 0..4000 {
+                let (x, y) = (-1.0 + 0.00237 * k as f64, -1.7 + 0.00091 * k as f64);
+                let every = t.boxes.iter().filter_map(|b| b.top_at(x, y)).fold(0.0, f64::max);
+                assert_eq!(t.height_at(x, y), every, "at ({x}, {y})");
+            }
+        }
+    }
+
+    #[test]
+    fn a_command_line_terrain_is_a_config_overlay() {
+        let t = overlay_from_arg("rough, height_m=0.04,seed=3").unwrap();
+        assert_eq!(t, "[sim.terrain]\nkind = \"rough\"\nheight_m = 0.04\nseed = 3\n");
+        let f = overlay_from_arg("heightfield,file=my ground.txt").unwrap();
+        assert!(f.contains("file = \"my ground.txt\""), "{f}");
+        assert!(overlay_from_arg("bumpy").unwrap_err().to_string().contains("use flat, rough"));
+        assert!(overlay_from_arg("steps,height").unwrap_err().to_string().contains("KEY=VALUE"));
     }
 
     #[test]

@@ -83,7 +83,8 @@ pub struct Series {
     pub grf_rear: Vec<(f64, f64)>,
     /// Mechanical joint power Σ|τ·dq| from A1_STATE, W.
     pub power: Vec<(f64, f64)>,
-    /// Trunk height (from [`Series::motion_source`], as every motion series here), m.
+    /// Trunk height above the ground below it (from [`Series::motion_source`], as every motion
+    /// series here), m.
     pub height: Vec<(f64, f64)>,
     /// The fastest joint's |dq| (A1_STATE), rad/s.
     pub joint_speed: Vec<(f64, f64)>,
@@ -306,11 +307,12 @@ impl MotionTrack {
         let s = &mut self.motion;
         let x = secs(m.utime);
         let (p, rot) = (m.p_world_m, m.rotation);
-        if s.fell_at_s.is_none() && crate::Fall::of_pose(p.z, &rot).is_some() {
+        let above_ground_m = p.z - m.ground_z_m;
+        if s.fell_at_s.is_none() && crate::Fall::of_pose(above_ground_m, &rot).is_some() {
             s.fell_at_s = Some(x);
         }
         s.speed.push((x, m.v_world_mps.x));
-        s.height.push((x, p.z));
+        s.height.push((x, above_ground_m));
         s.pitch.push((x, rot.euler_angles().1));
         s.hip_front.push((x, (p + rot * pair_hips[0]).z));
         s.hip_rear.push((x, (p + rot * pair_hips[1]).z));

@@ -26,7 +26,7 @@ pub use figures_json::figures_json;
 pub use loss::{Loss, NotInProcess};
 pub use metrics::{Fall, Metrics, FALLEN_HEIGHT_M, FALLEN_TILT_RAD};
 pub use record::record_tick;
-pub use scenario::{FlightRamp, Scenario};
+pub use scenario::{CommandStep, FlightRamp, Scenario};
 pub use stack::{Stack, StackError, Tick};
 
 /// Log time origin: sim time 0 is this utime (2026-01-01), so logs look like logs.

@@ -4,7 +4,7 @@
 use bound_types::bound::{SimTruth, StateEstimate};
 use nalgebra::UnitQuaternion;
 
-/// A trunk lower than this has fallen, m.
+/// A trunk lower than this above the ground under it has fallen, m.
 pub const FALLEN_HEIGHT_M: f64 = 0.15;
 /// A trunk rolled or pitched more than this has fallen, rad.
 pub const FALLEN_TILT_RAD: f64 = 1.0;
@@ -19,7 +19,7 @@ pub enum Fall {
 impl Fall {
     /// Whether the trunk of `truth` has fallen (see the thresholds above).
     pub fn of(truth: &SimTruth) -> Option<Fall> {
-        Fall::of_pose(truth.p_world_m[2], &crate::motion::truth_rotation(truth))
+        Fall::of_pose(truth.p_world_m[2] - truth.ground_z_m, &crate::motion::truth_rotation(truth))
     }
 
     /// Whether a trunk `z_m` above the ground in orientation `rotation` (body to world) has
@@ -41,7 +41,9 @@ impl Fall {
 pub struct Metrics {
     /// Averages count from this time on, s.
     pub half_s: f64,
+    /// Speed along the trunk's heading, m/s.
     speeds: Vec<f64>,
+    yaw_rates: Vec<f64>,
     pitches: Vec<f64>,
     est_err: Vec<f64>,
     peak_fz: f64,
@@ -73,8 +75,11 @@ impl Metrics {
             return false;
         }
         if t_s >= self.half_s {
-            self.speeds.push(truth.v_world_mps[0]);
-            self.pitches.push(crate::motion::truth_rotation(truth).euler_angles().1);
+            let (_, pitch, yaw) = crate::motion::truth_rotation(truth).euler_angles();
+            let v = truth.v_world_mps;
+            self.speeds.push(v[0] * yaw.cos() + v[1] * yaw.sin());
+            self.yaw_rates.push(truth.omega_world_radps[2]);
+            self.pitches.push(pitch);
             self.est_err.push(f64::from(est.v_world_mps[0]) - truth.v_world_mps[0]);
             self.peak_fz = truth.f_foot_world_n.iter().map(|f| f64::from(f[2])).fold(self.peak_fz, f64::max);
         }
@@ -91,9 +96,14 @@ impl Metrics {
         }
     }
 
-    /// Mean forward speed from `half_s` on, m/s (NaN before).
+    /// Mean forward speed (along the trunk's heading) from `half_s` on, m/s (NaN before).
     pub fn mean_speed_mps(&self) -> f64 {
         mean(&self.speeds)
+    }
+
+    /// Mean yaw rate from `half_s` on, rad/s (NaN before).
+    pub fn mean_yaw_rate_radps(&self) -> f64 {
+        mean(&self.yaw_rates)
     }
 
     /// Half the peak-to-peak pitch from `half_s` on, rad.
@@ -131,6 +141,9 @@ mod tests {
         assert_eq!(Fall::of(&t), None);
         t.p_world_m[2] = 0.14;
         assert!(matches!(Fall::of(&t), Some(Fall::TooLow { .. })));
+        t.ground_z_m = 0.05;
+        t.p_world_m[2] = 0.18;
+        assert!(matches!(Fall::of(&t), Some(Fall::TooLow { .. })), "0.13 m above a 5 cm step");
         t.p_world_m[2] = 0.3;
         let half = (FALLEN_TILT_RAD + 0.1) / 2.0;
         t.quat = [half.cos(), 0.0, half.sin(), 0.0];

@@ -62,6 +62,8 @@ pub struct MotionSample {
     /// The A1_STATE tick it belongs to.
     pub tick: i64,
     pub p_world_m: Vector3<f64>,
+    /// Height of the ground below the trunk, m (the truth's terrain; an estimate's ground is 0).
+    pub ground_z_m: f64,
     /// Body to world.
     pub rotation: UnitQuaternion<f64>,
     pub v_world_mps: Vector3<f64>,
@@ -92,6 +94,7 @@ impl MotionSample {
             utime: t.utime,
             tick: t.tick,
             p_world_m: Vector3::from(t.p_world_m),
+            ground_z_m: t.ground_z_m,
             rotation: truth_rotation(t),
             v_world_mps: Vector3::from(t.v_world_mps),
             omega_world_radps: Vector3::from(t.omega_world_radps),
@@ -116,6 +119,7 @@ impl MotionSample {
             utime: e.utime,
             tick: e.tick,
             p_world_m: vec3(&e.p_world_m),
+            ground_z_m: 0.0,
             rotation: rot,
             v_world_mps: vec3(&e.v_world_mps),
             omega_world_radps: vec3(&e.omega_world_radps),

@@ -74,6 +74,7 @@ pub fn trial(engine: Engine, speed_mps: f64, dir: Direction, impulse_ns: f64) ->
         stand_s: STAND_S,
         dt,
         flights: None,
+        ..Default::default()
     };
     let push_at_s = STAND_S + speed_mps / RAMP_MPS2 + SETTLE_S;
     let end_s = push_at_s + WATCH_S;

@@ -3,8 +3,9 @@
 use bound_types::bound::{StateEstimate, UserCommand};
 
 /// Stand for `stand_s`, then bound with `template`, the command ramping to `speed`
-/// (by time at `ramp` m/s², or after every flight with the authors' ramp).
-#[derive(Debug, Clone)]
+/// (by time at `ramp` m/s², or after every flight with the authors' ramp) and the yaw rate
+/// with it, then taking each of `steps` as it comes: what an operator's stick sends, unshaped.
+#[derive(Debug, Clone, Default)]
 pub struct Scenario {
     pub template: i8,
     /// Top commanded speed, m/s.
@@ -16,6 +17,20 @@ pub struct Scenario {
     pub dt: f64,
     /// The authors' ramp instead of the time ramp: the command grows after every flight.
     pub flights: Option<FlightRamp>,
+    /// Yaw rate at the top speed, rad/s: it ramps in with the speed (all of it at once when
+    /// the top speed is 0).
+    pub yaw_rate: f64,
+    /// Later commands, each in force from its time on (in time order).
+    pub steps: Vec<CommandStep>,
+}
+
+/// A command the operator sends at once: from `at_s` after bounding began, `vx_mps` and
+/// `yaw_radps` replace the ramp's.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct CommandStep {
+    pub at_s: f64,
+    pub vx_mps: f64,
+    pub yaw_radps: f64,
 }
 
 /// The authors' speed ramp (control.md): +0.01 m/s after each of the first 20
@@ -71,11 +86,22 @@ impl Scenario {
             (Some(f), true) => f.v_mps,
             (None, true) => ((t - self.stand_s) * self.ramp).min(self.speed),
         };
+        let yaw = match (bounding, self.speed > 0.0) {
+            (false, _) => 0.0,
+            (true, true) => self.yaw_rate * (v / self.speed).min(1.0),
+            (true, false) => self.yaw_rate,
+        };
+        let since_s = t - self.stand_s;
+        let (v, yaw) = match self.steps.iter().rev().find(|s| bounding && since_s >= s.at_s) {
+            Some(step) => (step.vx_mps, step.yaw_radps),
+            None => (v, yaw),
+        };
         UserCommand {
             utime: (t * 1e6).round() as i64,
             mode: if bounding { UserCommand::MODE_BOUND } else { UserCommand::MODE_STAND },
             template_id: self.template,
             vx_mps: v as f32,
+            yaw_rate_radps: yaw as f32,
             ..Default::default()
         }
     }
@@ -117,12 +143,29 @@ mod tests {
 
     #[test]
     fn the_time_ramp_stands_then_ramps_to_the_top() {
-        let sc = Scenario { template: 2, speed: 1.0, ramp: 0.5, stand_s: 2.0, dt: 0.001, flights: None };
+        let sc = Scenario { template: 2, speed: 1.0, ramp: 0.5, stand_s: 2.0, dt: 0.001, ..Default::default() };
         assert_eq!(sc.user(1999).mode, UserCommand::MODE_STAND);
         assert_eq!(sc.user(1999).vx_mps, 0.0);
         assert_eq!(sc.user(3000).mode, UserCommand::MODE_BOUND);
         assert!((sc.user(3000).vx_mps - 0.5).abs() < 1e-6);
         assert_eq!(sc.user(9000).vx_mps, 1.0);
         assert_eq!(sc.user(3000).utime, 3_000_000);
+    }
+
+    #[test]
+    fn the_yaw_rate_ramps_with_the_speed_and_steps_replace_the_ramp() {
+        let steps = vec![
+            CommandStep { at_s: 4.0, vx_mps: 0.0, yaw_radps: 0.0 },
+            CommandStep { at_s: 5.0, vx_mps: 2.0, yaw_radps: -0.5 },
+        ];
+        let sc =
+            Scenario { speed: 1.0, ramp: 0.5, stand_s: 2.0, dt: 0.001, yaw_rate: 1.0, steps, ..Default::default() };
+        assert_eq!(sc.user(1000).yaw_rate_radps, 0.0, "standing: no turn");
+        assert!((sc.user(3000).yaw_rate_radps - 0.5).abs() < 1e-6, "half the speed, half the turn");
+        assert_eq!(sc.user(5000).yaw_rate_radps, 1.0);
+        assert_eq!((sc.user(6000).vx_mps, sc.user(6000).yaw_rate_radps), (0.0, 0.0), "the first step");
+        assert_eq!((sc.user(7000).vx_mps, sc.user(7000).yaw_rate_radps), (2.0, -0.5), "the second");
+        let turn_in_place = Scenario { speed: 0.0, stand_s: 1.0, dt: 0.001, yaw_rate: 0.3, ..Default::default() };
+        assert!((turn_in_place.user(1500).yaw_rate_radps - 0.3).abs() < 1e-6);
     }
 }

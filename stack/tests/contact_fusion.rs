@@ -21,6 +21,7 @@ fn run(sensor: &str, model: &str) -> Metrics {
         stand_s: 2.0,
         dt: TICK_S,
         flights: None,
+        ..Default::default()
     };
     let mut metrics = Metrics::from(8.0);
     for k in 0..14_000 {

@@ -33,6 +33,7 @@ fn trace(mut st: Stack) -> Vec<Vec<u8>> {
         stand_s: 1.0,
         dt: 0.001,
         flights: None,
+        ..Default::default()
     };
     let mut out = Vec::new();
     for _ in 0..3000 {

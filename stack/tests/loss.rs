@@ -17,6 +17,7 @@ fn slip_2_mps(engine: Engine, p: f64) -> (f64, bool, std::collections::BTreeMap<
         stand_s: 2.0,
         dt: 0.001,
         flights: None,
+        ..Default::default()
     };
     let mut m = Metrics::from(7.0);
     for _ in 0..12_000 {

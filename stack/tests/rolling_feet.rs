@@ -21,6 +21,7 @@ fn run(engine: &str, feet_roll: bool) -> (f64, f64) {
         stand_s: 2.0,
         dt: TICK_S,
         flights: None,
+        ..Default::default()
     };
     let (mut sq, mut sum, mut n) = (0.0, 0.0, 0);
     for k in 0..10_000 {

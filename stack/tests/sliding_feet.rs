@@ -27,6 +27,7 @@ fn run(slip_frees_foot: bool) -> (f64, f64) {
         stand_s: 2.0,
         dt: TICK_S,
         flights: None,
+        ..Default::default()
     };
     let (mut sq, mut speed, mut n) = (0.0, 0.0, 0);
     for k in 0..14_000 {

@@ -93,9 +93,9 @@ impl World {
         if rc != 0 {
             return Err(format!("Bullet rejected the robot description (error {rc})"));
         }
-        let boxes: Vec<f64> = terrain.boxes.iter().flat_map(box_numbers).collect();
+        let boxes: Vec<f64> = terrain.boxes().iter().flat_map(box_numbers).collect();
         // SAFETY: boxes holds 10 numbers per box.
-        let rc = unsafe { bs_add_ground_boxes(ptr, boxes.as_ptr(), terrain.boxes.len() as i32, margin) };
+        let rc = unsafe { bs_add_ground_boxes(ptr, boxes.as_ptr(), terrain.boxes().len() as i32, margin) };
         if rc != 0 {
             return Err(format!("Bullet rejected the terrain (error {rc})"));
         }

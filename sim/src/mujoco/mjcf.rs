@@ -64,20 +64,25 @@ pub fn write(robot: &Robot, cfg: &SimConfig, terrain: &Terrain) -> Result<String
         "    <geom name=\"{FLOOR}\" type=\"plane\" size=\"0 0 1\" {}/>",
         contact_attrs(mj, cfg.friction, FLOOR_BITS)
     );
-    for (k, b) in terrain.boxes.iter().enumerate() {
+    terrain_geoms(terrain, &contact_attrs(mj, cfg.friction, FLOOR_BITS), &mut x);
+    body(robot, robot.root, None, cfg, 2, &mut x)?;
+    x.push_str("  </worldbody>\n</mujoco>\n");
+    Ok(x)
+}
+
+/// The terrain's boxes as geoms of the world body. (MuJoCo 2.2's collision pass costs about
+/// 0.6 µs a step for each such geom wherever it lies, measured: keep strips short and narrow.)
+fn terrain_geoms(terrain: &Terrain, contact: &str, x: &mut String) {
+    for (k, b) in terrain.boxes().iter().enumerate() {
         let _ = writeln!(
             x,
-            "    <geom name=\"{TERRAIN_PREFIX}{k}\" type=\"box\" size=\"{} {} {}\" {} {}/>",
+            "    <geom name=\"{TERRAIN_PREFIX}{k}\" type=\"box\" size=\"{} {} {}\" {} {contact}/>",
             b.half_m.x,
             b.half_m.y,
             b.half_m.z,
             pose_attrs(&b.pose_world),
-            contact_attrs(mj, cfg.friction, FLOOR_BITS)
         );
     }
-    body(robot, robot.root, None, cfg, 2, &mut x)?;
-    x.push_str("  </worldbody>\n</mujoco>\n");
-    Ok(x)
 }
 
 fn contact_attrs(mj: &MujocoConfig, friction: f64, bits: (u32, u32)) -> String {

@@ -1,5 +1,6 @@
-//! The robot on terrain, in each engine: the boxes are where the terrain says, the feet
-//! stand on them, and both engines build the same ground.
+//! The world beyond a flat floor and a robot as rated, in each engine: terrain (the boxes
+//! are where the terrain says, the feet stand on them, both engines build the same ground),
+//! a payload and weaker motors that the controllers are not told of.
 
 use bound_model::{stand_q_all, Leg};
 use bound_sim::{Engine, Sim, SimConfig};
@@ -118,6 +119,7 @@ in_both_engines!(
     the_feet_stand_on_a_step_and_beside_it,
     the_feet_stand_on_a_ramp,
     rough_tiles_carry_the_robot_at_their_height,
+    a_payload_weighs_on_the_feet_where_it_sits,
 );
 
 #[test]
@@ -133,4 +135,38 @@ fn both_engines_stand_the_same_on_the_same_rough_ground() {
         let (pb, pm) = (b.foot_position_world(leg), m.foot_position_world(leg));
         assert!((pb - pm).norm() < 0.01, "{leg}: foot at {pb:?} in Bullet, {pm:?} in MuJoCo");
     }
+}
+
+/// A payload the controllers are not told of: the feet carry it, where it is strapped.
+fn a_payload_weighs_on_the_feet_where_it_sits(engine: Engine) {
+    let plain = sim_on(engine, "kind = \"flat\"\n");
+    let text = format!("[sim]\nengine = \"{}\"\npayload_kg = 5.0\npayload_offset_m = [0.1, 0.0, 0.0]\n", engine.name());
+    let cfg = bound_config::Config::with_overrides(&text, "payload.toml").unwrap();
+    let mut sim = Sim::new(SimConfig::from_config(&cfg).unwrap(), bound_model::Robot::a1()).unwrap();
+    assert!((sim.robot().total_mass_kg() - plain.robot().total_mass_kg() - 5.0).abs() < 1e-9);
+    stand_at(&mut sim, 0.0);
+    let fz = |l: Leg| sim.foot_force_world(l).z;
+    let vertical: f64 = Leg::ALL.iter().map(|&l| fz(l)).sum();
+    assert!((vertical - weight_n(&sim)).abs() < 0.03 * weight_n(&sim), "the feet carry {vertical} N");
+    let (front, rear) = (fz(Leg::FR) + fz(Leg::FL), fz(Leg::RR) + fz(Leg::RL));
+    let mut unloaded = plain;
+    stand_at(&mut unloaded, 0.0);
+    let plain_front = unloaded.foot_force_world(Leg::FR).z + unloaded.foot_force_world(Leg::FL).z;
+    assert!(
+        front - plain_front > 0.5 * 5.0 * 9.81,
+        "10 cm forward, the front feet take most of it: {front} vs {plain_front} N (rear {rear})"
+    );
+}
+
+#[test]
+fn a_weaker_motor_gives_its_share_of_the_rated_torque() {
+    let cfg = bound_config::Config::with_overrides("[sim]\nmotor_torque_scale = 0.8\n", "weak.toml").unwrap();
+    let mut sim = Sim::new(SimConfig::from_config(&cfg).unwrap(), bound_model::Robot::a1()).unwrap();
+    let mut cmd =
+        bound_types::bound::A1Command { mode: bound_types::bound::A1Command::MODE_SERVO, ..Default::default() };
+    cmd.tau_ff[1] = 100.0;
+    sim.step(&cmd);
+    let effort = sim.robot().joints[sim.robot().leg(Leg::FR).joints[1]].effort_nm;
+    // At rest the linear curve gives the whole (scaled) effort.
+    assert!((sim.applied_torques()[1] - 0.8 * effort).abs() < 1e-9, "{} N m of {effort}", sim.applied_torques()[1]);
 }
