@@ -34,6 +34,9 @@ pub enum ExperimentCommand {
     Paper(PaperArgs),
     /// The largest push survived while bounding, forward, backward and sideways, in each engine.
     Push(crate::push_cmd::PushArgs),
+    /// Short runs off the tuned path: command steps, turns, terrain, payloads, friction,
+    /// motors unlike the planned one, the A1's conditions, pushes; a pass/fail grid.
+    Robustness(crate::robustness_cmd::RobustnessArgs),
 }
 
 #[derive(Args, Debug, Clone)]
@@ -114,13 +117,18 @@ const PAPER_CONDITIONS: &str = include_str!("../../config/experiment/paper.toml"
 
 /// config/bound.toml, then the conditions, then the user's file.
 fn experiment_config(args: &PaperArgs) -> Result<bound_config::Config> {
+    conditions_config(args.conditions, args.config.as_deref())
+}
+
+/// config/bound.toml, then `conditions`, then the user's file `config`.
+pub(crate) fn conditions_config(conditions: Conditions, config: Option<&Path>) -> Result<bound_config::Config> {
     let mut cfg = bound_config::Config::defaults();
-    match args.conditions {
+    match conditions {
         Conditions::Paper => cfg = cfg.overlaid(PAPER_CONDITIONS, "config/experiment/paper.toml")?,
         Conditions::A1 => cfg = cfg.overlaid(A1_CONDITIONS, "config/experiment/a1.toml")?,
         Conditions::Ours => {}
     }
-    if let Some(p) = &args.config {
+    if let Some(p) = config {
         let text = std::fs::read_to_string(p).with_context(|| format!("cannot read {}", p.display()))?;
         cfg = cfg.overlaid(&text, &p.display().to_string())?;
     }
@@ -131,6 +139,7 @@ pub fn run(command: ExperimentCommand) -> Result<()> {
     match command {
         ExperimentCommand::Paper(args) => paper(args),
         ExperimentCommand::Push(args) => crate::push_cmd::run(args),
+        ExperimentCommand::Robustness(args) => crate::robustness_cmd::run(args),
     }
 }
 

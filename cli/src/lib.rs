@@ -18,6 +18,7 @@ mod model_cmd;
 mod planner_cmd;
 mod push_cmd;
 mod report_cmd;
+mod robustness_cmd;
 mod run_cmd;
 mod schema;
 mod send_cmd;

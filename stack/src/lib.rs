@@ -16,6 +16,7 @@ mod metrics;
 pub mod motion;
 pub mod push;
 mod record;
+pub mod robustness;
 mod scenario;
 pub mod scene;
 pub mod spread;
