@@ -110,7 +110,7 @@ impl EngineChoice {
 }
 
 /// A real A1 as far as sourced (the file beside config/bound.toml).
-const A1_CONDITIONS: &str = include_str!("../../config/experiment/a1.toml");
+const A1_CONDITIONS: &str = bound_stack::robustness::A1_CONDITIONS;
 
 /// The authors' conditions (one source: the file beside config/bound.toml).
 const PAPER_CONDITIONS: &str = include_str!("../../config/experiment/paper.toml");

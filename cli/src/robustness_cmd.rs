@@ -122,12 +122,7 @@ const COLUMN_PX: u32 = 90;
 /// One row per cell and draw, one column per engine: green passed, orange held up but off
 /// the speed, red fell.
 fn draw_grid(path: &Path, s: &Summary) -> Result<()> {
-    let mut rows: Vec<(String, u32)> = Vec::new();
-    for c in &s.cells {
-        if !rows.iter().any(|(n, d)| n == &c.name && *d == c.draw) {
-            rows.push((c.name.clone(), c.draw));
-        }
-    }
+    let rows = s.rows();
     crate::report_cmd::register_font()?;
     let (w, h) = (NAME_PX + COLUMN_PX * s.engines.len() as u32 + 10, ROW_PX * (rows.len() as u32 + 2));
     let root = BitMapBackend::new(path, (w, h)).into_drawing_area();
@@ -139,7 +134,7 @@ fn draw_grid(path: &Path, s: &Summary) -> Result<()> {
     }
     for (r, (name, draw)) in rows.iter().enumerate() {
         let y = (ROW_PX * (r as u32 + 1)) as i32;
-        let label = if s.draws > 1 { format!("{name} (draw {draw})") } else { name.clone() };
+        let label = if s.draws > 1 { format!("{name} (draw {draw})") } else { name.to_string() };
         root.draw(&Text::new(label, (4, y + 2), font.clone()))?;
         for (k, e) in s.engines.iter().enumerate() {
             let Some(c) = s.cells.iter().find(|c| &c.name == name && c.draw == *draw && &c.engine == e) else {

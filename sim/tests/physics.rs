@@ -1,5 +1,8 @@
 //! The simulated A1 against the physics it must get right, in each engine.
 
+#[macro_use]
+mod common;
+
 use bound_model::{stand_q_all, Leg, NUM_JOINTS};
 use bound_sim::{Engine, Sim, SimConfig, StartPose};
 use bound_types::bound::{A1Command, SimControl};
@@ -267,18 +270,6 @@ fn the_truths_feet_move_with_the_joints_and_the_trunk_through_touchdowns(engine:
     assert!(impacts >= 4, "the feet landed: {impacts} touchdowns");
     // The positions are f32 in SIM_TRUTH: 1 µm of rounding over 1 ms is 1 mm/s.
     assert!(worst_mps < 0.02, "a foot moved {worst_mps} m/s off its kinematics");
-}
-
-/// Each check as a test in each engine: `bullet::name` and `mujoco::name`.
-macro_rules! in_both_engines {
-    ($($name:ident),* $(,)?) => {
-        mod bullet {
-            $(#[test] fn $name() { super::$name(bound_sim::Engine::Bullet) })*
-        }
-        mod mujoco {
-            $(#[test] fn $name() { super::$name(bound_sim::Engine::Mujoco) })*
-        }
-    };
 }
 
 in_both_engines!(

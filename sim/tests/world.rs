@@ -2,6 +2,9 @@
 //! are where the terrain says, the feet stand on them, both engines build the same ground),
 //! a payload and weaker motors that the controllers are not told of.
 
+#[macro_use]
+mod common;
+
 use bound_model::{stand_q_all, Leg};
 use bound_sim::{Engine, Sim, SimConfig};
 use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
@@ -100,18 +103,6 @@ fn rough_tiles_carry_the_robot_at_their_height(engine: Engine) {
     assert!(sim.non_foot_contact_n() < 1e-6, "only the feet touch the tiles");
     let vertical: f64 = Leg::ALL.iter().map(|&l| sim.foot_force_world(l).z).sum();
     assert!((vertical - weight_n(&sim)).abs() < 0.03 * weight_n(&sim), "the tiles carry {vertical} N");
-}
-
-/// Each check as a test in each engine: `bullet::name` and `mujoco::name`.
-macro_rules! in_both_engines {
-    ($($name:ident),* $(,)?) => {
-        mod bullet {
-            $(#[test] fn $name() { super::$name(bound_sim::Engine::Bullet) })*
-        }
-        mod mujoco {
-            $(#[test] fn $name() { super::$name(bound_sim::Engine::Mujoco) })*
-        }
-    };
 }
 
 in_both_engines!(

@@ -13,6 +13,10 @@ use bound_sim::Engine;
 use bound_types::bound::{SimControl, UserCommand};
 use serde::Serialize;
 
+/// A real A1 as far as sourced (config/experiment/a1.toml): the suite's "a1" cells, and the
+/// experiments' `--conditions a1`.
+pub const A1_CONDITIONS: &str = include_str!("../../config/experiment/a1.toml");
+
 /// A cell holds its speed within this fraction of the command (the 10 %).
 pub const SPEED_TOLERANCE: f64 = 0.10;
 /// ... and never tighter than this, m/s (a command of 0 m/s).
@@ -193,8 +197,8 @@ pub fn cells(draw: u32) -> Vec<Cell> {
             let name = format!("motor torque x{scale}, {v} m/s");
             add("motor", name, v, 0.0, Command::Ramp, Disturbance::Config(c));
         }
-        let a1 = include_str!("../../config/experiment/a1.toml").to_string();
-        add("a1", format!("A1 conditions at {v} m/s"), v, 0.0, Command::Ramp, Disturbance::Config(a1));
+        let a1 = Disturbance::Config(A1_CONDITIONS.to_string());
+        add("a1", format!("A1 conditions at {v} m/s"), v, 0.0, Command::Ramp, a1);
     }
     for (name, impulse_ns) in [("forward", [20.0, 0.0]), ("sideways", [0.0, 20.0])] {
         let p = Disturbance::Push { impulse_ns };
@@ -361,21 +365,30 @@ impl Summary {
         md.push_str("\n|---|---|");
         md.push_str(&"---|".repeat(self.engines.len()));
         md.push('\n');
+        for (name, draw) in self.rows() {
+            md.push_str(&format!("| {name} | {draw} |"));
+            for e in &self.engines {
+                md.push_str(&format!(" {} |", self.result(name, draw, e).map_or("-".into(), cell_text)));
+            }
+            md.push('\n');
+        }
+        md
+    }
+
+    /// Each cell and draw once, in run order: a row of the table and of the grid.
+    pub fn rows(&self) -> Vec<(&str, u32)> {
         let mut rows: Vec<(&str, u32)> = Vec::new();
         for c in &self.cells {
             if !rows.contains(&(c.name.as_str(), c.draw)) {
                 rows.push((c.name.as_str(), c.draw));
             }
         }
-        for (name, draw) in rows {
-            md.push_str(&format!("| {name} | {draw} |"));
-            for e in &self.engines {
-                let cell = self.cells.iter().find(|c| c.name == name && c.draw == draw && &c.engine == e);
-                md.push_str(&format!(" {} |", cell.map_or("-".into(), cell_text)));
-            }
-            md.push('\n');
-        }
-        md
+        rows
+    }
+
+    /// The result of cell `name`, draw `draw`, in `engine`.
+    pub fn result(&self, name: &str, draw: u32, engine: &str) -> Option<&CellResult> {
+        self.cells.iter().find(|c| c.name == name && c.draw == draw && c.engine == engine)
     }
 }
 
