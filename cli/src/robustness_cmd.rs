@@ -50,7 +50,8 @@ fn conditions_name(c: Conditions) -> &'static str {
 pub fn run(args: RobustnessArgs) -> Result<()> {
     let base = conditions_config(args.conditions, args.config.as_deref())?;
     let engines = args.engine.engines();
-    let known: Vec<&str> = robustness::cells(0).iter().map(|c| c.group).collect();
+    let planner = bound_planner::PlannerConfig::from_config(&base)?;
+    let known: Vec<&str> = robustness::cells(0, &planner).iter().map(|c| c.group).collect();
     if let Some(g) = args.groups.iter().find(|g| !known.contains(&g.as_str())) {
         bail!("--groups: '{g}' is not a group of the suite; the groups are {}", dedup(&known).join(", "));
     }
@@ -58,8 +59,9 @@ pub fn run(args: RobustnessArgs) -> Result<()> {
         (args.groups.is_empty() || args.groups.iter().any(|g| g == c.group))
             && args.only.as_ref().is_none_or(|t| c.name.contains(t.as_str()))
     };
-    let cells: Vec<(robustness::Cell, u32)> =
-        (0..args.draws).flat_map(|d| robustness::cells(d).into_iter().filter(chosen).map(move |c| (c, d))).collect();
+    let cells: Vec<(robustness::Cell, u32)> = (0..args.draws)
+        .flat_map(|d| robustness::cells(d, &planner).into_iter().filter(chosen).map(move |c| (c, d)))
+        .collect();
     if cells.is_empty() {
         bail!("no cell matches --groups and --only");
     }

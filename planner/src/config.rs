@@ -112,6 +112,12 @@ pub struct PlannerConfig {
     pub max_lateral_speed_mps: f64,
     pub max_yaw_rate_radps: f64,
     pub body_height_range_m: [f64; 2],
+    /// Command shaping ([`crate::command_shaping`]): the shaped forward speed's largest
+    /// acceleration, m/s², and jerk, m/s³; the shaped yaw rate's, rad/s² and rad/s³.
+    pub command_accel_mps2: f64,
+    pub command_jerk_mps3: f64,
+    pub command_yaw_accel_radps2: f64,
+    pub command_yaw_jerk_radps3: f64,
     pub period_s: f64,
     pub duty: f64,
     /// The rear pair's stance fraction (the front's: `duty`).
@@ -315,6 +321,11 @@ impl PlannerConfig {
                 "[planner.falling_torque] slip_speed_trim_max_mps must be >= 0 and slip_z0_per_mps a finite number",
             ));
         }
+        let shaping =
+            [p.command_accel_mps2, p.command_jerk_mps3, p.command_yaw_accel_radps2, p.command_yaw_jerk_radps3];
+        if !shaping.iter().all(|x| x.is_finite() && *x > 0.0) {
+            return Err(bad("command_accel_mps2, command_jerk_mps3, command_yaw_accel_radps2 and command_yaw_jerk_radps3 must be finite and > 0"));
+        }
         if p.mu <= 0.0 || p.rate_hz <= 0.0 {
             return Err(bad("mu and rate_hz must be > 0"));
         }
@@ -416,6 +427,22 @@ impl PlannerConfig {
             Ok(())
         } else {
             Err(SpeedOutOfRange { v_mps, max_mps: self.max_speed_mps })
+        }
+    }
+
+    /// How fast the shaped forward speed may change.
+    pub fn speed_shaping(&self) -> crate::command_shaping::ShapeLimits {
+        crate::command_shaping::ShapeLimits {
+            accel_per_s: self.command_accel_mps2,
+            jerk_per_s2: self.command_jerk_mps3,
+        }
+    }
+
+    /// How fast the shaped yaw rate may change.
+    pub fn yaw_shaping(&self) -> crate::command_shaping::ShapeLimits {
+        crate::command_shaping::ShapeLimits {
+            accel_per_s: self.command_yaw_accel_radps2,
+            jerk_per_s2: self.command_yaw_jerk_radps3,
         }
     }
 

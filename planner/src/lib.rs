@@ -12,6 +12,7 @@
 
 pub mod clock;
 pub mod command_gate;
+pub mod command_shaping;
 pub mod config;
 pub mod deadman;
 pub mod gait;

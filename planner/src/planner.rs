@@ -1,5 +1,6 @@
 //! The planner's step: `(state estimate, user command) -> leg plan`.
 
+use crate::command_shaping::Shaper;
 use crate::config::{InertiaSource, PitchReference, PlannerConfig, StanceGains};
 use crate::gait::{self, Gait, LegPhase};
 use crate::hip_rise::HipRise;
@@ -98,6 +99,35 @@ fn governor_limits(cfg: &PlannerConfig, robot: &Robot) -> GovernorLimits {
     }
 }
 
+/// A pair's touchdown as it happened, world frame: the templates take it along the
+/// heading of the moment ([`TouchdownState::along_heading`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct TouchdownState {
+    hip_m: Vector3<f64>,
+    hip_v_mps: Vector3<f64>,
+    /// The pair's feet, their mean.
+    foot_m: Vector3<f64>,
+}
+
+impl TouchdownState {
+    /// The template's touchdown: positions and velocity along the heading `to_heading`
+    /// (world to heading frame) looks along.
+    fn along_heading(&self, to_heading: &Rotation3<f64>) -> Touchdown {
+        Touchdown {
+            hip_x_m: (to_heading * self.hip_m).x,
+            hip_vx_mps: (to_heading * self.hip_v_mps).x,
+            foot_x_m: (to_heading * self.foot_m).x,
+        }
+    }
+}
+
+/// How the robot turns: the heading of its path now (the commanded yaw, about world z) and
+/// the shaped yaw rate command, rad/s.
+struct Turn {
+    heading: Rotation3<f64>,
+    yaw_rate_radps: f64,
+}
+
 /// The planner's memory between steps.
 pub struct Planner {
     cfg: PlannerConfig,
@@ -106,7 +136,7 @@ pub struct Planner {
     gravity: f64,
     bound_start_utime: Option<i64>,
     prev_stance: [bool; 4],
-    touchdown: [Option<Touchdown>; 2],
+    touchdown: [Option<TouchdownState>; 2],
     front_touchdown_t: f64,
     /// When each pair last touched down (estimate clock), s.
     touchdown_t: [f64; 2],
@@ -125,6 +155,10 @@ pub struct Planner {
     /// The hip templates' rise with the pitch mean (`[planner] hip_height_with_pitch`).
     hip_rise: HipRise,
     f_prev: [Vector3<f64>; 4],
+    /// The forward speed and yaw rate the templates follow: the operator's, shaped
+    /// ([`crate::command_shaping`]).
+    vx_shaped: Shaper,
+    yaw_rate_shaped: Shaper,
     yaw_des: Option<f64>,
     last_utime: Option<i64>,
     last_tick: Option<i64>,
@@ -207,6 +241,8 @@ struct BodyTarget {
     p_com: Vector3<f64>,
     v_com: Vector3<f64>,
     rot: UnitQuaternion<f64>,
+    /// The trunk's desired angular velocity, world frame, rad/s: the commanded turn about z.
+    w_world_radps: Vector3<f64>,
     /// How the hips' targets follow from the CoM's.
     attach: Attachment,
     kp_pos: [f64; 3],
@@ -243,6 +279,8 @@ impl Planner {
             governor,
             hip_rise,
             f_prev: [Vector3::zeros(); 4],
+            vx_shaped: Shaper::default(),
+            yaw_rate_shaped: Shaper::default(),
             yaw_des: None,
             last_utime: None,
             last_tick: None,
@@ -274,6 +312,8 @@ impl Planner {
         self.speed_trim.reset();
         self.governor.reset();
         self.f_prev = [Vector3::zeros(); 4];
+        self.vx_shaped.reset(0.0);
+        self.yaw_rate_shaped.reset(0.0);
         self.yaw_des = None;
         self.last_utime = None;
         self.last_tick = None;
@@ -349,15 +389,30 @@ impl Planner {
         let feet: [Vector3<f64>; 4] = est.p_foot_world_m.map(|f| v3(&f));
         let (_, _, yaw) = rot.euler_angles();
         let yaw_des = *self.yaw_des.get_or_insert(yaw);
-        self.yaw_des = Some(yaw_des + f64::from(cmd.yaw_rate_radps) * dt);
+        let yaw_rate = self.yaw_rate_shaped.step(f64::from(cmd.yaw_rate_radps), dt, &self.cfg.yaw_shaping());
+        self.yaw_des = Some(yaw_des + yaw_rate * dt);
+        plan.yaw_rate_shaped_radps = yaw_rate as f32;
         let template = Template::from_id(cmd.template_id).unwrap_or(Template::Slip);
         plan.template_id = template.id();
         let swing_height_m = self.cfg.swing_height_for(template);
 
         let bounding = cmd.mode == UserCommand::MODE_BOUND;
-        let mut vx_cmd = f64::from(cmd.vx_mps).clamp(-self.cfg.max_speed_mps, self.cfg.max_speed_mps);
+        let forward_mps = v_com.x * yaw.cos() + v_com.y * yaw.sin();
+        let vx_cmd_max = self.cfg.max_speed_mps;
+        let vx_asked = f64::from(cmd.vx_mps).clamp(-vx_cmd_max, vx_cmd_max);
+        let mut vx_cmd = if bounding {
+            if self.bound_start_utime.is_none() {
+                // A bound begins from the speed the robot has (rest, or a run a restarted
+                // planner takes over), never with a jump to the command.
+                self.vx_shaped.reset(forward_mps.clamp(-vx_cmd_max, vx_cmd_max));
+            }
+            let shaped = self.vx_shaped.step(vx_asked, dt, &self.cfg.speed_shaping());
+            plan.vx_shaped_mps = shaped as f32;
+            shaped
+        } else {
+            0.0
+        };
         let (scheduled, phases): ([LegPhase; 4], [LegPhase; 4]) = if bounding {
-            let forward_mps = v_com.x * yaw.cos() + v_com.y * yaw.sin();
             self.gait.follow_template(&self.cfg, template);
             self.gait.follow_speed(forward_mps, self.bound_start_utime.map(|_| dt));
             self.hip_rise.update(&self.cfg, &self.robot, &self.gait, template);
@@ -402,8 +457,8 @@ impl Planner {
             if now && !before {
                 let hip = self.pair_hip_world(&p, &r, pair);
                 let hip_v = v + w.cross(&(hip - p));
-                let foot_x = pair.iter().map(|&i| feet[i].x).sum::<f64>() / 2.0;
-                self.touchdown[pi] = Some(Touchdown { hip_x_m: hip.x, hip_vx_mps: hip_v.x, foot_x_m: foot_x });
+                let foot_m = pair.iter().map(|&i| feet[i]).sum::<Vector3<f64>>() / 2.0;
+                self.touchdown[pi] = Some(TouchdownState { hip_m: hip, hip_v_mps: hip_v, foot_m });
                 self.touchdown_t[pi] = t_now;
                 if pi == 0 {
                     self.front_touchdown_t = t_now;
@@ -420,10 +475,13 @@ impl Planner {
         self.prev_stance = stance;
 
         // The body target.
+        // The path's heading is the commanded yaw, not the trunk's: the trunk yaws a little
+        // each stride, and a frame that swung with it would shake every target with it.
+        let turn = Turn { heading: Rotation3::from_axis_angle(&Vector3::z_axis(), yaw_des), yaw_rate_radps: yaw_rate };
         let target = if !bounding {
-            self.standing_target(cmd, &feet, &stance, yaw_des, &r, &w)
+            self.standing_target(cmd, &feet, &stance, yaw_des, yaw_rate, &r, &w)
         } else {
-            self.bounding_target(template, &phases, &p, &r, &w, &com, &v_com, &v_cmd_world, yaw_des, t_now)
+            self.bounding_target(template, &phases, &p, &r, &w, &com, &v_com, &v_cmd_world, &turn, yaw_des, t_now)
         };
 
         // Forces.
@@ -499,7 +557,7 @@ impl Planner {
                 // and the foot would land moving at the trunk's speed.
                 Some(end) => end,
                 None => {
-                    let mut at = self.foothold(leg, phases[i].phase, &p, &r, yaw, &v_com, &v_cmd_world, speed);
+                    let mut at = self.foothold(leg, phases[i].phase, &p, &r, &turn, &v_com, &v_cmd_world, speed);
                     at.z -= swing::touchdown_depth_m(&self.cfg, template, speed);
                     at
                 }
@@ -575,6 +633,7 @@ impl Planner {
         feet: &[Vector3<f64>; 4],
         stance: &[bool; 4],
         yaw_des: f64,
+        yaw_rate_radps: f64,
         r: &Rotation3<f64>,
         w: &Vector3<f64>,
     ) -> Option<BodyTarget> {
@@ -595,6 +654,7 @@ impl Planner {
             p_com: Vector3::new(centre.x, centre.y, ground_z + hip_height_m - hips_z_body + self.model.com_body_m.z),
             v_com: Vector3::zeros(),
             rot: UnitQuaternion::from_euler_angles(0.0, 0.0, yaw_des),
+            w_world_radps: Vector3::new(0.0, 0.0, yaw_rate_radps),
             attach: Attachment::Turning { r: *r, w_world: *w },
             kp_pos: c.kp_pos_stand,
             kd_pos: c.kd_pos_stand,
@@ -615,6 +675,7 @@ impl Planner {
         com: &Vector3<f64>,
         v_com: &Vector3<f64>,
         v_cmd: &Vector3<f64>,
+        turn: &Turn,
         yaw_des: f64,
         t_now: f64,
     ) -> Option<BodyTarget> {
@@ -623,17 +684,25 @@ impl Planner {
         let leg_phase = pair.iter().map(|&i| phases[i]).find(|l| l.stance).expect("a stance leg");
         let t_s = leg_phase.phase * self.gait.stance_s(pi);
         let hip_now = self.pair_hip_world(p, r, pair);
-        let td =
-            self.touchdown[pi].unwrap_or(Touchdown { hip_x_m: hip_now.x, hip_vx_mps: v_com.x, foot_x_m: hip_now.x });
+        // The templates run along the heading: forward (x) and left (y) of the commanded
+        // yaw, so a robot that turns is driven along its path, not along world x.
+        let to_heading = turn.heading.inverse();
+        let (hip_h, v_com_h, v_cmd_h, com_h) =
+            (to_heading * hip_now, to_heading * v_com, to_heading * v_cmd, to_heading * com);
+        let td = match &self.touchdown[pi] {
+            Some(td) => td.along_heading(&to_heading),
+            None => Touchdown { hip_x_m: hip_h.x, hip_vx_mps: v_com_h.x, foot_x_m: hip_h.x },
+        };
         let c = &self.cfg;
         let since_touchdown_s =
             if self.touchdown[pi].is_some() { (t_now - self.touchdown_t[pi]).max(0.0) } else { t_s };
         let when = StanceTime { since_touchdown_s, scheduled_s: t_s, stance_s: self.gait.stance_s(pi) };
-        let href = templates::hip_reference(c, template, &td, when, v_cmd.x, v_com.x, hip_now.x, self.gravity);
-        let z_des_m = href.z_m + self.hip_rise.rise_m(c, template, pi, v_com.x);
-        let hip_des =
-            Vector3::new(href.x_m, hip_now.y + (v_cmd.y * t_s).clamp(-c.lateral_clamp_m, c.lateral_clamp_m), z_des_m);
-        let hip_vdes = Vector3::new(href.vx_mps, v_cmd.y, href.vz_mps);
+        let href = templates::hip_reference(c, template, &td, when, v_cmd_h.x, v_com_h.x, hip_h.x, self.gravity);
+        let z_des_m = href.z_m + self.hip_rise.rise_m(c, template, pi, v_com_h.x);
+        let lateral_m = (v_cmd_h.y * t_s).clamp(-c.lateral_clamp_m, c.lateral_clamp_m);
+        let hip_des_h = Vector3::new(href.x_m, hip_h.y + lateral_m, z_des_m);
+        let hip_vdes_h = Vector3::new(href.vx_mps, v_cmd_h.y, href.vz_mps);
+        let (hip_des, hip_vdes) = (turn.heading * hip_des_h, turn.heading * hip_vdes_h);
         let (rot, pitch_free) = match (template, c.pitch_reference) {
             (Template::Com, _) => (UnitQuaternion::from_euler_angles(0.0, 0.0, yaw_des), false),
             (_, PitchReference::Free) => (UnitQuaternion::from_euler_angles(0.0, 0.0, yaw_des), true),
@@ -644,7 +713,7 @@ impl Planner {
                     phase_shift_rad: c.pitch_phase_shift_rad,
                 };
                 let theta =
-                    templates::cosine_pitch(v_com.x, t_now - self.front_touchdown_t, self.gait.period_now_s(), shape);
+                    templates::cosine_pitch(v_com_h.x, t_now - self.front_touchdown_t, self.gait.period_now_s(), shape);
                 (UnitQuaternion::from_euler_angles(0.0, theta, yaw_des), false)
             }
         };
@@ -656,11 +725,14 @@ impl Planner {
         } else {
             Attachment::Turning { r: *r, w_world: *w }
         };
-        let (mut p_com, mut v_des) = attach.carry(&hip_des, &hip_vdes, &hip_to_com_body);
-        p_com.y = p_com.y.clamp(com.y - c.lateral_com_clamp_m, com.y + c.lateral_com_clamp_m);
+        let (p_com, v_des) = attach.carry(&hip_des, &hip_vdes, &hip_to_com_body);
+        // The clamps, too, are forward and sideways of the heading.
+        let (mut p_com_h, mut v_des_h) = (to_heading * p_com, to_heading * v_des);
+        p_com_h.y = p_com_h.y.clamp(com_h.y - c.lateral_com_clamp_m, com_h.y + c.lateral_com_clamp_m);
         let v_clamp = if com_driving { &c.com_velocity_clamp_mps } else { &c.velocity_clamp_mps };
-        v_des.x = v_des.x.clamp(v_com.x - v_clamp[0], v_com.x + v_clamp[0]);
-        v_des.y = v_des.y.clamp(v_com.y - v_clamp[1], v_com.y + v_clamp[1]);
+        v_des_h.x = v_des_h.x.clamp(v_com_h.x - v_clamp[0], v_com_h.x + v_clamp[0]);
+        v_des_h.y = v_des_h.y.clamp(v_com_h.y - v_clamp[1], v_com_h.y + v_clamp[1]);
+        let (p_com, v_des) = (turn.heading * p_com_h, turn.heading * v_des_h);
         let late = leg_phase.phase > c.late_stance_phase || com_driving && c.com_stance_gains == StanceGains::Late;
         let (kp_pos, kd_pos, mut kp_rot, mut kd_rot) = if late {
             (c.kp_pos_late, c.kd_pos_late, c.kp_rot_late, c.kd_rot_late)
@@ -671,20 +743,22 @@ impl Planner {
             kp_rot[1] = 0.0;
             kd_rot[1] = 0.0;
         }
-        let a_ff_world_mps2 = if com_driving || !c.flight_feedforward {
-            Vector3::zeros()
+        let flight_mps2 = if com_driving || !c.flight_feedforward {
+            0.0
         } else {
-            Vector3::new(
-                0.0,
-                0.0,
-                templates::flight_feedforward_mps2(self.gravity, self.gait.period_now_s(), self.gait.stance_s(pi)),
-            )
+            templates::flight_feedforward_mps2(self.gravity, self.gait.period_now_s(), self.gait.stance_s(pi))
         };
+        // A turn's centripetal acceleration, v ω toward the inside, given rather than left
+        // for the velocity error to build up; a stance gives it for the flights as well.
+        let centripetal_mps2 =
+            v_cmd_h.x * turn.yaw_rate_radps * templates::stance_share(self.gait.period_now_s(), self.gait.stance_s(pi));
+        let a_ff_world_mps2 = turn.heading * Vector3::new(0.0, centripetal_mps2, flight_mps2);
         Some(BodyTarget {
             pitch_free,
             p_com,
             v_com: v_des,
             rot,
+            w_world_radps: Vector3::new(0.0, 0.0, turn.yaw_rate_radps),
             attach,
             kp_pos,
             kd_pos,
@@ -707,8 +781,8 @@ impl Planner {
         // Rotation error log(R_d Rᵀ), world frame; the gains act in body axes.
         let err = (t.rot * rot.inverse()).scaled_axis();
         let err_body = rot.inverse() * err;
-        let w_body = rot.inverse() * w;
-        let alpha_body = mul3(&t.kp_rot, &err_body) - mul3(&t.kd_rot, &w_body);
+        let w_err_body = rot.inverse() * (t.w_world_radps - w);
+        let alpha_body = mul3(&t.kp_rot, &err_body) + mul3(&t.kd_rot, &w_err_body);
         (clamp3(a, &self.cfg.acc_limit_lin), clamp3(rot * alpha_body, &self.cfg.acc_limit_ang))
     }
 
@@ -759,7 +833,7 @@ impl Planner {
         swing_phase: f64,
         p: &Vector3<f64>,
         r: &Rotation3<f64>,
-        yaw: f64,
+        turn: &Turn,
         v: &Vector3<f64>,
         v_des: &Vector3<f64>,
         speed: f64,
@@ -767,16 +841,29 @@ impl Planner {
         let i = leg.index();
         let c = &self.cfg;
         let hip = p + r * self.model.hips_body_m[i];
-        let heading = Rotation3::from_axis_angle(&Vector3::z_axis(), yaw);
-        let nominal = heading * (self.model.feet_body_m[i] - self.model.hips_body_m[i]);
         let kx = if leg.is_front() { c.raibert_kx_front } else { c.raibert_kx_rear };
         let pair = gait::pair_of(i);
         let (tsw, tst) = (self.gait.swing_s(pair), self.gait.stance_s(pair));
-        let step = Vector3::new(
-            swing::raibert_step(v.x, v_des.x, swing_phase, tsw, tst, kx),
-            swing::raibert_step(v.y, v_des.y, swing_phase, tsw, tst, c.raibert_ky),
-            0.0,
-        );
+        // The step is planned in the heading the robot will have at touchdown: turning at the
+        // commanded yaw rate for the rest of the swing, it carries its velocity and command
+        // round with it.
+        let turned = Rotation3::from_axis_angle(&Vector3::z_axis(), turn.yaw_rate_radps * (1.0 - swing_phase) * tsw);
+        let heading = turned * turn.heading;
+        let (v_h, v_des_h) = (turn.heading.inverse() * v, turn.heading.inverse() * v_des);
+        let nominal = heading * (self.model.feet_body_m[i] - self.model.hips_body_m[i]);
+        let step = heading
+            * Vector3::new(
+                swing::raibert_step(v_h.x, v_des_h.x, swing_phase, tsw, tst, kx),
+                swing::raibert_step(v_h.y, v_des_h.y, swing_phase, tsw, tst, c.raibert_ky),
+                0.0,
+            );
+        // Turning, the stance forces must also pull the body round (v ω toward the inside): the
+        // foot goes that much outward, h v ω / g, for their line to pass through the hip and
+        // leave no roll moment about it (as the trunk would lean into the turn).
+        let centripetal_mps2 = v_h.x * turn.yaw_rate_radps;
+        let step = step
+            + heading
+                * Vector3::new(0.0, -(hip.z - self.model.foot_radius_m[i]) * centripetal_mps2 / self.gravity, 0.0);
         let (forward, toward_centre) = swing::high_speed_offsets(c, speed, leg.is_front());
         let side = if leg.is_right() { 1.0 } else { -1.0 };
         let extra = heading * Vector3::new(forward, side * toward_centre, 0.0);

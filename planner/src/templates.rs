@@ -107,7 +107,13 @@ pub fn liftoff_hip_height_m(cfg: &PlannerConfig, template: Template, v_mps: f64,
 /// makes up the difference from a height error, (T / (2 T_st) - 1) g / kp_z: 3.5 cm at the
 /// authors' gait and kp_z 70, more when the stance shortens with speed (gait.rs).
 pub fn flight_feedforward_mps2(g_mps2: f64, period_s: f64, stance_s: f64) -> f64 {
-    g_mps2 * (period_s / (2.0 * stance_s) - 1.0).max(0.0)
+    g_mps2 * (stance_share(period_s, stance_s) - 1.0).max(0.0)
+}
+
+/// How much more than the stride's mean a pair's stance must push in a bound, where each
+/// pair stands `stance_s` of a `period_s` stride: T / (2 T_st) (1 with no flights).
+pub fn stance_share(period_s: f64, stance_s: f64) -> f64 {
+    (period_s / (2.0 * stance_s)).max(1.0)
 }
 
 /// Where a stance pair is in time.

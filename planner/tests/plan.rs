@@ -1,6 +1,6 @@
 //! The planner's step on synthetic estimates: standing, bounding, bad input.
 
-use bound_planner::Planner;
+use bound_planner::{Planner, PlannerConfig};
 use bound_types::bound::{LegPlan, StateEstimate, UserCommand};
 use nalgebra::Vector3;
 
@@ -29,6 +29,10 @@ fn estimate_on_schedule(planner: &Planner, tick: i64, height: f64, vx: f64) -> S
     }
     e
 }
+
+/// Command shaping out of the way (limits no step of a test reaches), for the tests of what
+/// follows it.
+const UNSHAPED: &str = "[planner]\ncommand_accel_mps2 = 1e6\ncommand_jerk_mps3 = 1e6\n";
 
 /// A planner with `toml` laid over the defaults.
 fn planner_with(toml: &str) -> Planner {
@@ -235,20 +239,26 @@ fn a_jump_in_the_estimates_restarts_the_gait() {
 #[test]
 fn com_driving_has_its_own_velocity_clamp() {
     let forward_force = |template_id: i8, com_clamp_x: f64| {
-        let cfg = bound_planner::PlannerConfig {
+        let cfg = PlannerConfig {
             com_velocity_clamp_mps: [com_clamp_x, 0.2],
-            ..bound_planner::PlannerConfig::defaults()
+            command_accel_mps2: 1e6,
+            command_jerk_mps3: 1e6,
+            ..PlannerConfig::defaults()
         };
         let mut planner = Planner::new(cfg, &bound_model::Robot::a1());
         let h = stand_height(&planner);
         let cmd = UserCommand { mode: UserCommand::MODE_BOUND, template_id, vx_mps: 2.0, ..Default::default() };
-        // The first tick of front stance, the robot still.
-        let mut e = estimate(&planner, 0, h, 0.0);
-        let sched = planner.gait().at(0.0);
-        for i in 0..4 {
-            e.contact[i] = if sched[i].stance { 1.0 } else { 0.0 };
+        // The second tick of front stance (the first has no time step to move the shaped
+        // command in), the robot still.
+        let mut plan = LegPlan::default();
+        for tick in [0, 2] {
+            let mut e = estimate(&planner, tick, h, 0.0);
+            let sched = planner.gait().at(tick as f64 * 1e-3);
+            for i in 0..4 {
+                e.contact[i] = if sched[i].stance { 1.0 } else { 0.0 };
+            }
+            plan = planner.step(&e, &cmd);
         }
-        let plan = planner.step(&e, &cmd);
         assert!(plan.stance[0] && !plan.stance[2], "front stance");
         net_force(&plan).x
     };
@@ -462,19 +472,29 @@ fn the_speed_loop_gives_a_lagging_robot_more_than_its_command_but_not_com_drivin
     // A robot held at 1.5 m/s against a 2 m/s command for 2 s: with the loop on, the
     // templates' hip velocity target grows past the command; CoM driving's stays.
     let hip_speed_target = |toml: &str, template: i8| {
-        let mut planner = planner_with(toml);
+        let mut planner = planner_with(&format!("{UNSHAPED}{}", toml.trim_start_matches("[planner]\n")));
         let cmd =
             UserCommand { mode: UserCommand::MODE_BOUND, template_id: template, vx_mps: 2.0, ..Default::default() };
         let mut last = 0.0;
-        for k in 0..1000 {
+        // One standing tick first, so that the bound's first tick has a time step and the
+        // (unshaped) command is 2 m/s throughout.
+        planner.step(&estimate(&planner, 0, 0.28, 1.5), &UserCommand::default());
+        for k in 1..1001 {
             let tick = 2 * k;
             let e = estimate_on_schedule(&planner, tick, 0.28, 1.5);
             let plan = planner.step(&e, &cmd);
+            assert_eq!(plan.vx_shaped_mps, 2.0);
             if let Some(i) = (0..4).find(|&i| plan.stance[i]) {
                 last = f64::from(plan.v_hip_des_world_mps[i][0]);
-                // LEG_PLAN says what the loop added: the stance hips run at command + trim.
-                let given = 2.0 + f64::from(plan.vx_trim_mps);
-                assert!((last - given).abs() < 1e-3, "hip {last} m/s against 2 + trim {}", plan.vx_trim_mps);
+                // LEG_PLAN says what the loop added: the stance hips run at the (shaped)
+                // command + trim.
+                let given = f64::from(plan.vx_shaped_mps) + f64::from(plan.vx_trim_mps);
+                assert!(
+                    (last - given).abs() < 1e-3,
+                    "hip {last} m/s against {} + trim {}",
+                    plan.vx_shaped_mps,
+                    plan.vx_trim_mps
+                );
             }
         }
         last
@@ -531,7 +551,7 @@ fn stance_joints_at_their_limit_hold_the_speed_down_and_slow_ones_do_not() {
     // on for LIP, lowers the speed the templates are given when the stance joints pass the
     // URDF's 21 rad/s, and says so in LEG_PLAN; under it, or off, the command passes.
     let run = |toml: &str, dq: f32| {
-        let mut planner = planner_with(&format!("[planner]\nspeed_trim_gain_per_s = 0.0\n{toml}"));
+        let mut planner = planner_with(&format!("{UNSHAPED}speed_trim_gain_per_s = 0.0\n{toml}"));
         let cmd = UserCommand {
             mode: UserCommand::MODE_BOUND,
             template_id: UserCommand::TEMPLATE_LIP,
@@ -605,4 +625,108 @@ fn swings_end_the_set_depth_below_the_expected_ground() {
             assert!((g[0] - d[0]).abs() < 1e-5 && (g[1] - d[1]).abs() < 1e-5, "end {g:?} against {d:?}");
         }
     }
+}
+
+/// A full-stick step at the start of a bound (0 to 3 m/s, and a 1 rad/s turn): the templates
+/// are given the command within `[planner] command_accel_mps2` / `command_jerk_mps3` (and the
+/// yaw pair), LEG_PLAN says what they were given, and the shaped command reaches the stick's
+/// in the time the limits allow.
+#[test]
+fn a_command_step_reaches_the_templates_within_the_shaping_limits() {
+    let mut planner = planner_with("");
+    let cfg = PlannerConfig::defaults();
+    let (speed, yaw) = (cfg.speed_shaping(), cfg.yaw_shaping());
+    let cmd = UserCommand {
+        mode: UserCommand::MODE_BOUND,
+        template_id: UserCommand::TEMPLATE_SLIP,
+        vx_mps: 3.0,
+        yaw_rate_radps: 1.0,
+        ..Default::default()
+    };
+    let settle_s = speed.settle_s(3.0).max(yaw.settle_s(1.0));
+    let ticks = ((settle_s + 0.1) / 0.002) as i64;
+    let (mut prev, mut prev_rate) = ((0.0f64, 0.0f64), (0.0f64, 0.0f64));
+    for k in 0..ticks {
+        let plan = planner.step(&estimate_on_schedule(&planner, 2 * k, 0.28, 0.0), &cmd);
+        let now = (f64::from(plan.vx_shaped_mps), f64::from(plan.yaw_rate_shaped_radps));
+        let rate = ((now.0 - prev.0) / 0.002, (now.1 - prev.1) / 0.002);
+        // f32 in LEG_PLAN: a little slack on the derivatives.
+        assert!(rate.0.abs() <= speed.accel_per_s * 1.01 + 1e-3, "tick {k}: {} m/s²", rate.0);
+        assert!(rate.1.abs() <= yaw.accel_per_s * 1.01 + 1e-3, "tick {k}: {} rad/s²", rate.1);
+        if k > 1 {
+            assert!((rate.0 - prev_rate.0).abs() / 0.002 <= speed.jerk_per_s2 * 1.05 + 0.5, "tick {k}: jerk");
+        }
+        assert!(now.0 <= 3.0 && now.1 <= 1.0, "no overshoot: {now:?}");
+        (prev, prev_rate) = (now, rate);
+    }
+    assert_eq!(prev, (3.0, 1.0), "on the command after {settle_s} s");
+}
+
+/// A planner restarted under a robot already running takes over at the robot's speed, not
+/// from rest: its first shaped command is the measured forward speed.
+#[test]
+fn a_bound_begins_from_the_speed_the_robot_has() {
+    let mut planner = planner_with("");
+    let cmd = UserCommand { mode: UserCommand::MODE_BOUND, vx_mps: 3.0, ..Default::default() };
+    let first = planner.step(&estimate_on_schedule(&planner, 0, 0.28, 2.5), &cmd);
+    assert_eq!(first.vx_shaped_mps, 2.5);
+    let next = planner.step(&estimate_on_schedule(&planner, 2, 0.28, 2.5), &cmd);
+    assert!(next.vx_shaped_mps > 2.5 && next.vx_shaped_mps < 2.5 + 0.01, "{}", next.vx_shaped_mps);
+}
+
+/// Turning left at 2 m/s and 1 rad/s (the shaped command settled): the stance pulls the body
+/// toward the inside of the turn with the centripetal force, m v ω or more (a stance carries
+/// the flights too), and the swing feet land outward of where they land running straight.
+#[test]
+fn a_turn_at_speed_pulls_the_body_inward_and_steps_outward() {
+    let run = |yaw_rate_radps: f32| {
+        let mut planner = planner_with("");
+        let cmd = UserCommand {
+            mode: UserCommand::MODE_BOUND,
+            template_id: UserCommand::TEMPLATE_SLIP,
+            vx_mps: 2.0,
+            yaw_rate_radps,
+            ..Default::default()
+        };
+        // The robot runs at 2 m/s (so that the shaped speed starts there) along the heading
+        // the planner commands, on the arc it turns: its trunk and feet turned with it.
+        let (mut yaw, mut p) = (0.0f64, Vector3::new(0.0, 0.0, 0.28));
+        let (mut force_y, mut foot_y) = (vec![], vec![]);
+        for k in 0..1500 {
+            let heading = nalgebra::Rotation3::from_axis_angle(&Vector3::z_axis(), yaw);
+            let mut e = estimate_on_schedule(&planner, 2 * k, 0.28, 2.0);
+            let q = nalgebra::UnitQuaternion::from_rotation_matrix(&heading);
+            e.quat = [q.w as f32, q.i as f32, q.j as f32, q.k as f32];
+            e.p_world_m = [p.x as f32, p.y as f32, p.z as f32];
+            let v = heading * Vector3::new(2.0, 0.0, 0.0);
+            e.v_world_mps = [v.x as f32, v.y as f32, 0.0];
+            for i in 0..4 {
+                let f = p + heading * planner.model().feet_body_m[i];
+                e.p_foot_world_m[i] = [f.x as f32, f.y as f32, 0.0];
+            }
+            let plan = planner.step(&e, &cmd);
+            yaw += f64::from(plan.yaw_rate_shaped_radps) * 0.002;
+            p += v * 0.002;
+            if k < 1000 {
+                continue;
+            }
+            assert!((plan.yaw_rate_shaped_radps - yaw_rate_radps).abs() < 1e-6, "shaped yaw rate settled");
+            // Left of the heading: the force, and the front left foot's foothold from the trunk.
+            if plan.stance.iter().any(|&s| s) {
+                force_y.push((heading.inverse() * net_force(&plan)).y);
+            }
+            if !plan.stance[1] {
+                let end = plan.swing_end_world_m[1];
+                let from_trunk = Vector3::new(f64::from(end[0]), f64::from(end[1]), 0.0) - Vector3::new(p.x, p.y, 0.0);
+                foot_y.push((heading.inverse() * from_trunk).y);
+            }
+        }
+        let mean = |v: &[f64]| v.iter().sum::<f64>() / v.len() as f64;
+        (mean(&force_y), mean(&foot_y))
+    };
+    let (straight_fy, straight_foot_y) = run(0.0);
+    let (turning_fy, turning_foot_y) = run(1.0);
+    let m = bound_model::Robot::a1().total_mass_kg();
+    assert!(turning_fy - straight_fy > m * 2.0 * 1.0 * 0.9, "{turning_fy} N against {straight_fy} N straight");
+    assert!(turning_foot_y < straight_foot_y - 0.02, "foothold y {turning_foot_y} against {straight_foot_y}");
 }

@@ -9,6 +9,8 @@
 
 use crate::evaluation::quantile;
 use crate::{CommandStep, Metrics, Scenario, Stack};
+use bound_planner::command_shaping::Shaper;
+use bound_planner::PlannerConfig;
 use bound_sim::Engine;
 use bound_types::bound::{SimControl, UserCommand};
 use serde::Serialize;
@@ -30,6 +32,10 @@ const HOLD_S: f64 = 5.0;
 const MEASURE_S: f64 = 3.0;
 /// Bounding in place before a step from rest, s.
 const IN_PLACE_S: f64 = 2.0;
+/// Longer than any shaped command takes to reach its target, s (a bound on the search).
+const MAX_SHAPING_LAG_S: f64 = 30.0;
+/// The time step of the terrain placement's look-ahead, s.
+const TERRAIN_DT_S: f64 = 0.001;
 /// How long a push lasts, s.
 const PUSH_S: f64 = 0.1;
 /// Terrain strips: their width, and how far past the run's end they reach, m.
@@ -86,9 +92,32 @@ impl Cell {
         }
     }
 
-    /// The run's length, s from the start.
-    pub fn duration_s(&self) -> f64 {
-        STAND_S + self.final_command_at_s() + HOLD_S
+    /// The run's length, s from the start: the final command is held HOLD_S once the
+    /// planner's shaped command has reached it.
+    pub fn duration_s(&self, planner: &PlannerConfig, dt: f64) -> f64 {
+        STAND_S + self.final_command_at_s() + self.shaping_lag_s(planner, dt) + HOLD_S
+    }
+
+    /// How long after the final command the planner's shaped command reaches it, s
+    /// ([`bound_planner::command_shaping`]): its shapers stepped over the cell's commands.
+    fn shaping_lag_s(&self, planner: &PlannerConfig, dt: f64) -> f64 {
+        let sc = self.scenario(dt, 0);
+        let (speed, yaw) = (planner.speed_shaping(), planner.yaw_shaping());
+        let (mut vx, mut yaw_rate) = (Shaper::default(), Shaper::default());
+        let first = (sc.stand_s / dt).ceil() as i64;
+        let final_at_s = self.final_command_at_s();
+        let mut tick = first;
+        loop {
+            let cmd = sc.user(tick);
+            let since_s = (tick - first) as f64 * dt;
+            let (vx_cmd, yaw_cmd) = (f64::from(cmd.vx_mps), f64::from(cmd.yaw_rate_radps));
+            let vx_on = vx.step(vx_cmd, dt, &speed) == vx_cmd;
+            let on = yaw_rate.step(yaw_cmd, dt, &yaw) == yaw_cmd && vx_on;
+            if (on && since_s >= final_at_s) || since_s > final_at_s + MAX_SHAPING_LAG_S {
+                return (since_s - final_at_s).max(0.0);
+            }
+            tick += 1;
+        }
     }
 
     fn scenario(&self, dt: f64, draw: u32) -> Scenario {
@@ -112,20 +141,28 @@ impl Cell {
         }
     }
 
-    /// Where a terrain should begin: where the robot is about to reach its speed, m.
-    fn terrain_start_m(speed_mps: f64) -> f64 {
-        (0.5 * speed_mps * speed_mps / RAMP_MPS2).max(1.0)
+    /// Where a terrain should begin: where the planner's shaped command, following the
+    /// ramp to `speed_mps`, reaches it (at least 1 m out), m.
+    fn terrain_start_m(speed_mps: f64, planner: &PlannerConfig) -> f64 {
+        let limits = planner.speed_shaping();
+        let (mut shaper, mut x_m, mut t_s) = (Shaper::default(), 0.0, 0.0);
+        while shaper.value() != speed_mps && t_s < speed_mps / RAMP_MPS2 + MAX_SHAPING_LAG_S {
+            t_s += TERRAIN_DT_S;
+            x_m += shaper.step((t_s * RAMP_MPS2).min(speed_mps), TERRAIN_DT_S, &limits) * TERRAIN_DT_S;
+        }
+        x_m.max(1.0)
     }
 
-    /// How far the run goes, m (an upper bound).
-    fn reach_m(speed_mps: f64) -> f64 {
-        speed_mps * (speed_mps / RAMP_MPS2 + HOLD_S) + STRIP_SPARE_M
+    /// How far the run goes, m (an upper bound): the terrain's start, the hold, and a spare.
+    fn reach_m(speed_mps: f64, planner: &PlannerConfig) -> f64 {
+        Cell::terrain_start_m(speed_mps, planner) + speed_mps * HOLD_S + STRIP_SPARE_M
     }
 }
 
 /// The suite's cells (the same in each engine). `draw` changes the seeds of what is random
-/// (rough tiles).
-pub fn cells(draw: u32) -> Vec<Cell> {
+/// (rough tiles); the terrain lies where a planner with `planner`'s command shaping has
+/// reached the cell's speed.
+pub fn cells(draw: u32, planner: &PlannerConfig) -> Vec<Cell> {
     let mut out = Vec::new();
     let mut add = |group, name: String, speed_mps, yaw_radps, command, disturbance| {
         out.push(Cell { group, name, speed_mps, yaw_radps, command, disturbance })
@@ -141,7 +178,7 @@ pub fn cells(draw: u32) -> Vec<Cell> {
         }
     }
     for v in [2.0, 3.0] {
-        let (start, reach) = (Cell::terrain_start_m(v), Cell::reach_m(v));
+        let (start, reach) = (Cell::terrain_start_m(v, planner), Cell::reach_m(v, planner));
         for cm in [2.0, 4.0] {
             let t = format!(
                 "[sim.terrain]\nkind = \"rough\"\nheight_m = {}\ntile_m = 0.2\nseed = {}\nstart_m = {start}\nlength_m = {}\nwidth_m = {STRIP_WIDTH_M}\n",
@@ -245,7 +282,7 @@ pub fn run_cell(
     let mut stack = Stack::from_config(&cfg, &bound_model::Robot::a1())?;
     let dt = stack.sim.config().dt_s;
     let sc = cell.scenario(dt, draw);
-    let end_s = cell.duration_s() + f64::from(draw) * dt;
+    let end_s = cell.duration_s(stack.planner.config(), dt) + f64::from(draw) * dt;
     let push_at_s = end_s - HOLD_S + 1.0;
     let mut m = Metrics::from(end_s - MEASURE_S);
     let mut pushed = false;
@@ -415,7 +452,7 @@ mod tests {
 
     #[test]
     fn every_cell_has_a_unique_name_and_a_config_the_defaults_accept() {
-        let cells = cells(0);
+        let cells = cells(0, &PlannerConfig::defaults());
         let mut names: Vec<&str> = cells.iter().map(|c| c.name.as_str()).collect();
         names.sort();
         names.dedup();
@@ -434,7 +471,7 @@ mod tests {
 
     #[test]
     fn a_step_from_rest_bounds_in_place_then_jumps() {
-        let c = cells(0).into_iter().find(|c| c.name == "step 0 -> 3 m/s").unwrap();
+        let c = cells(0, &PlannerConfig::defaults()).into_iter().find(|c| c.name == "step 0 -> 3 m/s").unwrap();
         let sc = c.scenario(0.001, 0);
         let before = sc.user(((STAND_S + IN_PLACE_S) / 0.001) as i64 - 1);
         let after = sc.user(((STAND_S + IN_PLACE_S) / 0.001) as i64 + 1);

@@ -5,21 +5,38 @@ use bound_tests::{bound, exclusive, run_ok};
 
 /// Cells bound passes today in both engines (no fall, speed within 10 %): a regression
 /// guard. A mechanism that makes more cells pass adds them here.
-const MUST_PASS: [&str; 14] = [
+const MUST_PASS: [&str; 31] = [
     "step 0 -> 2 m/s",
     "step 2 -> 0 m/s",
+    "step 0 -> 3 m/s",
+    "step 3 -> 0 m/s",
     "reversal 1 -> -1 m/s",
     "turn 0.5 rad/s at 1 m/s",
     "turn 1 rad/s at 1 m/s",
     "turn 0.5 rad/s at 2 m/s",
     "turn 1 rad/s at 2 m/s",
+    "turn 0.5 rad/s at 3 m/s",
     "rough 2 cm at 2 m/s",
+    "step 3 cm up and down at 2 m/s",
+    "payload 5 kg at x +0 m, 2 m/s",
+    "payload 3 kg at x +0.1 m, 2 m/s",
     "friction 0.4 at 2 m/s",
+    "friction 0.6 at 2 m/s",
     "friction 1 at 2 m/s",
     "motor gazebo, planned for linear, 2 m/s",
     "motor linear, planned for gazebo, 2 m/s",
     "motor torque x1.2, 2 m/s",
     "A1 conditions at 2 m/s",
+    "step 3 cm down and up at 3 m/s",
+    "payload 3 kg at x +0.1 m, 3 m/s",
+    "friction 0.6 at 3 m/s",
+    "friction 1 at 3 m/s",
+    "motor gazebo, planned for linear, 3 m/s",
+    "motor linear, planned for gazebo, 3 m/s",
+    "motor torque x1.2, 3 m/s",
+    "A1 conditions at 3 m/s",
+    "push 20 N s forward at 3 m/s",
+    "push 20 N s sideways at 3 m/s",
 ];
 
 #[test]

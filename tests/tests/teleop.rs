@@ -140,7 +140,10 @@ fn teleop_alone_stands_bounds_switches_template_stops_and_damps() {
     tmux.keys(&["2"]);
     let lip = watch(&lcm, &truths, 4.0);
     tmux.keys(&["0"]);
-    let slowing = watch(&lcm, &truths, 3.0);
+    // The planner brings the speed down within its command shaping limits: watched for as
+    // long as that takes from 2 m/s, and a stride-averaged second more.
+    let stop_s = bound_planner::PlannerConfig::defaults().speed_shaping().settle_s(2.0);
+    let slowing = watch(&lcm, &truths, stop_s + 1.0);
     tmux.keys(&["s"]);
     let _stood = watch(&lcm, &truths, 2.0);
     tmux.keys(&["Space"]);
