@@ -6,6 +6,7 @@
 use anyhow::{Context, Result};
 use bound_model::{Leg, Robot};
 use bound_stack::evaluation::{read_gait, GaitFrame};
+use bound_stack::ground_profile::GroundProfile;
 use bound_stack::motion::MotionSource;
 use nalgebra::Vector3;
 use plotters::prelude::*;
@@ -31,13 +32,21 @@ pub fn write(log: &Path, source: MotionSource, path: &Path) -> Result<usize> {
     let frames = read_gait(log, source, WINDOW_S, FRAME_S)?;
     anyhow::ensure!(!frames.is_empty(), "{} has no states and truths to draw", log.display());
     let robot = Robot::a1();
+    // The sim's ground, in the truth's frame: drawn under a truth's motion only (an
+    // estimate's x has an origin of its own).
+    let ground = match source {
+        MotionSource::Truth => {
+            GroundProfile::from_log(log).with_context(|| format!("cannot read {}", log.display()))?
+        }
+        MotionSource::Estimate => GroundProfile::default(),
+    };
     let delay_ms = (FRAME_S * 1e3).round() as u32;
     let root = BitMapBackend::gif(path, SIZE, delay_ms)
         .with_context(|| format!("cannot write {}", path.display()))?
         .into_drawing_area();
     for f in &frames {
         root.fill(&WHITE)?;
-        draw_frame(&root, &robot, f)?;
+        draw_frame(&root, &robot, f, &ground)?;
         root.present().with_context(|| format!("cannot write {}", path.display()))?;
     }
     Ok(frames.len())
@@ -54,6 +63,7 @@ fn draw_frame<DB: DrawingBackend>(
     root: &DrawingArea<DB, plotters::coord::Shift>,
     robot: &Robot,
     f: &GaitFrame,
+    ground: &GroundProfile,
 ) -> Result<()>
 where
     DB::ErrorType: 'static,
@@ -62,8 +72,14 @@ where
     let world = |body: Vector3<f64>| f.p_world_m + f.rotation * body;
     // Ground and its ticks.
     let grey = RGBColor(150, 150, 150);
-    root.draw(&PathElement::new(vec![(0, GROUND_PX), (SIZE.0 as i32, GROUND_PX)], grey.stroke_width(2)))?;
     let half_view_m = f64::from(SIZE.0) / 2.0 / SCALE_PX_PER_M;
+    let profile = ground.between(cx - half_view_m, cx + half_view_m);
+    let line: Vec<(i32, i32)> = if ground.is_flat() || profile.len() < 2 {
+        vec![(0, GROUND_PX), (SIZE.0 as i32, GROUND_PX)]
+    } else {
+        profile.iter().map(|g| to_px(cx, &Vector3::new(f64::from(g[0]), 0.0, f64::from(g[1])))).collect()
+    };
+    root.draw(&PathElement::new(line, grey.stroke_width(2)))?;
     let mut tick = ((cx - half_view_m) / TICK_M).floor() * TICK_M;
     while tick <= cx + half_view_m {
         let (x, _) = to_px(cx, &Vector3::new(tick, 0.0, 0.0));

@@ -239,17 +239,17 @@ fn plots_of(s: &Series, log: &Path, out: &Path) -> Result<Vec<PathBuf>> {
         &[("commanded", &s.t_cmd, RED, false), (speed_label(s.motion_source), &s.speed, BLUE, false)],
     )?;
     plot(&files[1], "Trunk pitch", "rad", &[("pitch", &s.pitch, BLUE, false)])?;
-    plot(
-        &files[2],
-        "Hip height against the planner's reference (stance)",
-        "m",
-        &[
-            ("front hips", &s.hip_front, BLUE, false),
-            ("rear hips", &s.hip_rear, GREEN, false),
-            ("front reference", &s.hip_ref_front, RED, true),
-            ("rear reference", &s.hip_ref_rear, MAGENTA, true),
-        ],
-    )?;
+    let mut hips: Vec<(&str, &[(f64, f64)], RGBColor, bool)> = vec![
+        ("front hips", &s.hip_front, BLUE, false),
+        ("rear hips", &s.hip_rear, GREEN, false),
+        ("front reference", &s.hip_ref_front, RED, true),
+        ("rear reference", &s.hip_ref_rear, MAGENTA, true),
+    ];
+    if s.ground.iter().any(|g| g.1 != 0.0) {
+        // Terrain: the ground the hips ran over.
+        hips.push(("ground below the trunk", &s.ground, BLACK, false));
+    }
+    plot(&files[2], "Hip height against the planner's reference (stance)", "m", &hips)?;
     plot(
         &files[3],
         "Vertical ground force per leg pair (last second)",

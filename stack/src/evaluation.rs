@@ -86,6 +86,8 @@ pub struct Series {
     /// Trunk height above the ground below it (from [`Series::motion_source`], as every motion
     /// series here), m.
     pub height: Vec<(f64, f64)>,
+    /// The ground's height below the trunk (SIM_TRUTH's terrain; 0 from an estimate), m.
+    pub ground: Vec<(f64, f64)>,
     /// The fastest joint's |dq| (A1_STATE), rad/s.
     pub joint_speed: Vec<(f64, f64)>,
     /// Beside each `joint_speed` sample: which joint (A1_STATE order), and whether its leg
@@ -313,6 +315,7 @@ impl MotionTrack {
         }
         s.speed.push((x, m.v_world_mps.x));
         s.height.push((x, above_ground_m));
+        s.ground.push((x, m.ground_z_m));
         s.pitch.push((x, rot.euler_angles().1));
         s.hip_front.push((x, (p + rot * pair_hips[0]).z));
         s.hip_rear.push((x, (p + rot * pair_hips[1]).z));

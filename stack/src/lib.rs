@@ -10,6 +10,7 @@
 
 pub mod evaluation;
 mod figures_json;
+pub mod ground_profile;
 pub mod joint_speed_causes;
 mod loss;
 mod metrics;

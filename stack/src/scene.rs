@@ -7,6 +7,7 @@
 //! contact and ground force, and the speeds and pitch the page plots. The
 //! page only projects and draws; all the robotics is here.
 
+use crate::ground_profile::GroundProfile;
 use bound_bus::log::LogReader;
 use bound_model::{Leg, Robot};
 use bound_types::bound::{A1State, LegPlan, SimTruth, StateEstimate, UserCommand};
@@ -50,6 +51,9 @@ pub struct Scene {
     /// The operator's forward speed, m/s, and mode (`damping`, `stand`, `bound`).
     pub vx_cmd_mps: f32,
     pub mode: &'static str,
+    /// The ground seen around the trunk, (x, z) in x order, m
+    /// ([`crate::ground_profile`]); empty while every ground seen is flat.
+    pub ground: Vec<[f32; 2]>,
 }
 
 /// The newest of each message, made into scenes.
@@ -62,7 +66,12 @@ pub struct SceneBuilder {
     estimate: Option<StateEstimate>,
     plan: Option<LegPlan>,
     user: Option<UserCommand>,
+    ground: GroundProfile,
 }
+
+/// How far to either side of the trunk a scene carries the ground, m (more than the view
+/// shows at its widest).
+const GROUND_SPAN_M: f64 = 3.0;
 
 /// The A1's trunk box (URDF) for a model without one, m.
 const FALLBACK_TRUNK_M: [f64; 3] = [0.267, 0.194, 0.114];
@@ -78,7 +87,16 @@ const CONTACT_AT: f32 = 0.5;
 impl SceneBuilder {
     pub fn new(robot: Robot) -> SceneBuilder {
         let size = trunk_size_m(&robot);
-        SceneBuilder { robot, half_box_m: size / 2.0, state: None, truth: None, estimate: None, plan: None, user: None }
+        SceneBuilder {
+            robot,
+            half_box_m: size / 2.0,
+            state: None,
+            truth: None,
+            estimate: None,
+            plan: None,
+            user: None,
+            ground: GroundProfile::default(),
+        }
     }
 
     /// Takes one message of `channel` (others are ignored); false if it did not decode.
@@ -88,7 +106,13 @@ impl SceneBuilder {
         }
         match channel {
             channels::A1_STATE => put(&mut self.state, data),
-            channels::SIM_TRUTH => put(&mut self.truth, data),
+            channels::SIM_TRUTH => {
+                let ok = put(&mut self.truth, data);
+                if let (true, Some(t)) = (ok, &self.truth) {
+                    self.ground.add_truth(t);
+                }
+                ok
+            }
             channels::STATE_ESTIMATE => put(&mut self.estimate, data),
             channels::LEG_PLAN => put(&mut self.plan, data),
             channels::USER_COMMAND => put(&mut self.user, data),
@@ -127,7 +151,13 @@ impl SceneBuilder {
         let t_utime = self.truth.as_ref().map(|t| t.utime).or(self.state.as_ref().map(|s| s.utime));
         let t_utime = t_utime.or(self.estimate.as_ref().map(|e| e.utime)).unwrap_or(0);
         let (vx_cmd_mps, mode) = self.user.as_ref().map_or((0.0, "damping"), |u| (u.vx_mps, mode_name(u.mode)));
-        Some(Scene { t_s: t_utime as f64 * 1e-6, truth, estimate, contact, grf_n, vx_cmd_mps, mode })
+        let centre_x = truth.as_ref().or(estimate.as_ref()).map_or(0.0, |b| f64::from(b.legs[0][0][0]));
+        let ground = if self.ground.is_flat() {
+            Vec::new()
+        } else {
+            self.ground.between(centre_x - GROUND_SPAN_M, centre_x + GROUND_SPAN_M)
+        };
+        Some(Scene { t_s: t_utime as f64 * 1e-6, truth, estimate, contact, grf_n, vx_cmd_mps, mode, ground })
     }
 
     fn body(&self, p: &Vector3<f64>, rot: &UnitQuaternion<f64>, q: &[f64; 12], vx_mps: f64) -> Body {
@@ -234,5 +264,24 @@ mod tests {
         assert!((span(&xs) - 0.267).abs() < 1e-3 && (span(&zs) - 0.114).abs() < 1e-3, "the URDF's box");
         assert_eq!(s.contact, [true; 4]);
         assert!(s.estimate.is_none());
+    }
+
+    #[test]
+    fn the_scene_carries_the_ground_the_sim_has_reported_and_none_while_it_is_flat() {
+        let mut b = SceneBuilder::new(Robot::a1());
+        let state = A1State { q: bound_model::stand_q_all().map(|q| q as f32), ..Default::default() };
+        assert!(b.take(channels::A1_STATE, &state.encode().unwrap()));
+        let at = |x: f64, ground_z_m: f64| SimTruth {
+            p_world_m: [x, 0.0, 0.3],
+            quat: [1.0, 0.0, 0.0, 0.0],
+            ground_z_m,
+            ..Default::default()
+        };
+        assert!(b.take(channels::SIM_TRUTH, &at(0.0, 0.0).encode().unwrap()));
+        assert!(b.scene().unwrap().ground.is_empty(), "flat: the page draws its own line");
+        assert!(b.take(channels::SIM_TRUTH, &at(0.5, 0.05).encode().unwrap()));
+        let g = b.scene().unwrap().ground;
+        let heights: Vec<f32> = g.iter().map(|p| p[1]).collect();
+        assert_eq!(heights, vec![0.0, 0.0, 0.05, 0.05], "the step under the trunk, carried to the ends: {g:?}");
     }
 }

@@ -78,9 +78,11 @@ fn python_fingerprints_equal_ours() {
     check_hashes(&run_ok(python().arg("hashes").args(type_names())).stdout);
 }
 
-/// Publishes the sample of `type_name` with `publisher` and returns what the spy printed for `channel`.
+/// Publishes the sample of `type_name` with `publisher` and returns what the spy printed for
+/// `channel`: the spy listens until it has heard the publisher's 10 messages (or a minute has
+/// passed: a JVM that starts slowly on a loaded machine is waited for, not raced).
 fn spy_while(url: &str, channel: &str, publish: impl FnOnce()) -> serde_json::Value {
-    let spy = spawn_ready(bound_on(url).args(["spy", "--once", "--json", "--seconds", "3"]));
+    let spy = spawn_ready(bound_on(url).args(["spy", "--once", "--json", "--seconds", "60", "--count", "10"]));
     publish();
     let lines = spy_lines(&spy.wait_with_output().unwrap().stdout);
     spy_channel(&lines, channel).unwrap_or_else(|| panic!("spy heard nothing on {channel}: {lines:?}")).clone()

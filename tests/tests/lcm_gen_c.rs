@@ -116,7 +116,8 @@ fn generated_rust_fields_hold_the_c_values() {
 fn spy_shows_what_a_liblcm_program_publishes() {
     require_private_netns();
     let url = "udpm://239.255.76.67:17611?ttl=0";
-    let spy = spawn_ready(bound_on(url).args(["spy", "--once", "--json", "--seconds", "2"]));
+    // Until the 20 messages are in (a minute at most): the publisher is waited for, not raced.
+    let spy = spawn_ready(bound_on(url).args(["spy", "--once", "--json", "--seconds", "60", "--count", "20"]));
     run_ok(Command::new(interop()).env("LCM_DEFAULT_URL", url).args(["publish", "bound.a1_state_t", "A1_STATE", "20"]));
     let out = spy.wait_with_output().unwrap();
     let lines = spy_lines(&out.stdout);

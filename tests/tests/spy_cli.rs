@@ -11,7 +11,7 @@ use std::process::Command;
 fn malformed_traffic_is_counted_and_the_spy_keeps_going() {
     require_private_netns();
     let url = "udpm://239.255.76.67:17631?ttl=0";
-    let spy = spawn_ready(bound_on(url).args(["spy", "--once", "--json", "--seconds", "1.5"]));
+    let spy = spawn_ready(bound_on(url).args(["spy", "--once", "--json", "--seconds", "60", "--count", "5"]));
     let lcm = Lcm::new(&url.parse::<LcmUrl>().unwrap()).unwrap();
     let good = UserCommand { mode: UserCommand::MODE_STAND, vx_mps: 1.5, ..Default::default() };
     let bytes = good.encode().unwrap();
@@ -83,11 +83,14 @@ fn isolated_runs_in_a_namespace_of_its_own() {
 fn sent_messages_show_in_spy_field_by_field() {
     require_private_netns();
     let url = "udpm://239.255.76.67:17633?ttl=0";
-    let spy = spawn_ready(bound_on(url).args(["spy", "--once", "--json", "--seconds", "1.5"]));
+    let started = std::time::Instant::now();
+    let spy = spawn_ready(bound_on(url).args(["spy", "--once", "--json", "--seconds", "60", "--count", "3"]));
     let schema = schema();
     let json = sample_json(&schema, "bound.sim_truth_t").to_string();
     run_ok(bound_on(url).args(["send", "SIM_TRUTH", "--type", "bound.sim_truth_t", "--json", &json, "--count", "3"]));
     let lines = spy_lines(&spy.wait_with_output().unwrap().stdout);
+    // --count: it stopped on the third message, not at the end of its minute.
+    assert!(started.elapsed().as_secs_f64() < 30.0, "the spy listened {:?}", started.elapsed());
     let line = spy_channel(&lines, "SIM_TRUTH").expect("heard");
     assert_eq!(line["last"], sample_json(&schema, "bound.sim_truth_t"));
     assert_eq!(line["count"], 3);

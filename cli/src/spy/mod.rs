@@ -33,6 +33,10 @@ pub struct SpyArgs {
     /// With --once: how long to listen.
     #[arg(long, default_value_t = 2.0, value_name = "N", value_parser = crate::arg_checks::positive, allow_negative_numbers = true)]
     seconds: f64,
+    /// With --once: stop as soon as this many messages have been heard (all channels
+    /// together), or after --seconds, whichever comes first.
+    #[arg(long, value_name = "N", requires = "once")]
+    count: Option<u64>,
     /// Start Debian's graphical lcm-spy with bound's types.
     #[arg(long)]
     gui: bool,
@@ -153,7 +157,11 @@ pub fn run(url: Option<&str>, args: SpyArgs) -> Result<()> {
 
 fn once(mut model: SpyModel, rx: &crossbeam_channel::Receiver<RawMessage>, args: &SpyArgs) -> Result<()> {
     let end = Instant::now() + Duration::from_secs_f64(args.seconds.max(0.0));
+    let heard_all = |m: &SpyModel| args.count.is_some_and(|n| m.channels.values().map(|c| c.count).sum::<u64>() >= n);
     while let Some(left) = end.checked_duration_since(Instant::now()) {
+        if heard_all(&model) {
+            break;
+        }
         match rx.recv_timeout(left) {
             Ok(m) => model.ingest(m),
             Err(_) => break,
