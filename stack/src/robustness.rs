@@ -153,9 +153,10 @@ impl Cell {
         x_m.max(1.0)
     }
 
-    /// How far the run goes, m (an upper bound): the terrain's start, the hold, and a spare.
-    fn reach_m(speed_mps: f64, planner: &PlannerConfig) -> f64 {
-        Cell::terrain_start_m(speed_mps, planner) + speed_mps * HOLD_S + STRIP_SPARE_M
+    /// How far the run goes, m (an upper bound): from the terrain's start `start_m`, the
+    /// hold and a spare.
+    fn reach_m(speed_mps: f64, start_m: f64) -> f64 {
+        start_m + speed_mps * HOLD_S + STRIP_SPARE_M
     }
 }
 
@@ -178,7 +179,8 @@ pub fn cells(draw: u32, planner: &PlannerConfig) -> Vec<Cell> {
         }
     }
     for v in [2.0, 3.0] {
-        let (start, reach) = (Cell::terrain_start_m(v, planner), Cell::reach_m(v, planner));
+        let start = Cell::terrain_start_m(v, planner);
+        let reach = Cell::reach_m(v, start);
         for cm in [2.0, 4.0] {
             let t = format!(
                 "[sim.terrain]\nkind = \"rough\"\nheight_m = {}\ntile_m = 0.2\nseed = {}\nstart_m = {start}\nlength_m = {}\nwidth_m = {STRIP_WIDTH_M}\n",
